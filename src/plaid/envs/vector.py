@@ -1,0 +1,357 @@
+"""N bipeds, each on its own terrain, stepped together with ``mujoco.batch`` on all cores.
+
+:class:`BipedVectorEnv` follows Gymnasium's ``VectorEnv`` API with same-step autoreset: when an
+episode ends, ``step`` returns the first observation of the next episode, and the last
+observation of the one that ended is in ``info["final_obs"]`` (rows where
+``info["_final_obs"]`` is true).
+
+Every env has its own ``MjModel``, so each has its own terrain height field; a new terrain is
+drawn from the env's own seeded generator at every reset. Episodes start at a random phase of
+the reference clip in the clip's pose and velocity (reference state initialisation), end on a
+fall (terminated), at the time limit or the end of the terrain (truncated). A physics failure
+(MuJoCo error or warning, non-finite state) ends that env's episode with
+``info["physics_error"]`` set and counts in :attr:`physics_errors`; the rest of the batch is
+untouched.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import gymnasium as gym
+import mujoco
+import mujoco.batch
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from plaid.motion.reference import GaitConfig, ReferenceGait, clip_body_positions
+from plaid.physics import terrain as terrains
+from plaid.physics.biped import NUM_JOINTS, TORQUE_LIMITS, BipedIndex, build_model, write_terrain
+from plaid.physics.terrain import TerrainGrid, TerrainProfile
+from plaid.task import observations as obs_layout
+from plaid.task.reward import RewardConfig, reward_terms, total_reward
+
+ACTION_MODES = ("absolute", "residual")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines the task; every field can be set from YAML or the CLI."""
+
+    terrain: str = "flat"
+    """Terrain of every env: one of the registered terrains (see plaid.physics.terrain)."""
+    terrain_params: dict = field(default_factory=dict)
+    """Overrides of the terrain config, e.g. {"angle_deg": [20, 25]} for incline."""
+    grid: TerrainGrid = TerrainGrid()
+    """Terrain sampling and extent."""
+    control_hz: float = 30.0
+    """Actions per simulated second."""
+    substeps: int = 16
+    """Physics steps per action; the timestep is 1 / (control_hz * substeps) (2.08 ms)."""
+    episode_seconds: float = 100.0
+    """Longest episode (s); the paper evaluates over 100 s."""
+    random_start_phase: bool = True
+    """Start each episode at a random phase of the clip (else at phase 0)."""
+    action_mode: str = "absolute"
+    """absolute: actions map [-1, 1] to each joint's range; residual: the clip's pose plus
+    residual_scale * action."""
+    residual_scale: float = 0.5
+    """Radians per unit action in residual mode."""
+    reward: RewardConfig = RewardConfig()
+    gait: GaitConfig = GaitConfig()
+    max_joint_speed: float = 200.0
+    """A joint or root velocity above this (rad/s or m/s) counts as a physics failure."""
+
+    def __post_init__(self) -> None:
+        terrains.terrain_spec(self.terrain)  # raises on an unknown terrain, naming the known ones
+        terrains.make_config(self.terrain, self.terrain_params)
+        if self.action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode {self.action_mode!r} is not one of {ACTION_MODES}")
+        if not isinstance(self.substeps, int) or self.substeps < 1:
+            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+        if self.control_hz <= 0:
+            raise ValueError(f"control_hz must be > 0, got {self.control_hz}")
+        if self.episode_seconds <= 0:
+            raise ValueError(f"episode_seconds must be > 0, got {self.episode_seconds}")
+        if self.residual_scale <= 0:
+            raise ValueError(f"residual_scale must be > 0, got {self.residual_scale}")
+
+    @property
+    def control_dt(self) -> float:
+        return 1.0 / self.control_hz
+
+    @property
+    def timestep(self) -> float:
+        return 1.0 / (self.control_hz * self.substeps)
+
+    @property
+    def max_episode_steps(self) -> int:
+        return int(round(self.episode_seconds * self.control_hz))
+
+
+class BipedVectorEnv(VectorEnv):
+    """``num_envs`` bipeds on the terrain(s) of ``config``, stepped in parallel."""
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int,
+        config: EnvConfig = EnvConfig(),
+        terrains_per_env: Sequence[str] | None = None,
+        num_threads: int = 0,
+        seed: int | None = None,
+    ):
+        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        self.num_envs = int(num_envs)
+        self.config = config
+        kinds = list(terrains_per_env) if terrains_per_env is not None else [config.terrain]
+        if terrains_per_env is not None and len(kinds) != num_envs:
+            raise ValueError(f"terrains_per_env has {len(kinds)} entries for {num_envs} envs")
+        if terrains_per_env is None:
+            kinds = kinds * num_envs
+        self.terrains = tuple(kinds)
+        self._terrain_configs = {
+            k: terrains.make_config(k, config.terrain_params if k == config.terrain else None)
+            for k in set(kinds)
+        }
+
+        self.single_observation_space = gym.spaces.Box(
+            -np.inf, np.inf, (obs_layout.OBS_SIZE,), np.float32
+        )
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), np.float32)
+        self.observation_space = gym.vector.utils.batch_space(
+            self.single_observation_space, self.num_envs
+        )
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
+
+        grid = config.grid
+        template = build_model(grid, config.substeps, config.control_hz)
+        self.models = [copy.copy(template) for _ in range(self.num_envs)]
+        self.index = BipedIndex.of(template)
+        self.gait = ReferenceGait(config.gait)
+        self._clip_bodies = clip_body_positions(template, self.gait)
+        self._rest_height = float(template.body_pos[self.index.body_ids[0]][2])
+        self.batch = mujoco.batch.Batch(template, self.num_envs, num_threads, persistent=True)
+        self.batch.set_models(self.models)
+        b = self.batch
+        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self._xpos, self._xipos = b.bind("xpos"), b.bind("xipos")
+        self._cvel, self._com = b.bind("cvel"), b.bind("subtree_com")
+        self._sensordata, self._force = b.bind("sensordata"), b.bind("actuator_force")
+        self._heights = np.zeros((self.num_envs, grid.num_points))
+        self.profiles: list[TerrainProfile] = [TerrainProfile.flat(grid)] * self.num_envs
+
+        low, high = self.index.joint_range[:, 0], self.index.joint_range[:, 1]
+        self._ctrl_mid, self._ctrl_half = 0.5 * (low + high), 0.5 * (high - low)
+        self._ctrl_low, self._ctrl_high = low, high
+        self._mass_frac = self.index.body_mass / self.index.total_mass
+        self._bodies = self.index.body_ids
+        self._root_body = self.index.body_ids[0]
+
+        self._steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._phase0 = np.zeros(self.num_envs)
+        self._returns = np.zeros(self.num_envs)
+        self._warnings = np.zeros(self.num_envs, dtype=np.int64)
+        self._obs = np.zeros((self.num_envs, obs_layout.OBS_SIZE), dtype=np.float64)
+        self.physics_errors = 0
+        self._rngs: list[np.random.Generator] = []
+        self._seed(seed)
+
+    # --- seeding and resets --------------------------------------------------------------------
+
+    def _seed(self, seed: int | None) -> None:
+        children = np.random.SeedSequence(seed).spawn(self.num_envs)
+        self._rngs = [np.random.default_rng(s) for s in children]
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            self._seed(seed)
+        self.physics_errors = 0
+        self._reset_envs(np.arange(self.num_envs))
+        return self._obs.astype(np.float32), {}
+
+    def _reset_envs(self, ids: np.ndarray) -> None:
+        grid = self.config.grid
+        changed = False
+        for i in ids:
+            kind = self.terrains[i]
+            if kind != "flat" or self.profiles[i].kind != "flat":
+                profile = terrains.generate(kind, self._rngs[i], grid, self._terrain_configs[kind])
+                write_terrain(self.models[i], profile)
+                self.profiles[i] = profile
+                self._heights[i] = profile.heights
+                changed = True
+        if changed:
+            self.batch.set_models(self.models)
+        rng_phase = np.array(
+            [r.uniform() if self.config.random_start_phase else 0.0 for r in
+             (self._rngs[i] for i in ids)]
+        )
+        self._phase0[ids] = rng_phase
+        self._steps[ids] = 0
+        self._returns[ids] = 0.0
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        ground = self._ground(ids, np.zeros(len(ids)))
+        qpos = self.gait.qpos(rng_phase, 0.0, ground)
+        qpos[:, 1] -= self._rest_height
+        self._qpos[ids] = qpos
+        self._qvel[ids] = self.gait.qvel(rng_phase)
+        self._ctrl[ids] = np.clip(qpos[:, 3:], self._ctrl_low, self._ctrl_high)
+        self.batch.forward(ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        self._warnings[ids] = self._warning_counts()[ids]
+        self._observe(ids)
+
+    def _warning_counts(self) -> np.ndarray:
+        """Total MuJoCo warnings each env has raised since its reset; ``warning`` is
+        ``(n, mjNWARNING, 2)`` holding (lastinfo, number)."""
+        return self.batch.warning[..., 1].sum(axis=-1)
+
+    # --- state -------------------------------------------------------------------------------
+
+    def _ground(self, ids: np.ndarray, x: np.ndarray) -> np.ndarray:
+        grid = self.config.grid
+        return obs_layout.sample_heights(self._heights[ids], grid.x_min, grid.dx,
+                                         np.asarray(x)[:, None])[:, 0]
+
+    def phase(self, ids: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """Clip phase of each env, in cycles (unwrapped)."""
+        return self._phase0[ids] + self._steps[ids] * self.config.control_dt / self.gait.period
+
+    def _body_velocities(self, ids) -> tuple[np.ndarray, np.ndarray]:
+        """Linear velocity (x, z) of each body's origin and of each body's centre of mass."""
+        cvel = self._cvel[ids][:, self._bodies]  # (n, 12, 6): rot, lin at the subtree com
+        com = self._com[ids][:, self._root_body][:, None, :]
+        wy = cvel[..., 1]
+        lin = cvel[..., 3:]
+
+        def at(points: np.ndarray) -> np.ndarray:
+            r = points - com
+            # v = lin + w x r with w = (0, wy, 0): (wy rz, ., -wy rx)
+            return np.stack([lin[..., 0] + wy * r[..., 2], lin[..., 2] - wy * r[..., 0]], -1)
+
+        return at(self._xpos[ids][:, self._bodies]), at(self._xipos[ids][:, self._bodies])
+
+    def _observe(self, ids: np.ndarray | slice) -> None:
+        grid = self.config.grid
+        pos = self._xpos[ids][:, self._bodies][..., [0, 2]]
+        root = pos[:, 0]
+        body_vel, _ = self._body_velocities(ids)
+        samples = obs_layout.sample_heights(
+            self._heights[ids], grid.x_min, grid.dx,
+            np.concatenate([root[:, :1], root[:, :1] + obs_layout.TERRAIN_OFFSETS], axis=1),
+        )
+        ground, ahead = samples[:, 0], samples[:, 1:]
+        self._obs[ids] = obs_layout.observe(
+            np.empty((len(root), obs_layout.OBS_SIZE)), root, pos, body_vel, self.phase(ids),
+            ahead, ground,
+        )
+
+    # --- stepping ------------------------------------------------------------------------------
+
+    def _targets(self, actions: np.ndarray) -> np.ndarray:
+        if self.config.action_mode == "absolute":
+            return self._ctrl_mid + self._ctrl_half * actions
+        ref = self.gait.joint_angles(self.phase())
+        return np.clip(ref + self.config.residual_scale * actions, self._ctrl_low,
+                       self._ctrl_high)
+
+    def step(self, actions: np.ndarray):
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, NUM_JOINTS):
+            raise ValueError(
+                f"actions must have shape (num_envs, {NUM_JOINTS}) = "
+                f"({self.num_envs}, {NUM_JOINTS}), got {actions.shape}"
+            )
+        if not np.isfinite(actions).all():
+            raise ValueError("actions must be finite; got NaN or inf")
+        self._ctrl[:] = self._targets(np.clip(actions, -1.0, 1.0))
+
+        failed = np.zeros(self.num_envs, dtype=bool)
+        try:
+            self.batch.step(nstep=self.config.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        except mujoco.batch.SimulationError as err:
+            failed[err.ids] = True
+        self._steps += 1
+
+        qpos, qvel = self._qpos, self._qvel
+        warnings = self._warning_counts()
+        failed |= warnings > self._warnings
+        failed |= ~np.isfinite(qpos).all(axis=1) | ~np.isfinite(qvel).all(axis=1)
+        failed |= np.abs(qvel).max(axis=1) > self.config.max_joint_speed
+        if failed.any():
+            # keep the batch's numbers finite for the work below; these envs are reset
+            qpos[failed] = np.nan_to_num(qpos[failed], posinf=0.0, neginf=0.0)
+            qvel[failed] = 0.0
+        fallen = self._sensordata[:, self.index.fall_sensor].max(axis=1) > 0
+
+        phase = self.phase()
+        self._observe(slice(None))
+        obs = self._obs
+        frac_phase = np.mod(phase, 1.0)
+        clip_rel = self._clip_lookup(frac_phase)
+        _, com_vel = self._body_velocities(slice(None))
+        terms = reward_terms(
+            self.config.reward,
+            joint_angles=qpos[:, self.index.joint_qpos],
+            ref_angles=self.gait.joint_angles(frac_phase),
+            joint_velocities=qvel[:, self.index.joint_dof],
+            ref_velocities=self.gait.joint_velocities(frac_phase),
+            com_velocity=com_vel[..., 0] @ self._mass_frac,
+            end_effectors=obs[:, obs_layout.BODY_POSITIONS].reshape(self.num_envs, -1, 2)[
+                :, self.index.end_effectors],
+            ref_end_effectors=clip_rel[:, self.index.end_effectors],
+            root_height=obs[:, 0],
+            ref_root_height=self.gait.root_height(frac_phase),
+            torque_fraction=self._force / TORQUE_LIMITS,
+        )
+        terminated = fallen | failed
+        reward = np.where(terminated, 0.0, total_reward(self.config.reward, terms))
+        self._returns += reward
+        end_of_terrain = qpos[:, 0] > self.config.grid.length - obs_layout.TERRAIN_AHEAD - 1.0
+        truncated = ~terminated & (
+            (self._steps >= self.config.max_episode_steps) | end_of_terrain
+        )
+        done = terminated | truncated
+        self.physics_errors += int(failed.sum())
+        info: dict[str, Any] = {name: value for name, value in terms.items()}
+        info["fallen"] = fallen & ~failed
+        info["physics_error"] = failed
+        info["physics_errors"] = self.physics_errors
+        out_obs = obs.astype(np.float32)
+        if done.any():
+            ids = np.flatnonzero(done)
+            info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
+            info["_final_obs"] = done
+            info["episode"] = {
+                "r": np.where(done, self._returns, 0.0),
+                "l": np.where(done, self._steps, 0),
+                "_r": done,
+            }
+            self._reset_envs(ids)
+            out_obs[ids] = self._obs[ids]
+        self._warnings = self._warning_counts()
+        return out_obs, reward, terminated, truncated, info
+
+    def _clip_lookup(self, phase: np.ndarray) -> np.ndarray:
+        """The clip's body positions relative to the root at ``phase`` in [0, 1), ``(n, 12, 2)``."""
+        table = self._clip_bodies
+        pos = phase * len(table)
+        i0 = pos.astype(np.intp) % len(table)
+        i1 = (i0 + 1) % len(table)
+        w = (pos - np.floor(pos))[:, None, None]
+        return table[i0] * (1 - w) + table[i1] * w
+
+    def close(self, **kwargs) -> None:
+        self.batch = None  # type: ignore[assignment]
+
+    # --- for rendering and tests ---------------------------------------------------------------
+
+    def qpos(self) -> np.ndarray:
+        """A copy of every env's coordinates ``(n, 14)`` (root x, root z offset, pitch, joints)."""
+        return self._qpos.copy()

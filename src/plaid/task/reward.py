@@ -1,0 +1,122 @@
+"""The imitation reward: a weighted sum of bounded terms, each in [0, 1].
+
+The paper (section 8.5) names three terms (forward velocity at 1 m/s; pose and joint angular
+velocity against the clip; an L2 torque penalty); the released code adds end effectors, root
+height and centre-of-mass velocity. Every term is ``exp(-scale * error)``, so the weighted sum is
+in [0, 1] when the weights sum to 1. The keys of :func:`reward_terms` are exactly the names of
+the weights in :class:`RewardConfig`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from plaid.physics.biped import JOINTS
+
+#: Joint weights in the pose error ("DiffWeight" of the released character): ankles 0.2, rest 0.3.
+JOINT_WEIGHTS = np.array([0.2 if j.endswith("ankle") else 0.3 for j in JOINTS])
+
+TERMS: tuple[str, ...] = ("pose", "joint_velocity", "velocity", "end_effector", "root_height",
+                          "torque")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weight of each term; they must sum to 1."""
+
+    pose: float = 0.45
+    """Joint angles against the clip's."""
+    joint_velocity: float = 0.05
+    """Joint angular velocities against the clip's."""
+    velocity: float = 0.2
+    """Forward velocity of the centre of mass against the target speed (the paper's velocity term)."""
+    end_effector: float = 0.15
+    """Feet and hands relative to the root against the clip's."""
+    root_height: float = 0.1
+    """Root height above the ground against the clip's."""
+    torque: float = 0.05
+    """Joint torques relative to their limits (the paper's L2 torque penalty, bounded)."""
+
+    def __post_init__(self) -> None:
+        values = dataclasses.asdict(self)
+        for name, w in values.items():
+            if not w >= 0:
+                raise ValueError(f"reward weight {name!r} = {w} must be >= 0")
+        total = sum(values.values())
+        if abs(total - 1.0) > 1e-6:
+            raise ValueError(
+                f"reward weights must sum to 1, got {total:.6f} "
+                f"({', '.join(f'{k}={v}' for k, v in values.items())})"
+            )
+
+
+@dataclass(frozen=True)
+class RewardScales:
+    """Each term is ``exp(-scale * error)``."""
+
+    pose: float = 2.0
+    """Per rad^2 of weighted squared joint-angle error."""
+    joint_velocity: float = 0.01
+    """Per (rad/s)^2 of weighted squared joint-velocity error."""
+    velocity: float = 2.0
+    """Per (m/s)^2 of forward centre-of-mass velocity error."""
+    end_effector: float = 20.0
+    """Per m^2 of summed squared end-effector position error."""
+    root_height: float = 40.0
+    """Per m^2 of root-height error."""
+    torque: float = 2.0
+    """Per unit of mean squared torque / torque limit."""
+
+    def __post_init__(self) -> None:
+        for name, s in dataclasses.asdict(self).items():
+            if not s >= 0:
+                raise ValueError(f"reward scale {name!r} = {s} must be >= 0")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    weights: RewardWeights = RewardWeights()
+    scales: RewardScales = RewardScales()
+    target_speed: float = 1.0
+    """Forward speed the velocity term rewards (m/s)."""
+
+
+def reward_terms(
+    config: RewardConfig,
+    joint_angles: np.ndarray,
+    ref_angles: np.ndarray,
+    joint_velocities: np.ndarray,
+    ref_velocities: np.ndarray,
+    com_velocity: np.ndarray,
+    end_effectors: np.ndarray,
+    ref_end_effectors: np.ndarray,
+    root_height: np.ndarray,
+    ref_root_height: np.ndarray,
+    torque_fraction: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Each term, ``(n,)`` in [0, 1], keyed by the names of :class:`RewardWeights`.
+
+    Angles ``(n, 11)``; ``com_velocity`` ``(n,)`` forward; end effectors ``(n, k, 2)`` relative
+    to the root; heights ``(n,)``; ``torque_fraction`` ``(n, 11)``, torque over its limit.
+    """
+    s = config.scales
+    pose_err = ((joint_angles - ref_angles) ** 2) @ JOINT_WEIGHTS
+    vel_err = ((joint_velocities - ref_velocities) ** 2) @ JOINT_WEIGHTS
+    ee_err = ((end_effectors - ref_end_effectors) ** 2).sum(axis=(1, 2))
+    return {
+        "pose": np.exp(-s.pose * pose_err),
+        "joint_velocity": np.exp(-s.joint_velocity * vel_err),
+        "velocity": np.exp(-s.velocity * (com_velocity - config.target_speed) ** 2),
+        "end_effector": np.exp(-s.end_effector * ee_err),
+        "root_height": np.exp(-s.root_height * (root_height - ref_root_height) ** 2),
+        "torque": np.exp(-s.torque * (torque_fraction**2).mean(axis=1)),
+    }
+
+
+def total_reward(config: RewardConfig, terms: dict[str, np.ndarray]) -> np.ndarray:
+    """The weighted sum of the terms."""
+    w = config.weights
+    return sum(getattr(w, name) * value for name, value in terms.items())
