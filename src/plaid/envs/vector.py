@@ -26,7 +26,7 @@ import mujoco.batch
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from plaid.motion.reference import GaitConfig, ReferenceGait, clip_body_positions
+from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_positions
 from plaid.physics import terrain as terrains
 from plaid.physics.biped import NUM_JOINTS, TORQUE_LIMITS, BipedIndex, build_model, write_terrain
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
@@ -133,12 +133,14 @@ class BipedVectorEnv(VectorEnv):
         self.models = [copy.copy(template) for _ in range(self.num_envs)]
         self.index = BipedIndex.of(template)
         self.gait = ReferenceGait(config.gait)
+        self._gait_table = GaitTable(self.gait)
         self._clip_bodies = clip_body_positions(template, self.gait)
         self._rest_height = float(template.body_pos[self.index.body_ids[0]][2])
         self.batch = mujoco.batch.Batch(template, self.num_envs, num_threads, persistent=True)
         self.batch.set_models(self.models)
         b = self.batch
         self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self._time, self._warmstart = b.bind("time"), b.bind("qacc_warmstart")
         self._xpos, self._xipos = b.bind("xpos"), b.bind("xipos")
         self._cvel, self._com = b.bind("cvel"), b.bind("subtree_com")
         self._sensordata, self._force = b.bind("sensordata"), b.bind("actuator_force")
@@ -196,16 +198,25 @@ class BipedVectorEnv(VectorEnv):
         self._phase0[ids] = rng_phase
         self._steps[ids] = 0
         self._returns[ids] = 0.0
-        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        # reference state initialisation: the clip's pose and velocity at the start phase
+        angles, velocities, height = self._gait_table.lookup(rng_phase)
         ground = self._ground(ids, np.zeros(len(ids)))
-        qpos = self.gait.qpos(rng_phase, 0.0, ground)
-        qpos[:, 1] -= self._rest_height
-        self._qpos[ids] = qpos
-        self._qvel[ids] = self.gait.qvel(rng_phase)
-        self._ctrl[ids] = np.clip(qpos[:, 3:], self._ctrl_low, self._ctrl_high)
+        qpos = self._qpos
+        qpos[ids, 0] = 0.0
+        qpos[ids, 1] = height + ground - self._rest_height
+        qpos[ids, 2] = self.gait.config.lean
+        qpos[ids, 3:] = angles
+        qvel = self._qvel
+        qvel[ids, 0] = self.gait.config.speed
+        qvel[ids, 1] = self.gait.root_vertical_velocity(rng_phase)
+        qvel[ids, 2] = 0.0
+        qvel[ids, 3:] = velocities
+        self._ctrl[ids] = np.clip(angles, self._ctrl_low, self._ctrl_high)
+        self._time[ids] = 0.0
+        self._warmstart[ids] = 0.0
         self.batch.forward(ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
         self._warnings[ids] = self._warning_counts()[ids]
-        self._observe(ids)
+        self._observe(ids, *self._kinematics(ids))
 
     def _warning_counts(self) -> np.ndarray:
         """Total MuJoCo warnings each env has raised since its reset; ``warning`` is
@@ -216,40 +227,41 @@ class BipedVectorEnv(VectorEnv):
 
     def _ground(self, ids: np.ndarray, x: np.ndarray) -> np.ndarray:
         grid = self.config.grid
-        return obs_layout.sample_heights(self._heights[ids], grid.x_min, grid.dx,
+        return obs_layout.sample_heights(self._heights, ids, grid.x_min, grid.dx,
                                          np.asarray(x)[:, None])[:, 0]
 
     def phase(self, ids: np.ndarray | slice = slice(None)) -> np.ndarray:
         """Clip phase of each env, in cycles (unwrapped)."""
         return self._phase0[ids] + self._steps[ids] * self.config.control_dt / self.gait.period
 
-    def _body_velocities(self, ids) -> tuple[np.ndarray, np.ndarray]:
-        """Linear velocity (x, z) of each body's origin and of each body's centre of mass."""
-        cvel = self._cvel[ids][:, self._bodies]  # (n, 12, 6): rot, lin at the subtree com
+    def _kinematics(self, ids) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per body: position (x, z), linear velocity of its origin and of its centre of mass.
+
+        MuJoCo's ``cvel`` is each body's spatial velocity (rotation, translation) at the root's
+        subtree centre of mass c; a point p of the body moves at ``lin + w x (p - c)``, and in the
+        x-z plane ``w = (0, wy, 0)`` gives ``(lin_x + wy r_z, lin_z - wy r_x)``.
+        """
+        xpos = self._xpos[ids][:, self._bodies]
+        cvel = self._cvel[ids][:, self._bodies]
         com = self._com[ids][:, self._root_body][:, None, :]
-        wy = cvel[..., 1]
-        lin = cvel[..., 3:]
+        wy, lin = cvel[..., 1], cvel[..., 3:]
 
         def at(points: np.ndarray) -> np.ndarray:
             r = points - com
-            # v = lin + w x r with w = (0, wy, 0): (wy rz, ., -wy rx)
             return np.stack([lin[..., 0] + wy * r[..., 2], lin[..., 2] - wy * r[..., 0]], -1)
 
-        return at(self._xpos[ids][:, self._bodies]), at(self._xipos[ids][:, self._bodies])
+        return xpos[..., [0, 2]], at(xpos), at(self._xipos[ids][:, self._bodies])
 
-    def _observe(self, ids: np.ndarray | slice) -> None:
+    def _observe(self, ids, pos: np.ndarray, body_vel: np.ndarray, *_) -> None:
         grid = self.config.grid
-        pos = self._xpos[ids][:, self._bodies][..., [0, 2]]
         root = pos[:, 0]
-        body_vel, _ = self._body_velocities(ids)
         samples = obs_layout.sample_heights(
-            self._heights[ids], grid.x_min, grid.dx,
+            self._heights, ids, grid.x_min, grid.dx,
             np.concatenate([root[:, :1], root[:, :1] + obs_layout.TERRAIN_OFFSETS], axis=1),
         )
-        ground, ahead = samples[:, 0], samples[:, 1:]
         self._obs[ids] = obs_layout.observe(
             np.empty((len(root), obs_layout.OBS_SIZE)), root, pos, body_vel, self.phase(ids),
-            ahead, ground,
+            samples[:, 1:], samples[:, 0],
         )
 
     # --- stepping ------------------------------------------------------------------------------
@@ -257,7 +269,7 @@ class BipedVectorEnv(VectorEnv):
     def _targets(self, actions: np.ndarray) -> np.ndarray:
         if self.config.action_mode == "absolute":
             return self._ctrl_mid + self._ctrl_half * actions
-        ref = self.gait.joint_angles(self.phase())
+        ref, _, _ = self._gait_table.lookup(self.phase())
         return np.clip(ref + self.config.residual_scale * actions, self._ctrl_low,
                        self._ctrl_high)
 
@@ -290,24 +302,23 @@ class BipedVectorEnv(VectorEnv):
             qvel[failed] = 0.0
         fallen = self._sensordata[:, self.index.fall_sensor].max(axis=1) > 0
 
-        phase = self.phase()
-        self._observe(slice(None))
+        pos, body_vel, com_vel = self._kinematics(slice(None))
+        self._observe(slice(None), pos, body_vel)
         obs = self._obs
-        frac_phase = np.mod(phase, 1.0)
-        clip_rel = self._clip_lookup(frac_phase)
-        _, com_vel = self._body_velocities(slice(None))
+        frac_phase = np.mod(self.phase(), 1.0)
+        ref_angles, ref_velocities, ref_height = self._gait_table.lookup(frac_phase)
+        ee = self.index.end_effectors
         terms = reward_terms(
             self.config.reward,
             joint_angles=qpos[:, self.index.joint_qpos],
-            ref_angles=self.gait.joint_angles(frac_phase),
+            ref_angles=ref_angles,
             joint_velocities=qvel[:, self.index.joint_dof],
-            ref_velocities=self.gait.joint_velocities(frac_phase),
+            ref_velocities=ref_velocities,
             com_velocity=com_vel[..., 0] @ self._mass_frac,
-            end_effectors=obs[:, obs_layout.BODY_POSITIONS].reshape(self.num_envs, -1, 2)[
-                :, self.index.end_effectors],
-            ref_end_effectors=clip_rel[:, self.index.end_effectors],
+            end_effectors=(pos[:, ee] - pos[:, :1]),
+            ref_end_effectors=self._clip_lookup(frac_phase)[:, ee],
             root_height=obs[:, 0],
-            ref_root_height=self.gait.root_height(frac_phase),
+            ref_root_height=ref_height,
             torque_fraction=self._force / TORQUE_LIMITS,
         )
         terminated = fallen | failed

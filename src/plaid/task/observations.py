@@ -60,17 +60,19 @@ class ObservationLayout:
 LAYOUT = ObservationLayout()
 
 
-def sample_heights(heights: np.ndarray, x_min: float, dx: float, x: np.ndarray) -> np.ndarray:
-    """Linearly interpolated terrain heights; ``heights`` is ``(n, points)``, ``x`` is ``(n, k)``.
+def sample_heights(heights: np.ndarray, rows: np.ndarray | slice, x_min: float, dx: float,
+                   x: np.ndarray) -> np.ndarray:
+    """Linearly interpolated terrain heights of ``heights[rows]`` at ``x`` ``(n, k)``.
 
-    Positions outside the grid take the height of its nearest end.
+    ``heights`` is ``(envs, points)`` on the grid ``x_min + dx * i``; positions outside the grid
+    take the height of its nearest end. The rows are gathered, never copied whole.
     """
     last = heights.shape[1] - 1
     pos = np.clip((x - x_min) / dx, 0.0, last)
     i0 = np.minimum(pos.astype(np.intp), last - 1)
     w = pos - i0
-    rows = np.arange(heights.shape[0])[:, None]
-    return heights[rows, i0] * (1.0 - w) + heights[rows, i0 + 1] * w
+    r = np.arange(heights.shape[0])[rows][:, None]
+    return heights[r, i0] * (1.0 - w) + heights[r, i0 + 1] * w
 
 
 def observe(
