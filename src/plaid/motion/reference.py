@@ -257,11 +257,11 @@ def clip_body_positions(model, gait: ReferenceGait, samples: int = 240) -> np.nd
 class GaitTable:
     """The clip sampled densely over one cycle, for fast lookups in the env's step.
 
-    Angles and velocities are linearly interpolated between ``samples`` phases; with 1024
-    samples the error is below 1e-5 rad.
+    Angles and velocities are linearly interpolated between ``samples`` phases; with 4096
+    samples the angles are within 1e-5 rad of the fitted clip.
     """
 
-    def __init__(self, gait: ReferenceGait, samples: int = 1024):
+    def __init__(self, gait: ReferenceGait, samples: int = 4096):
         self.gait = gait
         phase = np.arange(samples + 1) / samples
         # (samples + 1, 11, 2): angle and velocity, the last row repeating the first
