@@ -1,0 +1,485 @@
+"""Terrain generators against the paper's ranges (section 8.5, FACTS.md "Terrain").
+
+Every statistic is measured from the generated heights only (not from the generators' internals),
+so a generator that draws from the wrong range, or always returns a midpoint, fails.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from plaid.physics import terrain as T
+from plaid.physics.terrain import (
+    PAPER_TERRAINS,
+    TERRAINS,
+    TerrainGrid,
+    TerrainProfile,
+    generate,
+    make_config,
+    register_terrain,
+)
+
+GRID = TerrainGrid()
+DX = GRID.dx
+SEEDS = range(30)
+
+
+def _start(grid: TerrainGrid = GRID) -> int:
+    """Index of the first sample at ``flat_start``."""
+    i = int(np.argmin(np.abs(grid.x - grid.flat_start)))
+    assert abs(grid.x[i] - grid.flat_start) < 1e-9
+    return i
+
+
+def _profile(name: str, seed: int, overrides: dict | None = None) -> TerrainProfile:
+    config = make_config(name, overrides) if overrides is not None else None
+    return generate(name, np.random.default_rng(seed), GRID, config)
+
+
+def _features(profile: TerrainProfile) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and heights from the flat start on."""
+    s = _start(profile.grid)
+    return profile.grid.x[s:], profile.heights[s:]
+
+
+# --- determinism and layout -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", PAPER_TERRAINS)
+def test_same_seed_same_terrain_different_seed_different(name):
+    a = _profile(name, 7).heights
+    b = _profile(name, 7).heights
+    c = _profile(name, 8).heights
+    assert a.shape == (GRID.num_points,)
+    np.testing.assert_array_equal(a, b)
+    if name == "flat":
+        np.testing.assert_array_equal(c, np.zeros(GRID.num_points))
+    else:
+        assert np.abs(a - c).max() > 0.01
+
+
+@pytest.mark.parametrize("name", PAPER_TERRAINS)
+def test_flat_behind_and_up_to_flat_start(name):
+    for seed in range(3):
+        p = _profile(name, seed)
+        x = p.grid.x
+        assert p.kind == name
+        assert np.all(np.isfinite(p.heights))
+        np.testing.assert_array_equal(p.heights[x <= GRID.flat_start + 1e-9], 0.0)
+        if name not in ("flat", "mixed"):  # mixed may begin with a flat piece
+            # the features start within a couple of metres of the flat start (the longest first
+            # flat piece is a gaps segment, <= 2.5 m)
+            ahead = (x > GRID.flat_start) & (x < GRID.flat_start + 3.0)
+            assert np.abs(p.heights[ahead]).max() > 0.01
+
+
+def test_grid_covers_an_episode_at_paper_resolution():
+    # 100 s at 1.5 m/s plus a 3 m look-ahead
+    assert GRID.length >= 100 * 1.5 + 3.0
+    assert GRID.dx <= 0.025 + 1e-12
+    x = GRID.x
+    assert x[0] == pytest.approx(-GRID.behind)
+    assert x[-1] == pytest.approx(GRID.length)
+    np.testing.assert_allclose(np.diff(x), GRID.dx, atol=1e-9)
+    assert len(x) == GRID.num_points == round((GRID.behind + GRID.length) / GRID.dx) + 1
+    # a 25 deg incline over the whole length fits the height field's range
+    assert math.tan(math.radians(25)) * GRID.length < GRID.z_max
+
+
+def test_height_at_interpolates_linearly():
+    x = GRID.x
+    h = np.zeros_like(x)
+    i = _start() + 10
+    h[i] = 1.0
+    p = TerrainProfile(GRID, h, "custom")
+    assert p.height_at(x[i]) == pytest.approx(1.0)
+    assert p.height_at(x[i] - 0.25 * DX) == pytest.approx(0.75)
+    assert p.height_at(x[i] + 0.5 * DX) == pytest.approx(0.5)
+    assert p.height_at(x[i] + 2 * DX) == pytest.approx(0.0)
+
+
+# --- incline ----------------------------------------------------------------------------------
+
+
+def _incline_angles(overrides: dict | None = None) -> np.ndarray:
+    out = []
+    for seed in SEEDS:
+        x, z = _features(_profile("incline", seed, overrides))
+        slope = np.diff(z) / np.diff(x)
+        # one constant slope from the flat start to the end
+        np.testing.assert_allclose(slope, slope[0], atol=1e-9)
+        out.append(math.degrees(math.atan(slope[0])))
+    return np.array(out)
+
+
+def test_incline_angle_default_range():
+    angles = _incline_angles()
+    assert angles.min() >= 20.0 - 1e-9 and angles.max() <= 25.0 + 1e-9
+    # the draws spread over the range, not a constant
+    assert angles.min() < 21.0 and angles.max() > 24.0
+
+
+def test_incline_custom_range_and_downhill():
+    angles = _incline_angles({"angle_deg": [5.0, 10.0], "downhill_probability": 1.0})
+    assert angles.max() <= -5.0 + 1e-9 and angles.min() >= -10.0 - 1e-9
+    assert angles.max() > -6.0 and angles.min() < -9.0
+
+
+# --- steps ------------------------------------------------------------------------------------
+
+
+def _steps_stats(overrides: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Flat segment lengths (m) and signed step heights (m) over SEEDS."""
+    lengths, rises = [], []
+    for seed in SEEDS:
+        x, z = _features(_profile("steps", seed, overrides))
+        d = np.diff(z)
+        changes = np.flatnonzero(np.abs(d) > 1e-12)  # the rise happens between i and i + 1
+        assert len(changes) > 50
+        rises.append(d[changes])
+        # flat pieces: from the flat start to the first step, then between steps (the last one
+        # is cut short by the end of the grid)
+        edges = np.concatenate([[x[0]], x[changes + 1]])
+        lengths.append(np.diff(edges))
+    return np.concatenate(lengths), np.concatenate(rises)
+
+
+def test_steps_default_ranges_and_sharp():
+    lengths, rises = _steps_stats()
+    # sharp: each step is a single jump between two neighbouring samples, so every height
+    # difference between neighbours is either 0 or a whole step of 5-15 cm (a ramp would show
+    # differences smaller than 5 cm)
+    assert np.abs(rises).min() >= 0.05 - 1e-9
+    assert np.abs(rises).max() <= 0.15 + 1e-9
+    assert lengths.min() >= 1.0 - DX - 1e-9
+    assert lengths.max() <= 1.5 + DX + 1e-9
+    # the spread covers the ranges
+    assert lengths.min() < 1.05 and lengths.max() > 1.45
+    assert np.abs(rises).min() < 0.06 and np.abs(rises).max() > 0.14
+    # up and down, about equally often
+    assert 0.4 < np.mean(rises > 0) < 0.6
+
+
+def test_steps_custom_ranges():
+    lengths, rises = _steps_stats(
+        {"segment_length": (0.5, 0.7), "step_height": (0.2, 0.3), "up_probability": 1.0}
+    )
+    assert np.all(rises > 0)
+    assert rises.min() >= 0.2 - 1e-9 and rises.max() <= 0.3 + 1e-9
+    assert rises.min() < 0.21 and rises.max() > 0.29
+    assert lengths.min() >= 0.5 - DX - 1e-9 and lengths.max() <= 0.7 + DX + 1e-9
+    assert lengths.min() < 0.53 and lengths.max() > 0.67
+
+
+# --- slopes -----------------------------------------------------------------------------------
+
+
+def _slope_pieces(overrides: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Angles (deg) of the 10 cm pieces, and their changes (including from the flat start)."""
+    per = int(round(0.1 / DX))
+    angles, changes = [], []
+    for seed in SEEDS:
+        x, z = _features(_profile("slopes", seed, overrides))
+        n = (len(z) - 1) // per
+        d = np.diff(z)[: n * per].reshape(n, per)
+        # each 10 cm piece is straight
+        np.testing.assert_allclose(d, d[:, :1].repeat(per, axis=1), atol=1e-9)
+        a = np.degrees(np.arctan(d[:, 0] / DX))
+        angles.append(a)
+        changes.append(np.diff(np.concatenate([[0.0], a])))
+    return np.concatenate(angles), np.concatenate(changes)
+
+
+def test_slopes_default_ranges():
+    angles, changes = _slope_pieces()
+    assert np.abs(changes).max() <= 20.0 + 1e-6
+    assert np.abs(angles).max() <= 20.0 + 1e-6
+    # spread: changes reach both ends of [-20, 20], the slope itself both bounds
+    assert changes.min() < -19.0 and changes.max() > 19.0
+    assert angles.min() < -19.0 and angles.max() > 19.0
+    # not a constant slope: the angle changes at (almost) every piece
+    assert np.mean(np.abs(changes) > 0.1) > 0.95
+    # a uniform draw from [-20, 20] has a std of 11.5 deg (the fold at the bounds shrinks some)
+    assert changes.std() > 8.0
+
+
+def test_slopes_custom_ranges():
+    angles, changes = _slope_pieces({"slope_change_deg": (-5.0, 5.0), "max_slope_deg": 10.0})
+    assert np.abs(changes).max() <= 5.0 + 1e-6
+    assert np.abs(angles).max() <= 10.0 + 1e-6
+    assert changes.min() < -4.5 and changes.max() > 4.5
+    assert angles.min() < -9.0 and angles.max() > 9.0
+
+
+def test_slopes_zero_max_slope_is_flat():
+    x, z = _features(_profile("slopes", 0, {"max_slope_deg": 0.0}))
+    np.testing.assert_allclose(z, 0.0, atol=1e-12)
+
+
+# --- gaps -------------------------------------------------------------------------------------
+
+
+def _gaps_stats(overrides: dict | None = None):
+    """Gap widths at the surface, gap depths, and the flat lengths before and between gaps."""
+    widths, depths, flats = [], [], []
+    for seed in SEEDS:
+        x, z = _features(_profile("gaps", seed, overrides))
+        below = z < -1e-9
+        # the ground is either the surface (0) or a gap's bottom
+        surface = np.abs(z) < 1e-12
+        assert np.all(surface | below)
+        edges = np.diff(below.astype(int))
+        first = np.flatnonzero(edges == 1) + 1  # first bottom sample of each gap
+        last = np.flatnonzero(edges == -1)  # last bottom sample of each gap
+        assert not below[0] and not below[-1]
+        assert len(first) == len(last) > 30
+        # at the surface a gap spans from the last surface sample before it to the first after
+        open_at = x[first - 1]
+        close_at = x[last + 1]
+        widths.append(close_at - open_at)
+        for a, b in zip(first, last):
+            bottom = z[a : b + 1]
+            np.testing.assert_allclose(bottom, bottom[0], atol=1e-12)  # a flat bottom
+            depths.append(-bottom[0])
+        flats.append(np.diff(np.concatenate([[x[0]], np.ravel(np.c_[open_at, close_at])]))[::2])
+    return np.concatenate(widths), np.array(depths), np.concatenate(flats)
+
+
+def test_gaps_default_ranges():
+    widths, depths, flats = _gaps_stats()
+    assert widths.min() >= 0.25 - 1e-9 and widths.max() <= 0.30 + 1e-9
+    assert depths.min() >= 0.85 - 1e-9 and depths.max() <= 0.90 + 1e-9
+    assert flats.min() >= 2.0 - DX - 1e-9 and flats.max() <= 2.5 + DX + 1e-9
+    assert widths.min() < 0.26 and widths.max() > 0.29
+    assert depths.min() < 0.855 and depths.max() > 0.895
+    assert flats.min() < 2.05 and flats.max() > 2.45
+    # a 25 cm gap on a 2.5 cm grid has at least 9 samples below the surface: it is resolved
+    assert widths.min() / DX >= 10 - 1e-6
+
+
+def test_gaps_custom_ranges():
+    widths, depths, flats = _gaps_stats(
+        {"gap_width": (0.5, 0.6), "depth": (2.0, 3.0), "segment_length": (1.0, 1.2)}
+    )
+    assert widths.min() >= 0.5 - 1e-9 and widths.max() <= 0.6 + 1e-9
+    assert depths.min() >= 2.0 - 1e-9 and depths.max() <= 3.0 + 1e-9
+    assert flats.min() >= 1.0 - DX - 1e-9 and flats.max() <= 1.2 + DX + 1e-9
+    assert widths.min() < 0.52 and widths.max() > 0.58
+    assert depths.min() < 2.1 and depths.max() > 2.9
+    assert flats.min() < 1.03 and flats.max() > 1.17
+
+
+# --- mixed ------------------------------------------------------------------------------------
+
+
+def _kinds_seen(z: np.ndarray) -> set[str]:
+    """Which of the paper's terrains show up in a height profile, recognised by their features."""
+    d = np.diff(z)
+    slope = np.degrees(np.arctan(d / DX))
+    kinds = set()
+    if np.any(d < -0.8):
+        kinds.add("gaps")  # a drop of 85-90 cm within one cell
+    # a sharp 5-15 cm step with flat ground (at least 0.5 m) on both sides
+    flat = np.abs(d) < 1e-12
+    w = int(round(0.5 / DX))
+    for i in np.flatnonzero((np.abs(d) >= 0.05 - 1e-9) & (np.abs(d) <= 0.15 + 1e-9)):
+        if i >= w and i + w < len(d) and flat[i - w : i].all() and flat[i + 1 : i + 1 + w].all():
+            kinds.add("steps")
+            break
+
+    def runs(mask: np.ndarray) -> int:
+        best = cur = 0
+        for m in mask:
+            cur = cur + 1 if m else 0
+            best = max(best, cur)
+        return best
+
+    # an incline: at least 3 m of one constant 20-25 deg slope
+    steep = (np.abs(slope) >= 20 - 1e-6) & (np.abs(slope) <= 25 + 1e-6)
+    const = np.concatenate([[False], np.abs(np.diff(d)) < 1e-9])
+    if runs(steep & const) >= int(3.0 / DX):
+        kinds.add("incline")
+    # flat: at least 5 m dead level (longer than any flat piece of steps or gaps)
+    if runs(flat) >= int(5.0 / DX):
+        kinds.add("flat")
+    # slopes: at least 2 m where the slope changes every 10 cm and is never steeper than 20 deg
+    per = int(round(0.1 / DX))
+    n = len(d) // per
+    pieces = d[: n * per].reshape(n, per)
+    straight = np.abs(pieces - pieces[:, :1]).max(axis=1) < 1e-9
+    a = np.degrees(np.arctan(pieces[:, 0] / DX))
+    changing = np.concatenate([[False], np.abs(np.diff(a)) > 0.05])
+    if runs(straight & changing & (np.abs(a) <= 20 + 1e-6)) >= 20:
+        kinds.add("slopes")
+    return kinds
+
+
+def test_kinds_detector_recognises_each_terrain():
+    # the detector used below, checked on each pure terrain
+    for kind in ("flat", "incline", "steps", "slopes", "gaps"):
+        x, z = _features(_profile(kind, 3))
+        seen = _kinds_seen(z)
+        assert kind in seen, (kind, seen)
+        if kind in ("steps", "gaps"):
+            assert "incline" not in seen and "slopes" not in seen
+
+
+def test_mixed_contains_several_kinds():
+    union: set[str] = set()
+    for seed in range(6):
+        x, z = _features(_profile("mixed", seed))
+        seen = _kinds_seen(z)
+        assert len(seen) >= 3, (seed, seen)
+        union |= seen
+        # pieces join without jumps other than a terrain's own steps and gaps
+        assert np.abs(np.diff(z)).max() <= 0.9 + 1e-9
+    assert union == {"flat", "incline", "steps", "slopes", "gaps"}
+
+
+def test_mixed_custom_kinds():
+    cfg = make_config("mixed", {"kinds": ["gaps", "flat"], "segment_length": [6.0, 8.0]})
+    assert cfg.kinds == ("gaps", "flat")
+    for seed in range(3):
+        p = generate("mixed", np.random.default_rng(seed), GRID, cfg)
+        x, z = _features(p)
+        seen = _kinds_seen(z)
+        assert seen <= {"gaps", "flat"} and "gaps" in seen
+        assert set(np.round(np.unique(z[z > -0.5]), 12)) == {0.0}
+
+
+# --- bad input --------------------------------------------------------------------------------
+
+
+def test_unknown_terrain_lists_known_names():
+    with pytest.raises(ValueError) as err:
+        generate("lava", np.random.default_rng(0))
+    message = str(err.value)
+    assert "lava" in message
+    for name in PAPER_TERRAINS:
+        assert name in message
+    with pytest.raises(ValueError, match="lava"):
+        make_config("lava")
+
+
+def test_unknown_override_field_is_named():
+    with pytest.raises(ValueError) as err:
+        make_config("steps", {"step_hieght": (0.1, 0.2)})
+    assert "step_hieght" in str(err.value)
+    assert "step_height" in str(err.value)  # and the real fields are listed
+    with pytest.raises(ValueError, match="angle"):
+        make_config("flat", {"angle": 1.0})
+
+
+@pytest.mark.parametrize(
+    "name, overrides, field",
+    [
+        ("incline", {"angle_deg": (30.0, 20.0)}, "angle_deg"),
+        ("incline", {"angle_deg": (20.0, 70.0)}, "angle_deg"),
+        ("incline", {"downhill_probability": 1.5}, "downhill_probability"),
+        ("steps", {"step_height": (-0.1, 0.1)}, "step_height"),
+        ("steps", {"segment_length": (1.5, 1.0)}, "segment_length"),
+        ("steps", {"up_probability": -0.1}, "up_probability"),
+        ("slopes", {"segment_length": 0.0}, "segment_length"),
+        ("slopes", {"max_slope_deg": 90.0}, "max_slope_deg"),
+        ("gaps", {"gap_width": (0.3, 0.25)}, "gap_width"),
+        ("gaps", {"depth": (-1.0, 0.5)}, "depth"),
+        ("mixed", {"kinds": ("mixed",)}, "kinds"),
+        ("mixed", {"kinds": ()}, "kinds"),
+    ],
+)
+def test_out_of_range_config_names_the_field(name, overrides, field):
+    with pytest.raises(ValueError, match=field):
+        make_config(name, overrides)
+
+
+def test_wrong_config_type_is_rejected():
+    with pytest.raises(TypeError):
+        generate("steps", np.random.default_rng(0), GRID, make_config("gaps"))
+
+
+def test_terrain_beyond_height_field_range_is_rejected():
+    # a 20-25 deg incline over 158 m rises at least 57 m
+    small = TerrainGrid(z_min=-1.0, z_max=10.0)
+    with pytest.raises(ValueError, match="z_max"):
+        generate("incline", np.random.default_rng(0), small)
+    # going down 57 m past z_min = -1
+    with pytest.raises(ValueError, match="z_min"):
+        generate("incline", np.random.default_rng(0), small,
+                 make_config("incline", {"downhill_probability": 1.0}))
+    # gaps 85-90 cm deep do not fit above z_min = -0.5
+    with pytest.raises(ValueError):
+        generate("gaps", np.random.default_rng(0), TerrainGrid(z_min=-0.5))
+    # the default grid holds every paper terrain
+    generate("incline", np.random.default_rng(0), GRID, make_config("incline", {"angle_deg": (25, 25)}))
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"dx": 0.0}, {"behind": -1.0}, {"length": 0.0}, {"flat_start": 200.0},
+               {"z_min": 1.0}, {"z_max": -1.0}]
+)
+def test_bad_grid_is_rejected(kwargs):
+    with pytest.raises(ValueError):
+        TerrainGrid(**kwargs)
+
+
+# --- registry ---------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class _WaveConfig:
+    amplitude: float = 0.1
+    wavelength: float = 2.0
+
+
+def _wave(rng: np.random.Generator, x: np.ndarray, cfg: _WaveConfig) -> np.ndarray:
+    shift = rng.uniform(0.0, 1.0)
+    return cfg.amplitude * (np.sin(2 * np.pi * ((x - x[0]) / cfg.wavelength + shift))
+                            - np.sin(2 * np.pi * shift))
+
+
+def test_register_terrain_makes_a_usable_terrain():
+    assert "wave" not in TERRAINS
+    try:
+        register_terrain("wave", _wave, _WaveConfig)
+        assert "wave" in TERRAINS
+        cfg = make_config("wave", {"amplitude": 0.3})
+        assert cfg == _WaveConfig(amplitude=0.3)
+        p = generate("wave", np.random.default_rng(5), GRID, cfg)
+        assert p.kind == "wave"
+        # the same as calling the generator on the samples past the flat start
+        s = _start()
+        expected = _wave(np.random.default_rng(5), GRID.x[s:], cfg)
+        np.testing.assert_allclose(p.heights[s:], expected, atol=1e-12)
+        np.testing.assert_array_equal(p.heights[:s], 0.0)
+        assert np.abs(p.heights).max() > 0.5  # amplitude 0.3: peak-to-peak 0.6
+        # the default config is used when none is given
+        d = generate("wave", np.random.default_rng(5), GRID)
+        assert np.abs(d.heights).max() <= 0.2 + 1e-9
+        # and the unknown-name error now lists it
+        with pytest.raises(ValueError, match="wave"):
+            generate("nope", np.random.default_rng(0))
+        # mixed can draw from it
+        mixed = make_config("mixed", {"kinds": ("wave",)})
+        m = generate("mixed", np.random.default_rng(1), GRID, mixed)
+        assert np.abs(np.diff(m.heights)).max() < 0.3 * 2 * np.pi / 2.0 * DX + 1e-9
+        assert np.ptp(m.heights) > 0.3
+    finally:
+        TERRAINS.pop("wave", None)
+    assert "wave" not in TERRAINS
+    with pytest.raises(ValueError, match="wave"):
+        generate("wave", np.random.default_rng(0))
+
+
+def test_register_terrain_rejects_bad_names_and_configs():
+    with pytest.raises(ValueError):
+        register_terrain("my terrain", _wave, _WaveConfig)
+    with pytest.raises(ValueError):
+        register_terrain("", _wave, _WaveConfig)
+    with pytest.raises(TypeError):
+        register_terrain("wave2", _wave, dict)
+    assert "my terrain" not in TERRAINS and "wave2" not in TERRAINS
+    assert set(PAPER_TERRAINS) <= set(T.TERRAINS)
