@@ -4,7 +4,8 @@ The env runs N bipeds (physics, observations, reward, falls, resets with new ter
 fixed random policy; before each step its whole integration state is recorded. The physics
 floor then replays those states through a bare ``mujoco.batch.Batch`` of the same models, the
 same substeps and threads: the same physics work with nothing else. The two are timed in
-alternating blocks, so that the machine's noise falls on both alike.
+alternating blocks of 10 steps, so that the machine's noise falls on both alike; ``ratio`` is
+total floor time over total env time, ``ratio_median_block`` the median over blocks.
 
     python benchmarks/env_throughput.py --json
 """
@@ -37,7 +38,9 @@ def measure(num_envs: int, terrain: str, substeps: int, blocks: int, steps: int,
         floor.step(nstep=substeps)
     env_time = floor_time = 0.0
     resets = 0
+    block_ratios = []
     for _ in range(blocks):
+        env_block = floor_block = 0.0
         actions = rng.uniform(-0.3, 0.3, (steps, num_envs, 11))
         states = np.empty((steps,) + env.batch.state.shape)
         start = time.perf_counter()
@@ -45,19 +48,23 @@ def measure(num_envs: int, terrain: str, substeps: int, blocks: int, steps: int,
             states[k] = env.batch.state
             _, _, terminated, truncated, _ = env.step(actions[k])
             resets += int((terminated | truncated).sum())
-        env_time += time.perf_counter() - start
+        env_block = time.perf_counter() - start
         floor.set_models(env.models)
         state = floor.state
         for k in range(steps):
             state[:] = states[k]
             start = time.perf_counter()
             floor.step(nstep=substeps)
-            floor_time += time.perf_counter() - start
+            floor_block += time.perf_counter() - start
+        env_time += env_block
+        floor_time += floor_block
+        block_ratios.append(floor_block / env_block)
     total = blocks * steps * num_envs
     return {
         "env_steps_per_s": total / env_time,
         "physics_floor_steps_per_s": total / floor_time,
         "ratio": floor_time / env_time,
+        "ratio_median_block": float(np.median(block_ratios)),
         "resets_per_1000_steps": 1000.0 * resets / total,
     }
 
@@ -70,8 +77,8 @@ def main() -> None:
                         help="also measured at the first --num-envs")
     parser.add_argument("--substeps", type=int, default=EnvConfig().substeps)
     parser.add_argument("--threads", type=int, default=0, help="0: all cores")
-    parser.add_argument("--blocks", type=int, default=6)
-    parser.add_argument("--steps", type=int, default=40, help="env steps per block")
+    parser.add_argument("--blocks", type=int, default=30)
+    parser.add_argument("--steps", type=int, default=10, help="env steps per block")
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     args = parser.parse_args()
 
