@@ -334,6 +334,7 @@ class BipedVectorEnv(VectorEnv):
         info["fallen"] = fallen & ~failed
         info["physics_error"] = failed
         info["physics_errors"] = self.physics_errors
+        info["x"] = qpos[:, 0].copy()  # root x at the end of the step, before any reset
         out_obs = obs.astype(np.float32)
         if done.any():
             ids = np.flatnonzero(done)
@@ -357,6 +358,55 @@ class BipedVectorEnv(VectorEnv):
         i1 = (i0 + 1) % len(table)
         w = (pos - np.floor(pos))[:, None, None]
         return table[i0] * (1 - w) + table[i1] * w
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything needed to continue exactly: physics, episodes, terrains, generators.
+
+        Plain tensors, numbers, strings, lists and dicts (safe for ``torch.load(weights_only=True)``).
+        """
+        import torch
+
+        return {
+            "num_envs": self.num_envs,
+            "terrains": list(self.terrains),
+            "physics": torch.from_numpy(np.array(self.batch.state)),
+            "phase0": torch.from_numpy(self._phase0.copy()),
+            "steps": torch.from_numpy(self._steps.copy()),
+            "returns": torch.from_numpy(self._returns.copy()),
+            "heights": torch.from_numpy(self._heights.copy()),
+            "kinds": [p.kind for p in self.profiles],
+            "rngs": [r.bit_generator.state for r in self._rngs],
+            "physics_errors": self.physics_errors,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> np.ndarray:
+        """Restore :meth:`get_state`'s result; returns the current observations."""
+        if state["num_envs"] != self.num_envs or list(state["terrains"]) != list(self.terrains):
+            raise ValueError(
+                f"env state is for {state['num_envs']} envs on {sorted(set(state['terrains']))}, "
+                f"this env has {self.num_envs} on {sorted(set(self.terrains))}"
+            )
+        grid = self.config.grid
+        heights = state["heights"].numpy()
+        if heights.shape != self._heights.shape:
+            raise ValueError(f"env state has terrains of {heights.shape[1]} points, this env's "
+                             f"grid has {self._heights.shape[1]}")
+        self._heights[:] = heights
+        for i, kind in enumerate(state["kinds"]):
+            self.profiles[i] = TerrainProfile(grid, self._heights[i].copy(), kind)
+            write_terrain(self.models[i], self.profiles[i])
+        self.batch.set_models(self.models)
+        self.batch.state[:] = state["physics"].numpy()
+        self._phase0[:] = state["phase0"].numpy()
+        self._steps[:] = state["steps"].numpy()
+        self._returns[:] = state["returns"].numpy()
+        for rng, rng_state in zip(self._rngs, state["rngs"]):
+            rng.bit_generator.state = rng_state
+        self.physics_errors = int(state["physics_errors"])
+        self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+        self._warnings = self._warning_counts()
+        self._observe(slice(None), *self._kinematics(slice(None)))
+        return self._obs.astype(np.float32)
 
     def close(self, **kwargs) -> None:
         self.batch = None  # type: ignore[assignment]

@@ -1,0 +1,221 @@
+"""Proximal policy optimisation: GAE, the clipped objective, a value loss, KL safeguards.
+
+Rollouts of ``num_steps`` per env are gathered into time-major buffers. Before each update the
+observation normalisers take in the rollout, and the rollout's log-probabilities and values are
+computed afresh under them, so that the first ratio of every update is exactly 1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from plaid.algos import losses
+from plaid.algos.base import Algorithm
+
+LR_SCHEDULES = ("fixed", "adaptive")
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    num_steps: int = 128
+    """Env steps per env in each rollout (64 envs: 8192 samples per update)."""
+    epochs: int = 5
+    """Passes over each rollout."""
+    minibatch_size: int = 2048
+    """Samples per gradient step."""
+    gamma: float = 0.95
+    """Discount (the paper's)."""
+    lam: float = 0.95
+    """GAE lambda."""
+    clip: float = 0.2
+    """Ratio clip of the surrogate objective."""
+    lr: float = 3e-4
+    """Adam learning rate (policy and value)."""
+    lr_schedule: str = "fixed"
+    """fixed, or adaptive: divide or multiply the rate by 1.5 when the KL leaves
+    [desired_kl / 2, 2 * desired_kl]."""
+    desired_kl: float = 0.01
+    """KL the adaptive schedule aims at."""
+    max_kl: float = 0.05
+    """Stop the update's epochs early once the approximate KL exceeds this (0: never)."""
+    max_grad_norm: float = 1.0
+    """Gradient norm clip, per network."""
+    value_clip: float = 0.0
+    """Clip of the value update around the old values (0: no clipping)."""
+    entropy_coef: float = 0.0
+    """Weight of the entropy bonus."""
+    normalize_advantages: bool = True
+    """Standardise advantages in each minibatch."""
+
+    def __post_init__(self) -> None:
+        for name in ("num_steps", "epochs", "minibatch_size"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise ValueError(f"ppo.{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        for name in ("gamma", "lam"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"ppo.{name} must be in [0, 1], got {getattr(self, name)}")
+        for name in ("clip", "lr", "desired_kl"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"ppo.{name} must be > 0, got {getattr(self, name)}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"ppo.lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
+
+
+class PPO(Algorithm):
+    name = "ppo"
+
+    def __init__(self, policy, value, config: PPOConfig, num_envs: int):
+        self.policy, self.value, self.config = policy, value, config
+        self.num_envs = num_envs
+        self.lr = config.lr
+        params = [p for p in policy.parameters() if p.requires_grad]
+        self.optimizer = torch.optim.Adam(
+            [{"params": params}, {"params": list(value.parameters())}], lr=config.lr
+        )
+        self.updates = 0
+        t, n = config.num_steps, num_envs
+        obs_dim = policy.normalizer.mean.shape[0] if hasattr(policy, "normalizer") else None
+        self._obs: np.ndarray | None = None  # (T + 1, N, obs) allocated on first act
+        self._obs_dim = obs_dim
+        self._actions: np.ndarray | None = None
+        self._rewards = np.zeros((t, n), dtype=np.float32)
+        self._terminated = np.zeros((t, n), dtype=bool)
+        self._ended = np.zeros((t, n), dtype=bool)
+        self._final: list[tuple[int, np.ndarray, np.ndarray]] = []  # (t, env ids, last obs)
+        self._t = 0
+
+    # --- gathering -----------------------------------------------------------------------------
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if self._obs is None:
+            t, n = self.config.num_steps, self.num_envs
+            self._obs = np.zeros((t + 1, n, obs.shape[1]), dtype=np.float32)
+        self._obs[self._t] = obs
+        mean = self.policy(torch.from_numpy(self._obs[self._t]))
+        actions = (mean + self.policy.std * torch.randn_like(mean)).numpy()
+        if self._actions is None:
+            self._actions = np.zeros((self.config.num_steps,) + actions.shape, dtype=np.float32)
+        self._actions[self._t] = actions
+        return actions
+
+    def process_env_step(self, next_obs, rewards, terminated, truncated, infos) -> None:
+        t = self._t
+        self._rewards[t] = rewards
+        self._terminated[t] = terminated
+        self._ended[t] = terminated | truncated
+        cut = truncated & ~terminated
+        if cut.any():
+            ids = np.flatnonzero(cut)
+            self._final.append((t, ids, np.asarray(infos["final_obs"])[ids].astype(np.float32)))
+        self._t += 1
+        if self._t == self.config.num_steps:
+            self._obs[self._t] = next_obs
+
+    def ready(self) -> bool:
+        return self._t == self.config.num_steps
+
+    # --- learning ------------------------------------------------------------------------------
+
+    def update(self) -> dict[str, float]:
+        cfg = self.config
+        t, n = cfg.num_steps, self.num_envs
+        obs_all = torch.from_numpy(self._obs)  # (T + 1, N, D)
+        flat_obs = obs_all[:t].reshape(t * n, -1)
+        for module in (self.policy, self.value):
+            module.normalizer.update(flat_obs[:, : module.normalizer.dim])
+        actions = torch.from_numpy(self._actions).reshape(t * n, -1)
+        with torch.no_grad():
+            values_all = self.value(obs_all.reshape((t + 1) * n, -1)).reshape(t + 1, n)
+            next_values = values_all[1:].clone()
+            for step, ids, final_obs in self._final:
+                next_values[step, torch.from_numpy(ids)] = self.value(torch.from_numpy(final_obs))
+            old_log_prob = self.policy.log_prob(flat_obs, actions)
+            adv, returns = losses.gae(
+                torch.from_numpy(self._rewards), values_all[:t], next_values,
+                torch.from_numpy(self._terminated), torch.from_numpy(self._ended),
+                cfg.gamma, cfg.lam,
+            )
+        old_values = values_all[:t].reshape(-1)
+        adv, returns = adv.reshape(-1), returns.reshape(-1)
+
+        stats: dict[str, list[float]] = {k: [] for k in (
+            "policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction")}
+        size = t * n
+        mb = min(cfg.minibatch_size, size)
+        stopped_early = False
+        for _ in range(cfg.epochs):
+            perm = torch.randperm(size)
+            for start in range(0, size - mb + 1, mb):
+                idx = perm[start:start + mb]
+                dist = self.policy.distribution(flat_obs[idx])
+                log_prob = dist.log_prob(actions[idx]).sum(-1)
+                a = adv[idx]
+                if cfg.normalize_advantages:
+                    a = (a - a.mean()) / (a.std() + 1e-8)
+                pl, ps = losses.ppo_policy_loss(log_prob, old_log_prob[idx], a, cfg.clip)
+                vl = losses.value_loss(self.value(flat_obs[idx]), returns[idx], old_values[idx],
+                                       cfg.value_clip or None)
+                entropy = dist.entropy().sum(-1).mean()
+                loss = pl + vl - cfg.entropy_coef * entropy
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                for module in (self.policy, self.value):
+                    torch.nn.utils.clip_grad_norm_(module.parameters(), cfg.max_grad_norm)
+                self.optimizer.step()
+                kl = float(ps["approx_kl"])
+                for k, v in (("policy_loss", pl), ("value_loss", vl), ("entropy", entropy),
+                             ("approx_kl", kl), ("clip_fraction", ps["clip_fraction"])):
+                    stats[k].append(float(v.detach()) if torch.is_tensor(v) else v)
+                if cfg.lr_schedule == "adaptive":
+                    if kl > 2.0 * cfg.desired_kl:
+                        self.lr = max(1e-5, self.lr / 1.5)
+                    elif kl < 0.5 * cfg.desired_kl:
+                        self.lr = min(1e-2, self.lr * 1.5)
+                    for group in self.optimizer.param_groups:
+                        group["lr"] = self.lr
+                if cfg.max_kl and kl > cfg.max_kl:
+                    stopped_early = True
+                    break
+            if stopped_early:
+                break
+
+        self.updates += 1
+        self._t = 0
+        self._final = []
+        out = {k: float(np.mean(v)) for k, v in stats.items() if v}
+        out.update(
+            explained_variance=losses.explained_variance(old_values, returns),
+            lr=self.lr,
+            std=float(self.policy.std.detach().mean()),
+            stopped_early=float(stopped_early),
+            updates=float(self.updates),
+        )
+        if not all(math.isfinite(v) for k, v in out.items() if k != "explained_variance"):
+            raise FloatingPointError(f"PPO update produced non-finite values: {out}")
+        return out
+
+    # --- persistence ---------------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "policy": self.policy.state_dict(),
+            "value": self.value.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "lr": self.lr,
+            "updates": self.updates,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.policy.load_state_dict(state["policy"])
+        self.value.load_state_dict(state["value"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.lr = float(state["lr"])
+        self.updates = int(state["updates"])
+        self._t = 0
+        self._final = []

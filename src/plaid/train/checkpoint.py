@@ -1,0 +1,75 @@
+"""Checkpoints: complete, atomic, and safe to load.
+
+A checkpoint is one ``torch.save`` file of plain data (tensors, numbers, strings, lists, dicts):
+the networks' architectures as dicts and their weights, the optimiser, the observation
+normalisers (inside the networks' weights), counters and random-generator states. It is written
+to a temporary file beside its target and renamed over it, so a crash never leaves a half-written
+checkpoint; it is read with ``torch.load(weights_only=True)``, so loading never runs code.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+FORMAT = "plaid-checkpoint"
+VERSION = 1
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is missing, unreadable, or not what the caller needs."""
+
+
+def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {"format": FORMAT, "version": VERSION, **payload}
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(data, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def load_checkpoint(path: str | Path, require: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Read a checkpoint written by :func:`save_checkpoint`; never executes code from it."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"no checkpoint at {path}")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # truncated, corrupt, or holding objects that are not plain data
+        raise CheckpointError(f"{path} is not a readable plaid checkpoint ({type(err).__name__}: "
+                              f"{str(err).splitlines()[0][:200]})") from err
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise CheckpointError(f"{path} is not a plaid checkpoint")
+    if data.get("version") != VERSION:
+        raise CheckpointError(f"{path} has checkpoint version {data.get('version')}, "
+                              f"this plaid reads version {VERSION}")
+    missing = [k for k in require if k not in data]
+    if missing:
+        raise CheckpointError(f"{path} lacks {', '.join(missing)}")
+    return data
+
+
+def resolve(path: str | Path, which: str = "best") -> Path:
+    """A checkpoint file from a run directory (its ``best`` or ``latest``) or a file path."""
+    path = Path(path)
+    if path.is_dir():
+        for name in (which, "latest" if which == "best" else "best"):
+            candidate = path / "checkpoints" / f"{name}.pt"
+            if candidate.is_file():
+                return candidate
+        raise CheckpointError(f"run directory {path} has no checkpoints/{which}.pt")
+    return path

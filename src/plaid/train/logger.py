@@ -1,0 +1,74 @@
+"""Run logs: a CSV row per update, a CSV row per evaluation, and TensorBoard event files.
+
+On resume, rows written after the checkpoint being resumed are dropped (and TensorBoard's
+``purge_step`` does the same for its events), so a killed and resumed run has one clean log.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+from typing import Any
+
+
+class CsvLog:
+    def __init__(self, path: Path, resume_step: int | None):
+        self.path = path
+        self.columns: list[str] | None = None
+        if resume_step is not None and path.exists():
+            with path.open(newline="") as f:
+                rows = list(csv.DictReader(f))
+            keep = [r for r in rows if float(r.get("steps") or 0) <= resume_step]
+            if rows:
+                self.columns = list(rows[0].keys())
+            tmp = path.with_suffix(".tmp")
+            with tmp.open("w", newline="") as f:
+                if self.columns:
+                    writer = csv.DictWriter(f, self.columns)
+                    writer.writeheader()
+                    writer.writerows(keep)
+            os.replace(tmp, path)
+        elif path.exists():
+            path.unlink()
+
+    def write(self, row: dict[str, Any]) -> None:
+        new = self.columns is None
+        if new:
+            self.columns = list(row.keys())
+        with self.path.open("a", newline="") as f:
+            writer = csv.DictWriter(f, self.columns, extrasaction="ignore", restval="")
+            if new:
+                writer.writeheader()
+            writer.writerow({k: _fmt(v) for k, v in row.items()})
+
+
+def _fmt(v: Any) -> Any:
+    return f"{v:.6g}" if isinstance(v, float) else v
+
+
+class RunLogger:
+    """``progress.csv``, ``eval.csv`` and ``tb/`` in the run directory."""
+
+    def __init__(self, out_dir: Path, resume_step: int | None = None, tensorboard: bool = True):
+        out_dir.mkdir(parents=True, exist_ok=True)
+        self.progress = CsvLog(out_dir / "progress.csv", resume_step)
+        self.evals = CsvLog(out_dir / "eval.csv", resume_step)
+        self.tb = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.tb = SummaryWriter(str(out_dir / "tb"), purge_step=resume_step)
+
+    def log(self, row: dict[str, Any], kind: str = "train") -> None:
+        (self.progress if kind == "train" else self.evals).write(row)
+        if self.tb is not None:
+            step = int(row["steps"])
+            for k, v in row.items():
+                if k != "steps" and isinstance(v, (int, float)):
+                    self.tb.add_scalar(f"{kind}/{k}", v, step)
+
+    def close(self) -> None:
+        if self.tb is not None:
+            self.tb.flush()
+            self.tb.close()

@@ -1,0 +1,334 @@
+"""The trainer: one rollout loop for every learner, with evaluation, checkpoints and logs.
+
+    trainer = Trainer(TrainConfig(task="flat"), "runs/flat")
+    summary = trainer.run()
+
+A run directory holds ``config.yaml``, ``progress.csv`` (a row per update), ``eval.csv`` (a row
+per evaluation), ``tb/`` (TensorBoard) and ``checkpoints/{latest,best}.pt``. ``latest`` is
+written every ``checkpoint_every`` updates and at the end, with everything needed to continue
+exactly (weights, optimiser, normalisers, env state, random generators, counters):
+``Trainer(..., resume=True)`` continues a killed run where its last checkpoint stopped, and the
+result is the same as if it had never stopped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from plaid.algos.base import Algorithm
+from plaid.algos.ppo import PPO, PPOConfig
+from plaid.config import to_dict
+from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.networks import NetConfig, build_policy, build_value, from_spec, inject_terrain
+from plaid.physics.terrain import terrain_spec
+from plaid.task.reward import TERMS
+from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
+                                    save_checkpoint)
+from plaid.train.evaluate import Evaluator
+from plaid.train.logger import RunLogger
+
+ALGOS = ("ppo", "ptd", "cacla")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A training run. Every field can be set from YAML or ``plaid train --set a.b=value``."""
+
+    task: str = "flat"
+    """Terrain to learn on."""
+    algo: str = "ppo"
+    """ppo, or ptd (the paper's positive-TD actor-critic; cacla is an alias)."""
+    seed: int = 0
+    """Seeds the networks, the exploration and every env's terrain and start."""
+    num_envs: int = 64
+    """Bipeds simulated in parallel."""
+    total_steps: int = 2_000_000
+    """Budget in env steps (all envs together)."""
+    minutes: float = 0.0
+    """Budget in minutes of training (evaluation excluded); 0 for none. The first budget reached
+    ends the run."""
+    env: EnvConfig = EnvConfig(episode_seconds=15.0, action_mode="residual")
+    """The task; training episodes are shorter than the 100 s of evaluation."""
+    net: NetConfig = NetConfig()
+    """Policy and value networks (the paper's 512 x 256 blind MLP by default)."""
+    ppo: PPOConfig = PPOConfig()
+    eval_every: int = 250_000
+    """Env steps between evaluations (0: only at the end)."""
+    eval_episodes: int = 10
+    """Episodes per evaluation, each on its own fixed terrain."""
+    eval_seconds: float = 100.0
+    """Length of an evaluation episode (s)."""
+    eval_seed: int = 1000
+    """Seed of the evaluation terrains and starts."""
+    checkpoint_every: int = 10
+    """Updates between checkpoints."""
+    torch_threads: int = 2
+    """Threads for PyTorch."""
+    physics_threads: int = 0
+    """Threads for mujoco.batch (0: all cores)."""
+    init: str = ""
+    """Run directory or checkpoint to start from (transfer learning); a blind init becomes
+    sighted by input injection when net.kind is sighted."""
+
+    def __post_init__(self) -> None:
+        terrain_spec(self.task)
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo {self.algo!r} is not one of {', '.join(ALGOS)}")
+        for name in ("num_envs", "total_steps", "eval_episodes", "checkpoint_every",
+                     "torch_threads"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.minutes < 0 or self.eval_every < 0:
+            raise ValueError("minutes and eval_every must be >= 0")
+
+    @property
+    def env_config(self) -> EnvConfig:
+        return dataclasses.replace(self.env, terrain=self.task)
+
+
+def make_algorithm(config: TrainConfig, policy, value) -> Algorithm:
+    if config.algo == "ppo":
+        return PPO(policy, value, config.ppo, config.num_envs)
+    from plaid.algos.ptd import PTD
+
+    return PTD(policy, value, config.ptd, config.num_envs)
+
+
+def load_networks(source: str | Path, kind: str | None = None):
+    """Policy and value function of a run or checkpoint, made sighted if ``kind`` asks."""
+    data = load_checkpoint(resolve(source), require=("policy_spec", "value_spec", "algo"))
+    policy = from_spec(data["policy_spec"])
+    value = from_spec(data["value_spec"])
+    policy.load_state_dict(data["algo"]["policy"])
+    value.load_state_dict(data["algo"]["value"])
+    have = data["policy_spec"]["kind"]
+    if kind is not None and kind != have:
+        if (have, kind) != ("blind", "sighted"):
+            raise CheckpointError(f"cannot turn a {have} policy into a {kind} one; input "
+                                  f"injection goes from blind to sighted")
+        policy, value = inject_terrain(policy), inject_terrain(value)
+    return policy, value, data
+
+
+class Trainer:
+    def __init__(self, config: TrainConfig, out_dir: str | Path, resume: bool = False):
+        self.config = config
+        self.out_dir = Path(out_dir)
+        self.ckpt_dir = self.out_dir / "checkpoints"
+        torch.set_num_threads(config.torch_threads)
+        torch.manual_seed(config.seed)
+        env_cfg = config.env_config
+        self.env = BipedVectorEnv(config.num_envs, env_cfg, num_threads=config.physics_threads,
+                                  seed=config.seed)
+        if config.init:
+            policy, value, _ = load_networks(config.init, config.net.kind)
+        else:
+            policy, value = build_policy(config.net), build_value(config.net)
+        self.algo = make_algorithm(config, policy, value)
+        self.evaluator = Evaluator(env_cfg, config.task, config.eval_episodes,
+                                   config.eval_seconds, config.eval_seed, config.physics_threads)
+        self.steps = 0
+        self.updates = 0
+        self.train_seconds = 0.0
+        self.eval_seconds = 0.0
+        self.next_eval = config.eval_every if config.eval_every else None
+        self.best_score = -math.inf
+        self.last_eval: dict | None = None
+        self.episode_stats = _EpisodeStats()
+        resume_step = None
+        if resume:
+            latest = self.ckpt_dir / "latest.pt"
+            data = load_checkpoint(latest, require=("trainer", "algo", "env", "rng"))
+            saved = data["trainer"]["config"]
+            if saved != to_dict(config):
+                changed = sorted(k for k in set(saved) | set(to_dict(config))
+                                 if saved.get(k) != to_dict(config).get(k))
+                raise CheckpointError(f"{latest} was written with a different config "
+                                      f"(fields {', '.join(changed)} differ); resume with the "
+                                      f"run's own config")
+            self.algo.load_state_dict(data["algo"])
+            self.obs = self.env.set_state(data["env"])
+            t = data["trainer"]
+            self.steps, self.updates = int(t["steps"]), int(t["updates"])
+            self.train_seconds, self.eval_seconds = float(t["train_seconds"]), float(t["eval_seconds"])
+            self.next_eval = t["next_eval"]
+            self.best_score = float(t["best_score"])
+            torch.set_rng_state(data["rng"]["torch"])
+            resume_step = self.steps
+        else:
+            self.obs, _ = self.env.reset(seed=config.seed)
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            (self.out_dir / "config.yaml").write_text(yaml.safe_dump(to_dict(config),
+                                                                     sort_keys=False))
+        self.logger = RunLogger(self.out_dir, resume_step)
+
+    # --- the loop ------------------------------------------------------------------------------
+
+    def _budget_left(self) -> bool:
+        c = self.config
+        if self.steps >= c.total_steps:
+            return False
+        return not (c.minutes and self.train_seconds >= 60.0 * c.minutes)
+
+    def run(self, progress: bool = True) -> dict[str, Any]:
+        bar = _progress_bar(self.config.total_steps, self.steps) if progress else None
+        env, algo = self.env, self.algo
+        obs = self.obs
+        chunk_start = time.perf_counter()
+        try:
+            while self._budget_left():
+                actions = algo.act(obs)
+                obs, reward, terminated, truncated, info = env.step(actions)
+                algo.process_env_step(obs, reward, terminated, truncated, info)
+                self.episode_stats.add(reward, terminated, info)
+                self.steps += self.config.num_envs
+                if not algo.ready():
+                    continue
+                stats = algo.update()
+                self.updates += 1
+                now = time.perf_counter()
+                self.train_seconds += now - chunk_start
+                row = {"steps": self.steps, "updates": self.updates,
+                       "minutes": self.train_seconds / 60.0,
+                       "steps_per_s": self.steps / max(self.train_seconds, 1e-9)}
+                row.update(self.episode_stats.pop())
+                row.update(stats)
+                self.logger.log(row)
+                if bar is not None:
+                    bar.update(self.steps - bar.n)
+                    bar.set_postfix(sps=f"{row['steps_per_s']:.0f}",
+                                    reward=f"{row.get('reward', 0):.3f}",
+                                    score="-" if self.last_eval is None
+                                    else f"{self.last_eval['score']:.3f}")
+                self.obs = obs
+                if self.next_eval is not None and self.steps >= self.next_eval:
+                    self._evaluate()
+                    self.next_eval += self.config.eval_every
+                if self.updates % self.config.checkpoint_every == 0:
+                    self._save("latest")
+                chunk_start = time.perf_counter()
+            self.obs = obs
+            if self.last_eval is None or self.last_eval["steps"] != self.steps:
+                self._evaluate()
+            self._save("latest")
+        finally:
+            if bar is not None:
+                bar.close()
+            self.logger.close()
+        return self.summary()
+
+    def _evaluate(self) -> dict:
+        start = time.perf_counter()
+        result = self.evaluator(self.algo.act_deterministic)
+        self.eval_seconds += time.perf_counter() - start
+        result["steps"] = self.steps
+        result["minutes"] = self.train_seconds / 60.0
+        self.last_eval = result
+        row = {k: v for k, v in result.items() if isinstance(v, (int, float))}
+        row.update({f"term_{k}": v for k, v in result["terms"].items()})
+        self.logger.log(row, kind="eval")
+        if result["score"] > self.best_score:
+            self.best_score = result["score"]
+            self._save("best")
+        return result
+
+    # --- persistence ---------------------------------------------------------------------------
+
+    def _save(self, which: str) -> Path:
+        c = self.config
+        payload = {
+            "kind": which,
+            "policy_spec": self.algo.policy.spec(),
+            "value_spec": self.algo.value.spec(),
+            "algo_name": c.algo,
+            "algo": self.algo.state_dict(),
+            "env": self.env.get_state(),
+            "rng": {"torch": torch.get_rng_state()},
+            "trainer": {
+                "config": to_dict(c),
+                "steps": self.steps,
+                "updates": self.updates,
+                "train_seconds": self.train_seconds,
+                "eval_seconds": self.eval_seconds,
+                "next_eval": self.next_eval,
+                "best_score": self.best_score,
+                "last_eval": None if self.last_eval is None else {
+                    k: v for k, v in self.last_eval.items() if k not in ("trajectory", "profiles")},
+            },
+        }
+        return save_checkpoint(self.ckpt_dir / f"{which}.pt", payload)
+
+    def summary(self) -> dict[str, Any]:
+        ev = self.last_eval or {}
+        return {
+            "task": self.config.task,
+            "algo": self.config.algo,
+            "steps": self.steps,
+            "updates": self.updates,
+            "minutes": round(self.train_seconds / 60.0, 3),
+            "eval_minutes": round(self.eval_seconds / 60.0, 3),
+            "steps_per_s": round(self.steps / max(self.train_seconds, 1e-9), 1),
+            "score": ev.get("score"),
+            "fall_rate": ev.get("fall_rate"),
+            "best_score": self.best_score,
+            "run": str(self.out_dir),
+        }
+
+
+class _EpisodeStats:
+    """Means of the per-step reward terms and finished episodes since the last pop."""
+
+    def __init__(self):
+        self._reset()
+
+    def _reset(self):
+        self.n = 0
+        self.sums = {k: 0.0 for k in ("reward",) + TERMS}
+        self.falls = 0
+        self.errors = 0
+        self.episodes = 0
+        self.lengths = 0.0
+        self.returns = 0.0
+
+    def add(self, reward, terminated, info) -> None:
+        self.n += len(reward)
+        self.sums["reward"] += float(reward.sum())
+        for k in TERMS:
+            self.sums[k] += float(info[k].sum())
+        self.falls += int(info["fallen"].sum())
+        self.errors += int(info["physics_error"].sum())
+        if "episode" in info:
+            done = info["episode"]["_r"]
+            self.episodes += int(done.sum())
+            self.lengths += float(info["episode"]["l"][done].sum())
+            self.returns += float(info["episode"]["r"][done].sum())
+
+    def pop(self) -> dict[str, float]:
+        out = {k: v / max(self.n, 1) for k, v in self.sums.items()}
+        out.update(falls=self.falls, physics_errors=self.errors, episodes=self.episodes,
+                   episode_length=self.lengths / self.episodes if self.episodes else float("nan"),
+                   episode_return=self.returns / self.episodes if self.episodes else float("nan"))
+        self._reset()
+        return out
+
+
+def _progress_bar(total: int, initial: int):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="step", unit_scale=True, dynamic_ncols=True,
+                disable=os.environ.get("PLAID_NO_PROGRESS") == "1")
+
+
+def summary_line(summary: dict) -> str:
+    return json.dumps(summary)
