@@ -1,7 +1,11 @@
 """The ``plaid`` command line.
 
-* ``plaid render``: the reference walk on a terrain, as a GIF or MP4 and a gait strip; with
-  ``--gallery``, also the terrain gallery.
+* ``plaid train``: learn a task with PPO or the paper's positive-TD learner, from scratch or
+  from a trained policy (transfer learning); ``--resume`` continues a stopped run.
+* ``plaid eval``: the paper's score of a trained policy on a task, as one JSON line.
+* ``plaid render``: the reference walk on a terrain, or a trained policy
+  (``plaid render RUN_OR_CHECKPOINT``), as a GIF or MP4 and a gait strip; with ``--gallery``,
+  also the terrain gallery.
 * ``plaid run``: the demonstration that ``make run`` runs: the terrain gallery and the reference
   walk on flat and mixed terrain; its last line is a JSON summary of what it wrote.
 """
@@ -48,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "(reference_<task>.<format>) and a gait strip (reference_<task>_strip.png).",
     )
     render.add_argument("source", nargs="?", default=None, metavar="RUN_OR_CHECKPOINT",
-                        help="a training run or checkpoint to render (arrives with training)")
+                        help="a training run or checkpoint: render its policy instead of the "
+                             "reference walk")
     render.add_argument("--task", choices=list(TERRAINS), default="flat",
                         help="terrain to walk on (default: %(default)s)")
     render.add_argument("--seconds", type=_positive(float), default=4.0,
@@ -66,6 +71,50 @@ def build_parser() -> argparse.ArgumentParser:
                         help="also write the terrain gallery (terrains.png)")
     render.set_defaults(handler=_render)
 
+    train = commands.add_parser(
+        "train", help="learn a task (PPO or the paper's positive-TD learner)",
+        description="Train a policy on one task. Settings come from the defaults, then "
+                    "--config, then the flags, then --set overrides; the run directory gets "
+                    "config.yaml, progress.csv, eval.csv, tb/ and checkpoints/.",
+    )
+    train.add_argument("--task", choices=list(TERRAINS), default=None,
+                       help="terrain to learn (default: flat)")
+    train.add_argument("--algo", choices=["ppo", "ptd", "cacla"], default=None,
+                       help="learner (default: ppo)")
+    train.add_argument("--seed", type=int, default=None, help="random seed (default: 0)")
+    train.add_argument("--out", type=Path, required=True, help="run directory")
+    train.add_argument("--steps", type=_positive(int), default=None,
+                       help="budget in env steps (default: the config's total_steps)")
+    train.add_argument("--minutes", type=_positive(float), default=None,
+                       help="budget in minutes of training")
+    train.add_argument("--init", default=None, metavar="RUN_OR_CHECKPOINT",
+                       help="start from this policy (transfer learning); a blind policy is "
+                            "made sighted by input injection when net.kind=sighted")
+    train.add_argument("--config", type=Path, default=None, help="YAML file of TrainConfig fields")
+    train.add_argument("--set", dest="overrides", action="append", default=[],
+                       metavar="FIELD=VALUE", help="override a config field, e.g. "
+                       "--set ppo.lr=1e-4 --set net.kind=sighted (repeatable)")
+    train.add_argument("--resume", action="store_true",
+                       help="continue the run in --out from its last checkpoint")
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.set_defaults(handler=_train)
+
+    evaluate = commands.add_parser(
+        "eval", help="score a trained policy on a task (the paper's measure)",
+        description="The paper's score: mean reward per step over episodes of --seconds "
+                    "(a fall scores 0 for the rest), with fall rate, distance and speed.",
+    )
+    evaluate.add_argument("source", metavar="RUN_OR_CHECKPOINT")
+    evaluate.add_argument("--task", choices=list(TERRAINS), default=None,
+                          help="terrain (default: the task it was trained on)")
+    evaluate.add_argument("--episodes", type=_positive(int), default=10)
+    evaluate.add_argument("--seconds", type=_positive(float), default=100.0)
+    evaluate.add_argument("--seed", type=int, default=1000, help="seed of the terrains")
+    evaluate.add_argument("--which", choices=["best", "latest"], default="best",
+                          help="checkpoint of a run directory (default: %(default)s)")
+    evaluate.add_argument("--json", action="store_true", help="print only the JSON line")
+    evaluate.set_defaults(handler=_eval)
+
     run = commands.add_parser(
         "run", help="the demonstration `make run` runs: terrain gallery and reference walks",
         description="Write the terrain gallery and the reference walk on flat and mixed "
@@ -79,12 +128,130 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _fail(command: str, message: str) -> int:
+    print(f"plaid {command}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _train(args: argparse.Namespace) -> int:
+    from plaid.config import ConfigError, apply_overrides, from_dict, load_yaml
+    from plaid.train.checkpoint import CheckpointError
+    from plaid.train.runner import TrainConfig, Trainer
+
+    import dataclasses
+
+    import yaml
+
+    try:
+        if args.resume:
+            saved = args.out / "config.yaml"
+            if not saved.is_file():
+                return _fail("train", f"--resume: {args.out} has no config.yaml (not a run)")
+            config = from_dict(TrainConfig, yaml.safe_load(saved.read_text()) or {})
+        elif args.config is not None:
+            config = load_yaml(args.config, TrainConfig)
+        else:
+            config = TrainConfig()
+        flags = {"task": args.task, "algo": args.algo, "seed": args.seed,
+                 "total_steps": args.steps, "minutes": args.minutes, "init": args.init}
+        flags = {k: v for k, v in flags.items() if v is not None}
+        if flags:
+            config = dataclasses.replace(config, **flags)
+        config = apply_overrides(config, args.overrides)
+    except (ConfigError, ValueError, OSError) as err:
+        return _fail("train", str(err))
+    try:
+        trainer = Trainer(config, args.out, resume=args.resume)
+    except (CheckpointError, ValueError) as err:
+        return _fail("train", str(err))
+    print(f"training {config.algo} on {config.task} for {config.total_steps:,} steps"
+          + (f" or {config.minutes} minutes" if config.minutes else "")
+          + f"; run directory {args.out}", flush=True)
+    summary = trainer.run(progress=not args.no_progress)
+    print(json.dumps(summary), flush=True)
+    return 0
+
+
+def _load_policy(source: str, which: str = "best"):
+    """The deterministic policy of a run or checkpoint, and the config it was trained with."""
+    from plaid.config import from_dict
+    from plaid.networks import from_spec
+    from plaid.train.checkpoint import load_checkpoint, resolve
+    from plaid.train.runner import TrainConfig
+
+    import torch
+
+    data = load_checkpoint(resolve(source, which), require=("policy_spec", "algo", "trainer"))
+    policy = from_spec(data["policy_spec"])
+    policy.load_state_dict(data["algo"]["policy"])
+    policy.eval()
+    config = from_dict(TrainConfig, data["trainer"]["config"])
+
+    @torch.no_grad()
+    def act(obs):
+        return policy(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+
+    return act, config
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from plaid.train.checkpoint import CheckpointError
+    from plaid.train.evaluate import Evaluator
+
+    try:
+        act, config = _load_policy(args.source, args.which)
+    except CheckpointError as err:
+        return _fail("eval", str(err))
+    task = args.task or config.task
+    evaluator = Evaluator(config.env_config, task, args.episodes, args.seconds, args.seed)
+    result = evaluator(act)
+    result["source"] = str(args.source)
+    if not args.json:
+        print(f"{task}: score {result['score']:.3f} +- {result['score_std']:.3f}, "
+              f"fall rate {result['fall_rate']:.2f}, {result['distance']:.1f} m at "
+              f"{result['speed']:.2f} m/s", file=sys.stderr)
+    print(json.dumps(result), flush=True)
+    return 0
+
+
+def _render_policy(args: argparse.Namespace) -> int:
+    from plaid.train.checkpoint import CheckpointError
+    from plaid.train.evaluate import Evaluator
+    import numpy as np
+
+    from plaid.viz.render import SideView, gait_strip, save_animation
+
+    try:
+        act, config = _load_policy(args.source)
+    except CheckpointError as err:
+        return _fail("render", str(err))
+    start = time.perf_counter()
+    task = args.task
+    evaluator = Evaluator(config.env_config, task, episodes=1, seconds=args.seconds,
+                          seed=args.seed)
+    result = evaluator(act, record=True)
+    qpos, profile = result["trajectory"][0], result["profiles"][0]
+    model = evaluator.env.models[0]
+    view = SideView(model, width=args.width, height=args.width * 9 // 16)
+    if args.fmt == "gif":  # GIF delays are whole centiseconds: resample 30 Hz to 25 fps
+        qpos = qpos[np.round(np.arange(0, len(qpos), 30 / 25)).astype(int).clip(0, len(qpos) - 1)]
+    frames = view.frames(qpos, profile)
+    args.out.mkdir(parents=True, exist_ok=True)
+    written = {
+        "animation": save_animation(frames, args.out / f"policy_{task}.{args.fmt}",
+                                    fps=25 if args.fmt == "gif" else 30),
+        "strip": gait_strip(qpos, profile, model, args.out / f"policy_{task}_strip.png"),
+    }
+    for name, path in written.items():
+        print(f"{name:>9}: {path}")
+    print(f"{task}: score {result['score']:.3f}, fell: {bool(result['fall_rate'])}, "
+          f"rendered in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
 def _render(args: argparse.Namespace) -> int:
     if args.source is not None:
-        print(f"plaid render: error: rendering a trained policy ({args.source}) arrives with "
-              f"training; for now `plaid render` renders the reference walk (leave out "
-              f"RUN_OR_CHECKPOINT)", file=sys.stderr)
-        return 2
+        return _render_policy(args)
     from plaid.viz.render import render_reference, terrain_gallery
 
     start = time.perf_counter()
