@@ -181,11 +181,14 @@ class Trainer:
             return False
         return not (c.minutes and self.train_seconds >= 60.0 * c.minutes)
 
-    def run(self, progress: bool = True) -> dict[str, Any]:
+    def run(self, progress: bool = True, stop_when=None) -> dict[str, Any]:
+        """Train until the budget is spent, or until ``stop_when(eval_result)`` is true after an
+        evaluation. Returns :meth:`summary`."""
         bar = _progress_bar(self.config.total_steps, self.steps) if progress else None
         env, algo = self.env, self.algo
         obs = self.obs
         chunk_start = time.perf_counter()
+        torch.set_num_threads(1)
         try:
             while self._budget_left():
                 actions = algo.act(obs)
@@ -195,7 +198,11 @@ class Trainer:
                 self.steps += self.config.num_envs
                 if not algo.ready():
                     continue
+                # PyTorch's second thread would spin against mujoco.batch's threads while the
+                # env steps (measured: the env ran 20 % slower); it helps the update
+                torch.set_num_threads(self.config.torch_threads)
                 stats = algo.update()
+                torch.set_num_threads(1)
                 self.updates += 1
                 now = time.perf_counter()
                 self.train_seconds += now - chunk_start
@@ -213,8 +220,10 @@ class Trainer:
                                     else f"{self.last_eval['score']:.3f}")
                 self.obs = obs
                 if self.next_eval is not None and self.steps >= self.next_eval:
-                    self._evaluate()
+                    result = self._evaluate()
                     self.next_eval += self.config.eval_every
+                    if stop_when is not None and stop_when(result):
+                        break
                 if self.updates % self.config.checkpoint_every == 0:
                     self._save("latest")
                 chunk_start = time.perf_counter()
@@ -223,6 +232,7 @@ class Trainer:
                 self._evaluate()
             self._save("latest")
         finally:
+            torch.set_num_threads(self.config.torch_threads)
             if bar is not None:
                 bar.close()
             self.logger.close()
