@@ -28,6 +28,7 @@ import yaml
 
 from plaid.algos.base import Algorithm
 from plaid.algos.ppo import PPO, PPOConfig
+from plaid.algos.ptd import PTDConfig
 from plaid.config import to_dict
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
 from plaid.networks import NetConfig, build_policy, build_value, from_spec, inject_terrain
@@ -63,6 +64,8 @@ class TrainConfig:
     net: NetConfig = NetConfig()
     """Policy and value networks (the paper's 512 x 256 blind MLP by default)."""
     ppo: PPOConfig = PPOConfig()
+    ptd: PTDConfig = PTDConfig()
+    """The paper's positive-TD actor-critic (algo ptd or cacla)."""
     eval_every: int = 250_000
     """Env steps between evaluations (0: only at the end)."""
     eval_episodes: int = 10
