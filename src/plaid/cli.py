@@ -6,6 +6,7 @@
 * ``plaid render``: the reference walk on a terrain, or a trained policy
   (``plaid render RUN_OR_CHECKPOINT``), as a GIF or MP4 and a gait strip; with ``--gallery``,
   also the terrain gallery.
+* ``plaid plot``: learning curves of runs, as a PNG.
 * ``plaid run``: the demonstration that ``make run`` runs: the terrain gallery and the reference
   walk on flat and mixed terrain; its last line is a JSON summary of what it wrote.
 """
@@ -114,6 +115,18 @@ def build_parser() -> argparse.ArgumentParser:
                           help="checkpoint of a run directory (default: %(default)s)")
     evaluate.add_argument("--json", action="store_true", help="print only the JSON line")
     evaluate.set_defaults(handler=_eval)
+
+    plot = commands.add_parser(
+        "plot", help="learning curves of one or more runs (PNG)",
+        description="Evaluation score and training reward against training minutes or env "
+                    "steps, one line per run.",
+    )
+    plot.add_argument("runs", nargs="+", metavar="RUN")
+    plot.add_argument("--out", type=Path, required=True, help="PNG file to write")
+    plot.add_argument("--labels", nargs="+", default=None)
+    plot.add_argument("--x", choices=["minutes", "steps"], default="minutes")
+    plot.add_argument("--title", default=None)
+    plot.set_defaults(handler=_plot)
 
     run = commands.add_parser(
         "run", help="the demonstration `make run` runs: terrain gallery and reference walks",
@@ -262,6 +275,22 @@ def _render(args: argparse.Namespace) -> int:
     for name, path in written.items():
         print(f"{name:>9}: {path}")
     print(f"rendered in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from plaid.viz.plots import learning_curves
+
+    missing = [r for r in args.runs if not (Path(r) / "eval.csv").is_file()
+               and not (Path(r) / "progress.csv").is_file()]
+    if missing:
+        return _fail("plot", f"not run directories (no eval.csv or progress.csv): "
+                             f"{', '.join(missing)}")
+    try:
+        path = learning_curves(args.runs, args.out, args.labels, args.x, args.title)
+    except ValueError as err:
+        return _fail("plot", str(err))
+    print(path)
     return 0
 
 
