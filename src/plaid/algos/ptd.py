@@ -89,6 +89,9 @@ class PTDConfig:
     """Transitions (all envs together) in the buffer before the first update."""
     max_grad_norm: float = 0.0
     """Gradient norm clip, per network (0: none)."""
+    update_threads: int = 1
+    """PyTorch threads for the gradient steps (0: whatever the caller set). Minibatches of 32
+    gain nothing from a second thread, and on a busy 2-core machine it made them 30x slower."""
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -97,7 +100,7 @@ class PTDConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"ptd.{name} must be an integer >= 1, got {v!r}")
-        for name in ("epsilon_anneal_steps", "warmup_steps"):
+        for name in ("epsilon_anneal_steps", "warmup_steps", "update_threads"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"ptd.{name} must be an integer >= 0, got {v!r}")
@@ -275,14 +278,21 @@ class PTD(Algorithm):
             self.value.update_normalizer(obs)
         self.new_since_update = 0
 
+    @torch.no_grad()
+    def td_targets(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """``r + gamma * V(s')`` with the current critic, ``r`` where the step terminated (the
+        value of a terminal step's next observation is never computed into the target, so not
+        even a non-finite one can leak in)."""
+        terminated = batch["terminated"]
+        next_v = self.value(batch["next_obs"])
+        next_v = torch.where(terminated, torch.zeros_like(next_v), next_v)
+        return losses.td0_targets(batch["rewards"], next_v, terminated, self.config.gamma)
+
     def gradient_step(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
         """One critic and one actor step on ``batch`` (the replay's fields as tensors)."""
         cfg = self.config
-        obs, actions, terminated = batch["obs"], batch["actions"], batch["terminated"]
-        with torch.no_grad():
-            next_v = self.value(batch["next_obs"])
-            next_v = torch.where(terminated, torch.zeros_like(next_v), next_v)
-            targets = losses.td0_targets(batch["rewards"], next_v, terminated, cfg.gamma)
+        obs, actions = batch["obs"], batch["actions"]
+        targets = self.td_targets(batch)
         v = self.value(obs)
         td = (targets - v).detach()
         critic_loss = 0.5 * ((v - targets) ** 2).mean()
@@ -315,6 +325,15 @@ class PTD(Algorithm):
         }
 
     def update(self) -> dict[str, float]:
+        threads = torch.get_num_threads()
+        if self.config.update_threads:
+            torch.set_num_threads(self.config.update_threads)
+        try:
+            return self._update()
+        finally:
+            torch.set_num_threads(threads)
+
+    def _update(self) -> dict[str, float]:
         cfg = self.config
         self.update_normalizers()
         rows: dict[str, list[float]] = {}
