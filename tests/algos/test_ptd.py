@@ -164,7 +164,7 @@ def test_critic_step_is_semi_gradient_td0():
     batch = batch_of(obs, np.zeros((5, ACTION_DIM)), rewards, nxt, term, np.zeros(5))
     torch.testing.assert_close(algo.td_targets(batch), torch.from_numpy(targets))
     stats = algo.gradient_step(batch)
-    assert stats["critic_loss"] == pytest.approx(float(loss), rel=1e-6)
+    assert stats["critic_loss"] == pytest.approx(float(loss.detach()), rel=1e-6)
     for p, q in zip(algo.value.parameters(), expected.parameters()):
         torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-7)
 
