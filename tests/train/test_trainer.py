@@ -1,0 +1,508 @@
+"""The trainer on tiny runs: outputs, determinism, resume after a kill, checkpoints, transfer,
+and the evaluator's score."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from plaid.algos.ppo import PPOConfig
+from plaid.cli import main
+from plaid.config import from_dict, to_dict
+from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.networks import NetConfig
+from plaid.task.reward import TERMS
+from plaid.train import runner
+from plaid.train.checkpoint import (FORMAT, VERSION, CheckpointError, load_checkpoint, resolve,
+                                    save_checkpoint)
+from plaid.train.evaluate import Evaluator
+from plaid.train.runner import TrainConfig, Trainer, load_networks
+
+STEPS_PER_UPDATE = 4 * 16
+TINY = TrainConfig(
+    task="flat", num_envs=4, total_steps=STEPS_PER_UPDATE * 6,
+    ppo=PPOConfig(num_steps=16, epochs=1, minibatch_size=64), net=NetConfig(hidden=(32, 32)),
+    eval_every=STEPS_PER_UPDATE * 3, eval_episodes=2, eval_seconds=0.5, checkpoint_every=2,
+    torch_threads=1, physics_threads=1,
+)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def train(config: TrainConfig, out: Path) -> dict:
+    return Trainer(config, out).run(progress=False)
+
+
+def weights(run: Path, which: str = "latest") -> dict[str, torch.Tensor]:
+    data = load_checkpoint(run / "checkpoints" / f"{which}.pt")
+    out = {f"policy.{k}": v for k, v in data["algo"]["policy"].items()}
+    out.update({f"value.{k}": v for k, v in data["algo"]["value"].items()})
+    return out
+
+
+def assert_same_weights(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), f"{k} differs"
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "tiny"
+    summary = train(TINY, out)
+    return out, summary
+
+
+# --- a tiny run's outputs ------------------------------------------------------------------------
+
+
+def test_tiny_run_writes_config_logs_and_checkpoints(tiny_run):
+    out, summary = tiny_run
+    assert sorted(p.name for p in out.iterdir()) == [
+        "checkpoints", "config.yaml", "eval.csv", "progress.csv", "tb"]
+    # config.yaml is the run's config
+    assert from_dict(TrainConfig, yaml.safe_load((out / "config.yaml").read_text())) == TINY
+
+    rows = read_csv(out / "progress.csv")
+    assert [int(r["updates"]) for r in rows] == [1, 2, 3, 4, 5, 6]
+    assert [int(r["steps"]) for r in rows] == [STEPS_PER_UPDATE * k for k in range(1, 7)]
+    for col in ("reward", *TERMS, "steps_per_s", "policy_loss", "value_loss", "approx_kl",
+                "clip_fraction", "entropy", "falls", "episodes"):
+        assert col in rows[0], col
+        assert all(np.isfinite(float(r[col])) for r in rows), col
+    assert all(float(r["steps_per_s"]) > 0 for r in rows)
+    assert all(0 <= float(r["reward"]) <= 1 for r in rows)
+
+    evals = read_csv(out / "eval.csv")
+    assert [int(r["steps"]) for r in evals] == [STEPS_PER_UPDATE * 3, STEPS_PER_UPDATE * 6]
+    for r in evals:
+        assert 0 <= float(r["score"]) <= 1 and 0 <= float(r["fall_rate"]) <= 1
+        assert int(r["episodes"]) == 2
+        assert all(f"term_{k}" in r for k in TERMS)
+
+    events = list((out / "tb").glob("events.out.tfevents.*"))
+    assert events and all(e.stat().st_size > 0 for e in events)
+
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["best.pt", "latest.pt"]
+    latest = load_checkpoint(out / "checkpoints" / "latest.pt",
+                             require=("policy_spec", "value_spec", "algo", "env", "rng", "trainer"))
+    assert latest["kind"] == "latest"
+    assert latest["trainer"]["updates"] == 6 and latest["trainer"]["steps"] == TINY.total_steps
+    assert latest["trainer"]["config"] == to_dict(TINY)
+    best = load_checkpoint(out / "checkpoints" / "best.pt")
+    assert best["kind"] == "best"
+    assert best["trainer"]["best_score"] == pytest.approx(
+        max(float(r["score"]) for r in evals), abs=1e-5)
+
+    assert summary["steps"] == TINY.total_steps and summary["updates"] == 6
+    assert summary["score"] == pytest.approx(float(evals[-1]["score"]), abs=1e-5)
+    assert 0 <= summary["score"] <= 1 and 0 <= summary["fall_rate"] <= 1
+    assert summary["best_score"] >= summary["score"]
+    assert summary["run"] == str(out)
+
+
+def test_tensorboard_events_hold_the_training_and_eval_scalars(tiny_run):
+    ea = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
+    acc = ea.EventAccumulator(str(tiny_run[0] / "tb"))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    assert {"train/reward", "train/policy_loss", "train/approx_kl", "eval/score"} <= tags
+    assert [e.step for e in acc.Scalars("train/reward")] == [
+        STEPS_PER_UPDATE * k for k in range(1, 7)]
+    assert [e.step for e in acc.Scalars("eval/score")] == [STEPS_PER_UPDATE * 3,
+                                                           STEPS_PER_UPDATE * 6]
+
+
+# --- determinism ---------------------------------------------------------------------------------
+
+
+def test_same_seed_same_weights_other_seed_other_weights(tiny_run, tmp_path):
+    base = dataclasses.replace(TINY, total_steps=STEPS_PER_UPDATE * 2, eval_every=0)
+    train(base, tmp_path / "a")
+    train(base, tmp_path / "b")
+    train(dataclasses.replace(base, seed=1), tmp_path / "c")
+    a, b, c = (weights(tmp_path / n) for n in "abc")
+    assert_same_weights(a, b)
+    assert any(not torch.equal(a[k], c[k]) for k in a)
+    pa, pb = read_csv(tmp_path / "a" / "progress.csv"), read_csv(tmp_path / "b" / "progress.csv")
+    assert [r["policy_loss"] for r in pa] == [r["policy_loss"] for r in pb]
+
+
+# --- resume --------------------------------------------------------------------------------------
+
+
+class _Killed(Exception):
+    pass
+
+
+def test_resume_after_an_interruption_matches_the_uninterrupted_run(tmp_path, monkeypatch):
+    """In-process: the run dies right after logging update 5 (its last checkpoint is update 4)."""
+    train(TINY, tmp_path / "a")
+    _interrupted_run(tmp_path / "b", monkeypatch)
+    assert load_checkpoint(tmp_path / "b/checkpoints/latest.pt")["trainer"]["updates"] == 4
+    assert [int(r["updates"]) for r in read_csv(tmp_path / "b/progress.csv")] == [1, 2, 3, 4, 5]
+
+    summary = Trainer(TINY, tmp_path / "b", resume=True).run(progress=False)
+    assert summary["steps"] == TINY.total_steps and summary["updates"] == 6
+    assert_same_weights(weights(tmp_path / "a"), weights(tmp_path / "b"))
+    pa, pb = read_csv(tmp_path / "a/progress.csv"), read_csv(tmp_path / "b/progress.csv")
+    assert [int(r["updates"]) for r in pb] == [1, 2, 3, 4, 5, 6]
+    for col in ("policy_loss", "value_loss", "reward", "approx_kl", "episodes"):
+        assert [r[col] for r in pa] == [r[col] for r in pb], col
+    ea, eb = read_csv(tmp_path / "a/eval.csv"), read_csv(tmp_path / "b/eval.csv")
+    assert [(r["steps"], r["score"]) for r in ea] == [(r["steps"], r["score"]) for r in eb]
+
+
+def _interrupted_run(out: Path, monkeypatch, config: TrainConfig = TINY, after: int = 5) -> None:
+    """``config`` trained into ``out`` until it dies right after logging update ``after``."""
+    real_log = runner.RunLogger.log
+
+    def log_then_die(self, row, kind="train"):
+        real_log(self, row, kind)
+        if kind == "train" and row["updates"] == after:
+            raise _Killed
+
+    monkeypatch.setattr(runner.RunLogger, "log", log_then_die)
+    with pytest.raises(_Killed):
+        train(config, out)
+    monkeypatch.undo()
+
+
+@pytest.mark.xfail(strict=True, reason="logger.py: SummaryWriter(purge_step=resume_step) purges "
+                   "the events of the checkpoint's own step, which the resumed run never logs "
+                   "again; purge_step must be resume_step + 1")
+def test_tensorboard_keeps_the_checkpoint_step_after_resume(tmp_path, monkeypatch):
+    ea = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
+    cfg = dataclasses.replace(TINY, eval_every=STEPS_PER_UPDATE * 2)  # evals at 2, 4, 6
+    _interrupted_run(tmp_path / "b", monkeypatch, cfg)  # last checkpoint: update 4 (256 steps)
+    Trainer(cfg, tmp_path / "b", resume=True).run(progress=False)
+    # the CSV logs are complete ...
+    assert [int(r["steps"]) for r in read_csv(tmp_path / "b/eval.csv")] == [128, 256, 384]
+    acc = ea.EventAccumulator(str(tmp_path / "b/tb"))
+    acc.Reload()
+    # ... and so must TensorBoard's be: one point per update and per evaluation
+    assert [e.step for e in acc.Scalars("train/reward")] == [
+        STEPS_PER_UPDATE * k for k in range(1, 7)]
+    assert [e.step for e in acc.Scalars("eval/score")] == [128, 256, 384]
+
+
+@pytest.mark.xfail(strict=True, reason="runner.py: resume does not restore last_eval from the "
+                   "checkpoint, so a run resumed after its final in-loop checkpoint (or a finished "
+                   "run resumed) evaluates the same step again and eval.csv gets a duplicate row")
+def test_resuming_a_finished_run_adds_no_evaluation(tiny_run, tmp_path):
+    run = tmp_path / "copy"
+    shutil.copytree(tiny_run[0], run)
+    before = read_csv(run / "eval.csv")
+    summary = Trainer(TINY, run, resume=True).run(progress=False)
+    assert summary["steps"] == TINY.total_steps
+    assert read_csv(run / "eval.csv") == before
+
+
+CLI_UPDATES = 20
+CLI_ARGS = [
+    "--steps", str(STEPS_PER_UPDATE * CLI_UPDATES),
+    "--set", "num_envs=4", "--set", "ppo.num_steps=16", "--set", "ppo.epochs=1",
+    "--set", "ppo.minibatch_size=64", "--set", "net.hidden=[32,32]",
+    "--set", f"eval_every={STEPS_PER_UPDATE * 10}", "--set", "eval_episodes=2",
+    "--set", "eval_seconds=0.5", "--set", "checkpoint_every=5",
+    "--set", "torch_threads=1", "--set", "physics_threads=1", "--no-progress",
+]
+
+
+def _checkpoint_updates(path: Path) -> int | None:
+    try:
+        return int(load_checkpoint(path)["trainer"]["updates"])
+    except CheckpointError:
+        return None
+
+
+def _logged_updates(path: Path) -> list[int]:
+    if not path.is_file():
+        return []
+    lines = path.read_text().splitlines()
+    return [int(r["updates"]) for r in csv.DictReader(lines)
+            if (r.get("updates") or "").isdigit()]
+
+
+@pytest.mark.slow
+def test_resume_after_sigkill_matches_the_uninterrupted_run(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["train", "--out", str(a), *CLI_ARGS]) == 0
+
+    env = dict(os.environ, PLAID_NO_PROGRESS="1", OMP_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-m", "plaid.cli", "train", "--out", str(b),
+                             *CLI_ARGS], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    latest, progress = b / "checkpoints" / "latest.pt", b / "progress.csv"
+    deadline = time.monotonic() + 120
+    try:
+        while True:
+            if proc.poll() is not None:
+                out, err = proc.communicate()
+                pytest.fail(f"the run ended (rc {proc.returncode}) before it could be killed:\n"
+                            f"{out.decode()}\n{err.decode()}")
+            assert time.monotonic() < deadline, "no checkpoint with later progress in time"
+            done = _checkpoint_updates(latest) if latest.is_file() else None
+            logged = _logged_updates(progress)
+            if done is not None and logged and max(logged) > done:
+                proc.send_signal(signal.SIGKILL)
+                break
+            time.sleep(0.005)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    done, logged = _checkpoint_updates(latest), _logged_updates(progress)
+    assert done is not None and done < CLI_UPDATES
+    assert max(logged) > done, "the kill must leave progress rows after the last checkpoint"
+
+    capsys.readouterr()
+    assert main(["train", "--out", str(b), "--resume", "--no-progress"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["steps"] == STEPS_PER_UPDATE * CLI_UPDATES
+
+    assert_same_weights(weights(a), weights(b))
+    rows_a, rows_b = read_csv(a / "progress.csv"), read_csv(b / "progress.csv")
+    updates_b = [int(r["updates"]) for r in rows_b]
+    assert len(updates_b) == len(set(updates_b)), "duplicated updates in progress.csv"
+    assert updates_b == list(range(1, CLI_UPDATES + 1))
+    assert [r["policy_loss"] for r in rows_a] == [r["policy_loss"] for r in rows_b]
+    steps_b = [int(r["steps"]) for r in read_csv(b / "eval.csv")]
+    assert len(steps_b) == len(set(steps_b))
+
+
+# --- checkpoint errors ---------------------------------------------------------------------------
+
+
+def test_missing_checkpoint_names_the_path(tmp_path):
+    path = tmp_path / "nope" / "latest.pt"
+    with pytest.raises(CheckpointError, match="no checkpoint") as exc:
+        load_checkpoint(path)
+    assert str(path) in str(exc.value)
+
+
+def test_truncated_checkpoint_is_rejected(tiny_run, tmp_path):
+    data = (tiny_run[0] / "checkpoints" / "latest.pt").read_bytes()
+    path = tmp_path / "half.pt"
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(CheckpointError) as exc:
+        load_checkpoint(path)
+    assert str(path) in str(exc.value)
+
+
+class _Payload:
+    """A pickle whose loading runs code: it creates ``marker``."""
+
+    def __init__(self, marker: Path):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (exec, (f"open({self.marker!r}, 'w').close()",))
+
+
+def test_malicious_pickle_is_rejected_without_running_its_code(tmp_path):
+    marker = tmp_path / "pwned"
+    path = tmp_path / "evil.pt"
+    torch.save({"format": FORMAT, "version": VERSION, "algo": _Payload(marker)}, path)
+    with pytest.raises(CheckpointError) as exc:
+        load_checkpoint(path)
+    assert str(path) in str(exc.value)
+    assert not marker.exists()
+
+    # the payload is live: an unsafe load would have run it
+    control = tmp_path / "control"
+    torch.save({"x": _Payload(control)}, tmp_path / "control.pt")
+    torch.load(tmp_path / "control.pt", weights_only=False)
+    assert control.exists()
+
+
+def test_plain_torch_file_that_is_not_a_checkpoint(tmp_path):
+    torch.save({"weights": torch.zeros(3)}, tmp_path / "other.pt")
+    with pytest.raises(CheckpointError, match="not a plaid checkpoint"):
+        load_checkpoint(tmp_path / "other.pt")
+    save_checkpoint(tmp_path / "v.pt", {"a": 1})
+    data = load_checkpoint(tmp_path / "v.pt")
+    assert data["a"] == 1 and data["format"] == FORMAT
+    with pytest.raises(CheckpointError, match="lacks b, c"):
+        load_checkpoint(tmp_path / "v.pt", require=("a", "b", "c"))
+    torch.save({"format": FORMAT, "version": VERSION + 1}, tmp_path / "future.pt")
+    with pytest.raises(CheckpointError, match="version"):
+        load_checkpoint(tmp_path / "future.pt")
+
+
+def test_save_checkpoint_leaves_no_temporary_files(tmp_path):
+    save_checkpoint(tmp_path / "ck" / "x.pt", {"t": torch.ones(2)})
+    save_checkpoint(tmp_path / "ck" / "x.pt", {"t": torch.zeros(2)})
+    assert [p.name for p in (tmp_path / "ck").iterdir()] == ["x.pt"]
+    assert torch.equal(load_checkpoint(tmp_path / "ck" / "x.pt")["t"], torch.zeros(2))
+
+
+def test_resume_with_a_changed_config_names_the_fields(tiny_run, tmp_path):
+    run = tmp_path / "copy"
+    shutil.copytree(tiny_run[0], run)
+    before = (run / "progress.csv").read_text()
+    changed = dataclasses.replace(TINY, seed=5, ppo=dataclasses.replace(TINY.ppo, lr=1e-3))
+    with pytest.raises(CheckpointError) as exc:
+        Trainer(changed, run, resume=True)
+    msg = str(exc.value)
+    assert "seed" in msg and "ppo" in msg and "different config" in msg
+    assert "task" not in msg and "num_envs" not in msg
+    assert (run / "progress.csv").read_text() == before  # nothing touched
+
+    with pytest.raises(CheckpointError, match="latest.pt"):
+        Trainer(TINY, tmp_path / "empty", resume=True)
+
+
+def test_resume_with_a_changed_config_on_the_command_line(tiny_run, tmp_path, capsys):
+    run = tmp_path / "copy"
+    shutil.copytree(tiny_run[0], run)
+    assert main(["train", "--out", str(run), "--resume", "--set", "eval_episodes=3",
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "eval_episodes" in err and "different config" in err
+
+
+def test_resolve_prefers_best_then_latest(tiny_run, tmp_path):
+    run = tmp_path / "copy"
+    shutil.copytree(tiny_run[0], run)
+    ck = run / "checkpoints"
+    assert resolve(run) == ck / "best.pt"
+    assert resolve(run, "latest") == ck / "latest.pt"
+    assert resolve(ck / "latest.pt") == ck / "latest.pt"  # a file is itself
+    (ck / "best.pt").unlink()
+    assert resolve(run) == ck / "latest.pt"
+    (ck / "latest.pt").unlink()
+    with pytest.raises(CheckpointError) as exc:
+        resolve(run)
+    assert str(run) in str(exc.value)
+
+
+# --- transfer ------------------------------------------------------------------------------------
+
+
+def test_transfer_blind_to_sighted_keeps_the_function(tiny_run, tmp_path):
+    run = tiny_run[0]
+    cfg = dataclasses.replace(TINY, init=str(run), task="incline",
+                              net=NetConfig(kind="sighted", hidden=(32, 32)),
+                              total_steps=STEPS_PER_UPDATE, eval_every=0)
+    trainer = Trainer(cfg, tmp_path / "sighted")
+    policy, value = trainer.algo.policy, trainer.algo.value
+    assert policy.kind == "sighted" and value.kind == "sighted"
+    assert policy.spec()["kind"] == "sighted" and policy.obs_dim == 104
+
+    blind_policy, blind_value, _ = load_networks(run)
+    assert blind_policy.kind == "blind"
+    obs = torch.from_numpy(trainer.obs)
+    terrain = obs[:, 54:]
+    assert float(terrain.max() - terrain.min()) > 0.05  # incline heights reach the net
+    g = torch.Generator().manual_seed(0)
+    random_obs = obs + torch.randn(obs.shape, generator=g)
+    with torch.no_grad():
+        for x in (obs, random_obs):
+            assert torch.equal(policy(x), blind_policy(x))
+            assert torch.equal(value(x), blind_value(x))
+            assert torch.equal(policy.std, blind_policy.std)
+
+    summary = trainer.run(progress=False)
+    assert summary["task"] == "incline"
+    spec = load_checkpoint(tmp_path / "sighted/checkpoints/latest.pt")["policy_spec"]
+    assert spec["kind"] == "sighted"
+    with pytest.raises(CheckpointError, match="blind"):
+        load_networks(tmp_path / "sighted", "blind")
+
+
+# --- the evaluator -------------------------------------------------------------------------------
+
+EVAL_ENV = EnvConfig(episode_seconds=15.0, action_mode="residual")
+
+
+def zeros(obs: np.ndarray) -> np.ndarray:
+    """Residual 0: the reference pose."""
+    return np.zeros((obs.shape[0], 11))
+
+
+def collapse(obs: np.ndarray) -> np.ndarray:
+    """Every joint 0.5 rad off the reference: the biped falls within about a second."""
+    return np.ones((obs.shape[0], 11))
+
+
+def _episode_by_hand(policy, seconds: float, seed: int) -> tuple[float, bool, int]:
+    env = BipedVectorEnv(1, dataclasses.replace(EVAL_ENV, episode_seconds=seconds),
+                         num_threads=1, seed=seed)
+    obs, _ = env.reset(seed=seed)
+    total, steps = 0.0, 0
+    while True:
+        obs, reward, terminated, truncated, _ = env.step(policy(obs))
+        total += float(reward[0])
+        steps += 1
+        if terminated[0] or truncated[0]:
+            return total, bool(terminated[0]), steps
+
+
+def test_evaluator_scores_are_fractions(tiny_run):
+    from plaid.cli import _load_policy
+
+    act, _ = _load_policy(str(tiny_run[0]))
+    for policy in (act, zeros, collapse):
+        result = Evaluator(EVAL_ENV, "flat", 3, 1.0, seed=11, num_threads=1)(policy)
+        assert len(result["scores"]) == 3
+        assert all(0.0 <= s <= 1.0 for s in result["scores"])
+        assert 0.0 <= result["score"] <= 1.0 and 0.0 <= result["fall_rate"] <= 1.0
+        assert result["score"] == pytest.approx(np.mean(result["scores"]), abs=1e-4)
+
+
+def test_a_policy_that_falls_at_once_scores_near_zero():
+    result = Evaluator(EVAL_ENV, "flat", 2, 10.0, seed=3, num_threads=1)(collapse)
+    assert result["fall_rate"] == 1.0
+    assert result["score"] < 0.05
+    assert result["seconds"] < 2.0  # the episodes ended at the fall, not at the time limit
+
+
+def test_score_is_the_sum_of_rewards_over_the_full_length_by_hand():
+    # a full 0.5 s episode (15 steps at 30 Hz) and one that falls within 3 s (90 steps)
+    for policy, seconds in ((zeros, 0.5), (collapse, 3.0)):
+        total, fell, steps = _episode_by_hand(policy, seconds, seed=7)
+        result = Evaluator(EVAL_ENV, "flat", 1, seconds, seed=7, num_threads=1)(policy)
+        assert result["score"] == pytest.approx(total / (seconds * 30), rel=1e-9)
+        assert result["fall_rate"] == float(fell)
+        assert result["seconds"] == pytest.approx(steps / 30)
+    assert fell and steps < 90  # the second episode did end in a fall
+
+
+def test_evaluator_same_seed_same_result():
+    a = Evaluator(EVAL_ENV, "steps", 2, 1.0, seed=5, num_threads=1)
+    b = Evaluator(EVAL_ENV, "steps", 2, 1.0, seed=5, num_threads=1)
+    ra, rb, ra2 = a(zeros), b(zeros), a(zeros)
+    assert ra == rb == ra2
+    rc = Evaluator(EVAL_ENV, "steps", 2, 1.0, seed=6, num_threads=1)(zeros)
+    assert rc["scores"] != ra["scores"]
+
+
+def test_evaluator_records_trajectories():
+    result = Evaluator(EVAL_ENV, "flat", 2, 0.5, seed=5, num_threads=1)(zeros, record=True)
+    assert result["trajectory"].shape == (2, 16, 14)
+    assert len(result["profiles"]) == 2
