@@ -55,10 +55,10 @@ def test_bad_seconds(value, capsys):
     assert "--seconds" in capsys.readouterr().err
 
 
-def test_policy_rendering_is_not_there_yet(tmp_path, capsys):
+def test_rendering_a_missing_run_is_a_clear_error(tmp_path, capsys):
     assert main(["render", "runs/some-run", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "runs/some-run" in err and "training" in err
+    assert "runs/some-run" in err
     assert not tmp_path.exists() or list(tmp_path.iterdir()) == []
 
 

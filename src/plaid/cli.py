@@ -55,8 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("source", nargs="?", default=None, metavar="RUN_OR_CHECKPOINT",
                         help="a training run or checkpoint: render its policy instead of the "
                              "reference walk")
-    render.add_argument("--task", choices=list(TERRAINS), default="flat",
-                        help="terrain to walk on (default: %(default)s)")
+    render.add_argument("--task", choices=list(TERRAINS), default=None,
+                        help="terrain to walk on (default: the run's task for a policy, flat "
+                             "for the reference walk)")
     render.add_argument("--seconds", type=_positive(float), default=4.0,
                         help="length of the animation in seconds (default: %(default)s)")
     render.add_argument("--format", dest="fmt", choices=FORMATS, default="gif",
@@ -216,7 +217,10 @@ def _eval(args: argparse.Namespace) -> int:
     except CheckpointError as err:
         return _fail("eval", str(err))
     task = args.task or config.task
-    evaluator = Evaluator(config.env_config, task, args.episodes, args.seconds, args.seed)
+    try:
+        evaluator = Evaluator(config.env_config, task, args.episodes, args.seconds, args.seed)
+    except ValueError as err:
+        return _fail("eval", str(err))
     result = evaluator(act)
     result["source"] = str(args.source)
     if not args.json:
@@ -239,7 +243,7 @@ def _render_policy(args: argparse.Namespace) -> int:
     except CheckpointError as err:
         return _fail("render", str(err))
     start = time.perf_counter()
-    task = args.task
+    task = args.task or config.task
     evaluator = Evaluator(config.env_config, task, episodes=1, seconds=args.seconds,
                           seed=args.seed)
     result = evaluator(act, record=True)
@@ -268,7 +272,7 @@ def _render(args: argparse.Namespace) -> int:
     from plaid.viz.render import render_reference, terrain_gallery
 
     start = time.perf_counter()
-    written = render_reference(args.task, args.out, seconds=args.seconds, fmt=args.fmt,
+    written = render_reference(args.task or "flat", args.out, seconds=args.seconds, fmt=args.fmt,
                                seed=args.seed, width=args.width)
     if args.gallery:
         written["gallery"] = terrain_gallery(args.out / "terrains.png", seed=args.seed)

@@ -280,11 +280,6 @@ def test_default_config_is_valid():
     assert cfg.gamma == 0.95 and cfg.clip == 0.2
 
 
-@pytest.mark.xfail(strict=True, reason="ppo.py PPOConfig.__post_init__ does not validate "
-                   "max_grad_norm, max_kl or value_clip: max_grad_norm=0 zeroes every gradient "
-                   "(clip_grad_norm_ scales by 0) so nothing ever learns, a negative max_kl stops "
-                   "every update after one minibatch, a negative value_clip makes the value "
-                   "clamp degenerate (clamp(x, c, -c) with min > max)")
 @pytest.mark.parametrize("field, value", [
     ("max_grad_norm", 0.0), ("max_grad_norm", -1.0), ("max_kl", -0.01), ("value_clip", -0.1),
 ])

@@ -192,9 +192,6 @@ def _interrupted_run(out: Path, monkeypatch, config: TrainConfig = TINY, after: 
     monkeypatch.undo()
 
 
-@pytest.mark.xfail(strict=True, reason="logger.py: SummaryWriter(purge_step=resume_step) purges "
-                   "the events of the checkpoint's own step, which the resumed run never logs "
-                   "again; purge_step must be resume_step + 1")
 def test_tensorboard_keeps_the_checkpoint_step_after_resume(tmp_path, monkeypatch):
     ea = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
     cfg = dataclasses.replace(TINY, eval_every=STEPS_PER_UPDATE * 2)  # evals at 2, 4, 6
@@ -210,9 +207,6 @@ def test_tensorboard_keeps_the_checkpoint_step_after_resume(tmp_path, monkeypatc
     assert [e.step for e in acc.Scalars("eval/score")] == [128, 256, 384]
 
 
-@pytest.mark.xfail(strict=True, reason="runner.py: resume does not restore last_eval from the "
-                   "checkpoint, so a run resumed after its final in-loop checkpoint (or a finished "
-                   "run resumed) evaluates the same step again and eval.csv gets a duplicate row")
 def test_resuming_a_finished_run_adds_no_evaluation(tiny_run, tmp_path):
     run = tmp_path / "copy"
     shutil.copytree(tiny_run[0], run)

@@ -62,6 +62,11 @@ class PPOConfig:
         for name in ("clip", "lr", "desired_kl"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"ppo.{name} must be > 0, got {getattr(self, name)}")
+        if not self.max_grad_norm > 0:
+            raise ValueError(f"ppo.max_grad_norm must be > 0, got {self.max_grad_norm}")
+        for name in ("max_kl", "value_clip", "entropy_coef"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"ppo.{name} must be >= 0, got {getattr(self, name)}")
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"ppo.lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
 

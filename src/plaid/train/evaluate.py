@@ -26,6 +26,9 @@ class Evaluator:
                  seconds: float = 100.0, seed: int = 1000, num_threads: int = 0):
         if episodes < 1:
             raise ValueError(f"episodes must be >= 1, got {episodes}")
+        if round(seconds * env_config.control_hz) < 1:
+            raise ValueError(f"evaluation episodes must last at least one control step "
+                             f"(1/{env_config.control_hz:g} s), got {seconds} s")
         config = dataclasses.replace(env_config, terrain=task, episode_seconds=seconds,
                                      terrain_params=env_config.terrain_params
                                      if task == env_config.terrain else {})

@@ -1,7 +1,7 @@
 """Run logs: a CSV row per update, a CSV row per evaluation, and TensorBoard event files.
 
 On resume, rows written after the checkpoint being resumed are dropped (and TensorBoard's
-``purge_step`` does the same for its events), so a killed and resumed run has one clean log.
+``purge_step`` does the same for its events past the checkpoint's step), so a killed and resumed run has one clean log.
 """
 
 from __future__ import annotations
@@ -58,7 +58,9 @@ class RunLogger:
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter
 
-            self.tb = SummaryWriter(str(out_dir / "tb"), purge_step=resume_step)
+            # events at steps after the checkpoint's are dropped; its own step was logged before it
+            purge = None if resume_step is None else resume_step + 1
+            self.tb = SummaryWriter(str(out_dir / "tb"), purge_step=purge)
 
     def log(self, row: dict[str, Any], kind: str = "train") -> None:
         (self.progress if kind == "train" else self.evals).write(row)

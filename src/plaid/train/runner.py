@@ -94,6 +94,9 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.minutes < 0 or self.eval_every < 0:
             raise ValueError("minutes and eval_every must be >= 0")
+        if not self.eval_seconds * self.env.control_hz >= 1:
+            raise ValueError(f"eval_seconds must last at least one control step "
+                             f"(1/{self.env.control_hz:g} s), got {self.eval_seconds}")
 
     @property
     def env_config(self) -> EnvConfig:
@@ -134,7 +137,12 @@ class Trainer:
         env_cfg = config.env_config
         self.env = BipedVectorEnv(config.num_envs, env_cfg, num_threads=config.physics_threads,
                                   seed=config.seed)
-        if config.init:
+        latest = self.ckpt_dir / "latest.pt"
+        data = load_checkpoint(latest, require=("trainer", "algo", "env", "rng",
+                                                "policy_spec", "value_spec")) if resume else None
+        if data is not None:  # the weights come from the checkpoint: only the shapes matter
+            policy, value = from_spec(data["policy_spec"]), from_spec(data["value_spec"])
+        elif config.init:
             policy, value, _ = load_networks(config.init, config.net.kind)
         else:
             policy, value = build_policy(config.net), build_value(config.net)
@@ -150,13 +158,9 @@ class Trainer:
         self.last_eval: dict | None = None
         self.episode_stats = _EpisodeStats()
         resume_step = None
-        if resume:
-            latest = self.ckpt_dir / "latest.pt"
-            data = load_checkpoint(latest, require=("trainer", "algo", "env", "rng"))
-            saved = data["trainer"]["config"]
-            if saved != to_dict(config):
-                changed = sorted(k for k in set(saved) | set(to_dict(config))
-                                 if saved.get(k) != to_dict(config).get(k))
+        if data is not None:
+            changed = _differences(data["trainer"]["config"], to_dict(config))
+            if changed:
                 raise CheckpointError(f"{latest} was written with a different config "
                                       f"(fields {', '.join(changed)} differ); resume with the "
                                       f"run's own config")
@@ -167,6 +171,7 @@ class Trainer:
             self.train_seconds, self.eval_seconds = float(t["train_seconds"]), float(t["eval_seconds"])
             self.next_eval = t["next_eval"]
             self.best_score = float(t["best_score"])
+            self.last_eval = t.get("last_eval")
             torch.set_rng_state(data["rng"]["torch"])
             resume_step = self.steps
         else:
@@ -297,6 +302,18 @@ class Trainer:
             "best_score": self.best_score,
             "run": str(self.out_dir),
         }
+
+
+def _differences(a: dict, b: dict, prefix: str = "") -> list[str]:
+    """Dotted names of the fields where two config dicts differ."""
+    out = []
+    for key in sorted(set(a) | set(b)):
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, dict) and isinstance(y, dict) and key != "terrain_params":
+            out += _differences(x, y, f"{prefix}{key}.")
+        elif x != y:
+            out.append(f"{prefix}{key}")
+    return out
 
 
 class _EpisodeStats:
