@@ -37,6 +37,11 @@ Choices made here, each a field of :class:`PTDConfig`:
   actor step is skipped when no sample of the minibatch qualifies (explored with delta > 0), so
   momentum alone never moves the actor.
 
+Defaults: the released code's batch (32), replay (20,000), gamma (0.95) and critic rate (1e-3),
+the paper's optimiser (SGD, momentum 0.9) and exploration. The actor rate is this
+implementation's: 2-minute runs on flat (64 envs, 512 x 256 nets, seed 0, 20 s evaluations)
+reached a score of 0.04 (1e-4: no learning), 0.27-0.43 (1e-3) and 0.75 with no falls (3e-3).
+
 Training episodes: the released code caps them at 256 actions; that is the env's business
 (``env.episode_seconds``: 256 actions at 30 Hz are 8.53 s), not the learner's.
 """
@@ -63,10 +68,12 @@ class PTDConfig:
     """sgd (with momentum, the paper's) or adam (the released code's)."""
     momentum: float = 0.9
     """SGD momentum (ignored by adam)."""
-    actor_lr: float = 1e-4
-    """Learning rate of the policy."""
+    actor_lr: float = 3e-3
+    """Learning rate of the policy. With SGD (momentum 0.9) the released code's 1e-4 (an Adam
+    rate) barely moved the policy in 2 minutes on flat; 1e-3 and 3e-3 both learned, 3e-3 faster
+    (one seed each, see the module docstring)."""
     critic_lr: float = 1e-3
-    """Learning rate of the value function."""
+    """Learning rate of the value function (the released code's; stable under SGD here)."""
     batch_size: int = 32
     """Transitions per gradient step (the released code's)."""
     replay_size: int = 20_000
