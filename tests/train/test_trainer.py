@@ -35,7 +35,7 @@ STEPS_PER_UPDATE = 4 * 16
 TINY = TrainConfig(
     task="flat", num_envs=4, total_steps=STEPS_PER_UPDATE * 6,
     ppo=PPOConfig(num_steps=16, epochs=1, minibatch_size=64), net=NetConfig(hidden=(32, 32)),
-    eval_every=STEPS_PER_UPDATE * 3, eval_episodes=2, eval_seconds=0.5, checkpoint_every=2,
+    eval_every=STEPS_PER_UPDATE * 3, eval_episodes=2, eval_seconds=0.5, checkpoint_every=STEPS_PER_UPDATE * 2,
     torch_threads=1, physics_threads=1,
 )
 
@@ -222,7 +222,7 @@ CLI_ARGS = [
     "--set", "num_envs=4", "--set", "ppo.num_steps=16", "--set", "ppo.epochs=1",
     "--set", "ppo.minibatch_size=64", "--set", "net.hidden=[32,32]",
     "--set", f"eval_every={STEPS_PER_UPDATE * 10}", "--set", "eval_episodes=2",
-    "--set", "eval_seconds=0.5", "--set", "checkpoint_every=5",
+    "--set", "eval_seconds=0.5", "--set", f"checkpoint_every={STEPS_PER_UPDATE * 5}",
     "--set", "torch_threads=1", "--set", "physics_threads=1", "--no-progress",
 ]
 

@@ -5,7 +5,7 @@
 
 A run directory holds ``config.yaml``, ``progress.csv`` (a row per update), ``eval.csv`` (a row
 per evaluation), ``tb/`` (TensorBoard) and ``checkpoints/{latest,best}.pt``. ``latest`` is
-written every ``checkpoint_every`` updates and at the end, with everything needed to continue
+written every ``checkpoint_every`` env steps and at the end, with everything needed to continue
 exactly (weights, optimiser, normalisers, env state, random generators, counters):
 ``Trainer(..., resume=True)`` continues a killed run where its last checkpoint stopped, and the
 result is the same as if it had never stopped.
@@ -74,8 +74,8 @@ class TrainConfig:
     """Length of an evaluation episode (s)."""
     eval_seed: int = 1000
     """Seed of the evaluation terrains and starts."""
-    checkpoint_every: int = 10
-    """Updates between checkpoints."""
+    checkpoint_every: int = 100_000
+    """Env steps between checkpoints (written at the first update past each multiple)."""
     torch_threads: int = 2
     """Threads for PyTorch."""
     physics_threads: int = 0
@@ -154,6 +154,7 @@ class Trainer:
         self.train_seconds = 0.0
         self.eval_seconds = 0.0
         self.next_eval = config.eval_every if config.eval_every else None
+        self.next_checkpoint = config.checkpoint_every
         self.best_score = -math.inf
         self.last_eval: dict | None = None
         self.episode_stats = _EpisodeStats()
@@ -170,6 +171,7 @@ class Trainer:
             self.steps, self.updates = int(t["steps"]), int(t["updates"])
             self.train_seconds, self.eval_seconds = float(t["train_seconds"]), float(t["eval_seconds"])
             self.next_eval = t["next_eval"]
+            self.next_checkpoint = int(t["next_checkpoint"])
             self.best_score = float(t["best_score"])
             self.last_eval = t.get("last_eval")
             torch.set_rng_state(data["rng"]["torch"])
@@ -232,8 +234,9 @@ class Trainer:
                     self.next_eval += self.config.eval_every
                     if stop_when is not None and stop_when(result):
                         break
-                if self.updates % self.config.checkpoint_every == 0:
+                if self.steps >= self.next_checkpoint:
                     self._save("latest")
+                    self.next_checkpoint += self.config.checkpoint_every
                 chunk_start = time.perf_counter()
             self.obs = obs
             if self.last_eval is None or self.last_eval["steps"] != self.steps:
@@ -280,6 +283,7 @@ class Trainer:
                 "train_seconds": self.train_seconds,
                 "eval_seconds": self.eval_seconds,
                 "next_eval": self.next_eval,
+                "next_checkpoint": self.next_checkpoint,
                 "best_score": self.best_score,
                 "last_eval": None if self.last_eval is None else {
                     k: v for k, v in self.last_eval.items() if k not in ("trajectory", "profiles")},
