@@ -7,6 +7,11 @@ number of env steps with the same PPO settings (rollouts of 128 steps per env, m
 Then both are scored by the same evaluation (10 episodes of 100 s, mean actions).
 ``speedup`` = plaid's training env steps per second / SB3's.
 
+``--sb3 defaults`` runs SB3 as it comes instead (its PPO defaults: rollouts of 2048 steps per
+env, minibatches of 64, 10 epochs, gamma 0.99, lambda 0.95; only the networks, the initial log
+std and the observation normalisation are set as ours), which is what a user who picks SB3 up
+gets; ``--sb3 both`` (the default) reports both, the matched run under the plain keys.
+
 Stable-Baselines3 is a benchmark-only dependency: ``pip install -c constraints.txt
 'stable-baselines3>=2.3'`` (or ``pip install -e '.[bench]'``).
 
@@ -73,7 +78,7 @@ def sb3_adapter(env: BipedVectorEnv, seed: int):
     return Adapter()
 
 
-def train_sb3(config: TrainConfig, steps: int):
+def train_sb3(config: TrainConfig, steps: int, matched: bool = True):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -82,10 +87,11 @@ def train_sb3(config: TrainConfig, steps: int):
     venv = VecNormalize(sb3_adapter(env, config.seed), norm_obs=True, norm_reward=False,
                         clip_obs=10.0)
     p = config.ppo
+    settings = dict(n_steps=p.num_steps, batch_size=p.minibatch_size, n_epochs=p.epochs,
+                    gamma=p.gamma, gae_lambda=p.lam, clip_range=p.clip, learning_rate=p.lr,
+                    max_grad_norm=p.max_grad_norm, ent_coef=0.0) if matched else {}
     model = PPO(
-        "MlpPolicy", venv, n_steps=p.num_steps, batch_size=p.minibatch_size, n_epochs=p.epochs,
-        gamma=p.gamma, gae_lambda=p.lam, clip_range=p.clip, learning_rate=p.lr,
-        max_grad_norm=p.max_grad_norm, ent_coef=0.0, seed=config.seed, device="cpu", verbose=0,
+        "MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, **settings,
         policy_kwargs=dict(net_arch=dict(pi=list(config.net.hidden), vf=list(config.net.hidden)),
                            activation_fn=torch.nn.ReLU, log_std_init=config.net.init_log_std),
     )
@@ -106,6 +112,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=409_600, help="env steps for each learner")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument("--sb3", choices=["matched", "defaults", "both"], default="both",
+                        help="SB3 with plaid's PPO settings, with its own defaults, or both")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     try:
@@ -122,21 +130,20 @@ def main() -> None:
                           config.eval_seed)
     ours_eval = evaluator(trainer.algo.act_deterministic)
 
-    sb3_act, sb3_sps, sb3_steps = train_sb3(config, args.steps)
-    sb3_eval = evaluator(sb3_act)
-    result = {
-        "speedup": ours["steps_per_s"] / sb3_sps,
-        "score_ours": ours_eval["score"],
-        "score_sb3": sb3_eval["score"],
-        "fall_rate_ours": ours_eval["fall_rate"],
-        "fall_rate_sb3": sb3_eval["fall_rate"],
-        "steps_per_s_ours": ours["steps_per_s"],
-        "steps_per_s_sb3": sb3_sps,
-        "env_steps": args.steps,
-        "env_steps_sb3": sb3_steps,
-        "sb3_version": stable_baselines3.__version__,
-        "hidden": list(config.net.hidden),
-    }
+    result = {"steps_per_s_ours": ours["steps_per_s"], "score_ours": ours_eval["score"],
+              "fall_rate_ours": ours_eval["fall_rate"], "env_steps": args.steps,
+              "sb3_version": stable_baselines3.__version__, "hidden": list(config.net.hidden)}
+    runs = {"matched": ("", True), "defaults": ("_sb3_defaults", False)}
+    for name in (("matched", "defaults") if args.sb3 == "both" else (args.sb3,)):
+        suffix, matched = runs[name]
+        sb3_act, sb3_sps, sb3_steps = train_sb3(config, args.steps, matched)
+        sb3_eval = evaluator(sb3_act)
+        key = suffix or ""
+        result[f"speedup{key}"] = ours["steps_per_s"] / sb3_sps
+        result[f"score_sb3{key}"] = sb3_eval["score"]
+        result[f"fall_rate_sb3{key}"] = sb3_eval["fall_rate"]
+        result[f"steps_per_s_sb3{key}"] = sb3_sps
+        result[f"env_steps_sb3{key}"] = sb3_steps
     if args.json:
         print(json.dumps(result))
     else:
