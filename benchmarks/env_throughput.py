@@ -13,7 +13,6 @@ total floor time over total env time, ``ratio_median_block`` the median over blo
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -23,6 +22,8 @@ import mujoco.batch
 import numpy as np
 
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
+
+from _report import emit
 
 
 def measure(num_envs: int, terrain: str, substeps: int, blocks: int, steps: int,
@@ -95,11 +96,7 @@ def main() -> None:
     for terrain in args.extra_terrains:
         r = measure(main_n, terrain, args.substeps, args.blocks, args.steps, args.threads)
         result[terrain] = {k: round(v, 3) for k, v in r.items()}
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for k, v in result.items():
-            print(f"{k:>28}: {v}")
+    emit(result, args.json)
 
 
 if __name__ == "__main__":

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import tempfile
 import time
 
 from plaid.config import apply_overrides
 from plaid.train.runner import TrainConfig, Trainer
+
+from _report import emit
 
 
 def main() -> None:
@@ -67,11 +68,7 @@ def main() -> None:
         "curve": curve,
         "run": out,
     }
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for k, v in result.items():
-            print(f"{k:>14}: {v}")
+    emit(result, args.json)
 
 
 if __name__ == "__main__":

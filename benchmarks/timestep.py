@@ -16,7 +16,6 @@ For each number of physics substeps per 1/30 s action (timestep 1 / (30 * subste
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import mujoco
@@ -25,6 +24,8 @@ import numpy as np
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
 from plaid.physics.biped import BipedIndex, build_model
 from plaid.physics.terrain import TerrainGrid
+
+from _report import emit
 
 
 def stands(substeps: int) -> bool:
@@ -86,11 +87,7 @@ def main() -> None:
             "track_seconds": round(tracking(n, 16, args.seed), 3),
             "env_steps_per_s": round(speed, 1),
         }
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for k, v in result.items():
-            print(f"{k:>14}: {v}")
+    emit(result, args.json)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import importlib.util
-import json
 import tempfile
 import time
 from pathlib import Path
@@ -22,6 +21,8 @@ import torch
 
 from plaid.config import apply_overrides
 from plaid.train.runner import TrainConfig, Trainer
+
+from _report import emit
 
 
 def _env_benchmark():
@@ -82,11 +83,7 @@ def main() -> None:
         "epochs": config.ppo.epochs,
         "minibatch_size": config.ppo.minibatch_size,
     }
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for k, v in result.items():
-            print(f"{k:>28}: {v}")
+    emit(result, args.json)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import tempfile
 import time
 
@@ -32,6 +31,8 @@ import torch
 from plaid.envs.vector import BipedVectorEnv
 from plaid.train.evaluate import Evaluator
 from plaid.train.runner import TrainConfig, Trainer
+
+from _report import emit
 
 
 def sb3_adapter(env: BipedVectorEnv, seed: int):
@@ -144,11 +145,7 @@ def main() -> None:
         result[f"fall_rate_sb3{key}"] = sb3_eval["fall_rate"]
         result[f"steps_per_s_sb3{key}"] = sb3_sps
         result[f"env_steps_sb3{key}"] = sb3_steps
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for k, v in result.items():
-            print(f"{k:>18}: {v}")
+    emit(result, args.json)
 
 
 if __name__ == "__main__":
