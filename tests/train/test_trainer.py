@@ -196,6 +196,10 @@ def test_tensorboard_keeps_the_checkpoint_step_after_resume(tmp_path, monkeypatc
     ea = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
     cfg = dataclasses.replace(TINY, eval_every=STEPS_PER_UPDATE * 2)  # evals at 2, 4, 6
     _interrupted_run(tmp_path / "b", monkeypatch, cfg)  # last checkpoint: update 4 (256 steps)
+    # TensorBoard reads event files in name order, and a name starts with the writer's second:
+    # a resume in the same process within the same second can sort before the run it resumes
+    # (a real resume is a new process, seconds later)
+    time.sleep(1.1)
     Trainer(cfg, tmp_path / "b", resume=True).run(progress=False)
     # the CSV logs are complete ...
     assert [int(r["steps"]) for r in read_csv(tmp_path / "b/eval.csv")] == [128, 256, 384]
