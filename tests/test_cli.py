@@ -70,7 +70,7 @@ def test_no_command_is_an_error(capsys):
 
 
 def test_run_writes_the_demo(tmp_path, capsys):
-    assert main(["run", "--out", str(tmp_path)]) == 0
+    assert main(["run", "--out", str(tmp_path), "--train-steps", "0"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     summary = json.loads(lines[-1])
     assert set(summary) == {"outputs", "minutes"}

@@ -7,8 +7,9 @@
   (``plaid render RUN_OR_CHECKPOINT``), as a GIF or MP4 and a gait strip; with ``--gallery``,
   also the terrain gallery.
 * ``plaid plot``: learning curves of runs, as a PNG.
-* ``plaid run``: the demonstration that ``make run`` runs: the terrain gallery and the reference
-  walk on flat and mixed terrain; its last line is a JSON summary of what it wrote.
+* ``plaid run``: the demonstration that ``make run`` runs: the terrain gallery, the reference walk
+  on flat and mixed terrain, and PPO learning to walk on flat (300k steps), scored and rendered;
+  its last line is a JSON summary of what it wrote.
 """
 
 from __future__ import annotations
@@ -130,14 +131,19 @@ def build_parser() -> argparse.ArgumentParser:
     plot.set_defaults(handler=_plot)
 
     run = commands.add_parser(
-        "run", help="the demonstration `make run` runs: terrain gallery and reference walks",
+        "run", help="the demonstration `make run` runs: terrains, reference walks, a learned walk",
         description="Write the terrain gallery and the reference walk on flat and mixed "
-                    "terrain; the last line printed is a JSON summary of the outputs.",
+                    "terrain, then train PPO on flat for --train-steps, score it over 100 s "
+                    "episodes and render it; the last line printed is a JSON summary.",
     )
     run.add_argument("--out", type=Path, default=Path("out/demo"),
                      help="output folder (default: %(default)s)")
     run.add_argument("--seed", type=int, default=0,
-                     help="seed of the terrains (default: %(default)s)")
+                     help="seed of the terrains and of the training (default: %(default)s)")
+    run.add_argument("--train-steps", type=int, default=307_200,
+                     help="train PPO on flat for this many env steps (about 2 minutes on 2 "
+                          "cores), then score and render the learned walk (0 to skip; "
+                          "default: %(default)s)")
     run.set_defaults(handler=_run)
     return parser
 
@@ -298,23 +304,48 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str, Path]:
+    """Train the default PPO on flat for ``steps``, score it over 100 s episodes, render it."""
+    import dataclasses
+
+    from plaid.train.runner import TrainConfig, Trainer
+
+    run_dir = out / "flat_run"
+    config = dataclasses.replace(TrainConfig(), seed=seed, total_steps=steps, eval_every=0,
+                                 eval_episodes=10)
+    summary = Trainer(config, run_dir).run(progress=True)
+    results["flat"] = {"score": round(summary["score"], 4), "fall_rate": summary["fall_rate"],
+                       "env_steps": summary["steps"], "training_minutes": summary["minutes"]}
+    print(f"    scored {summary['score']:.3f} over 10 episodes of 100 s "
+          f"(fall rate {summary['fall_rate']:.1f}) after {summary['steps']:,} env steps", flush=True)
+    render = argparse.Namespace(source=str(run_dir), task="flat", seconds=5.0, fmt="gif",
+                                out=out, seed=seed, width=480)
+    _render_policy(render)
+    return {"run": run_dir, "policy_animation": out / "policy_flat.gif",
+            "policy_strip": out / "policy_flat_strip.png"}
+
+
 def _run(args: argparse.Namespace) -> int:
     from plaid.viz.render import render_reference, terrain_gallery
 
     start = time.perf_counter()
     out: Path = args.out
     outputs: dict[str, str] = {}
+    results: dict[str, dict] = {}
     steps = [
         ("terrain gallery", lambda: {"gallery": terrain_gallery(out / "terrains.png",
                                                                 seed=args.seed)}),
         ("reference walk on flat", lambda: render_reference("flat", out, seed=args.seed)),
         ("reference walk on mixed", lambda: render_reference("mixed", out, seed=args.seed)),
     ]
+    if args.train_steps > 0:
+        steps.append((f"PPO on flat for {args.train_steps:,} env steps",
+                      lambda: _demo_training(out, args.seed, args.train_steps, results)))
     for i, (label, step) in enumerate(steps, 1):
         t = time.perf_counter()
         print(f"[{i}/{len(steps)}] {label} ...", flush=True)
         written = step()
-        key = label.split(" on ")[-1] if " on " in label else None
+        key = label.split(" on ")[-1].split()[0] if " on " in label else None
         for name, path in written.items():
             outputs[f"{name}_{key}" if key else name] = str(path)
         print(f"[{i}/{len(steps)}] {label}: done in {time.perf_counter() - t:.1f} s", flush=True)
@@ -322,7 +353,10 @@ def _run(args: argparse.Namespace) -> int:
     for name, path in outputs.items():
         print(f"  {name}: {path}")
     minutes = (time.perf_counter() - start) / 60.0
-    print(json.dumps({"outputs": outputs, "minutes": round(minutes, 3)}), flush=True)
+    summary = {"outputs": outputs, "minutes": round(minutes, 3)}
+    if results:
+        summary["trained"] = results
+    print(json.dumps(summary), flush=True)
     return 0
 
 
