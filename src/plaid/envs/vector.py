@@ -336,6 +336,7 @@ class BipedVectorEnv(VectorEnv):
         info["physics_errors"] = self.physics_errors
         info["x"] = qpos[:, 0].copy()  # root x at the end of the step, before any reset
         out_obs = obs.astype(np.float32)
+        self._warnings = warnings  # a reset below sets its envs' own baseline
         if done.any():
             ids = np.flatnonzero(done)
             info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
@@ -347,7 +348,6 @@ class BipedVectorEnv(VectorEnv):
             }
             self._reset_envs(ids)
             out_obs[ids] = self._obs[ids]
-        self._warnings = self._warning_counts()
         return out_obs, reward, terminated, truncated, info
 
     def _clip_lookup(self, phase: np.ndarray) -> np.ndarray:
