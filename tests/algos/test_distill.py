@@ -259,7 +259,8 @@ def test_kl_loss_reduces_the_kl_and_trains_the_std():
         first = stats["kl"] if i == 0 else first
         last = stats["kl"]
     assert last < 0.3 * first, (first, last)
-    assert float(algo.policy.log_std.detach().mean()) > -0.9  # pulled from -1.0 towards the experts' -0.3
+    # pulled from -1.0 towards the experts' -0.3
+    assert float(algo.policy.log_std.detach().mean()) > -0.9
 
 
 def test_mse_variant_does_not_touch_the_std():

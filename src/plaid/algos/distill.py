@@ -16,6 +16,9 @@ which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new o
   expert is evaluated on the states of its own envs only) and stored with the state: the expert's
   mean action and value. Experts are frozen, so labelling later would give the same numbers;
   labelling once saves recomputing them over the aggregate dataset at every update.
+* **States** are the observations handed to ``act`` (the states someone acted in). The last
+  state of an ended episode (``info["final_obs"]``, same-step autoreset) is acted in by no one
+  and is not stored; rewards and episode ends play no part in distillation.
 * **Dataset**: DAgger aggregates. A ring buffer of the ``dataset_size`` most recent states
   (raw observation, task id, expert mean, expert value); ``dataset_size = 0`` keeps only the
   latest rollout.
