@@ -19,8 +19,10 @@ install: $(STAMP)
 run: $(STAMP)
 	MPLBACKEND=Agg $(BIN)/plaid run
 
+# pytest exits 5 when it collected no tests: that is a failure too
 test: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "pytest ran no tests" >&2; exit 1; fi; exit $$rc
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info
