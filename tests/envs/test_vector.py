@@ -256,3 +256,24 @@ def test_bad_actions_are_a_clear_error():
         BipedVectorEnv(0)
     with pytest.raises(ValueError, match="terrains_per_env"):
         BipedVectorEnv(2, terrains_per_env=["flat"])
+
+
+def test_first_observation_matches_mujoco_kinematics():
+    """After a reset the observation comes from the clip's table, not from a Batch.forward:
+    it must agree with MuJoCo's kinematics of the reset state."""
+    env = BipedVectorEnv(3, seed=2)
+    obs, _ = env.reset(seed=2)
+    for i in range(3):
+        model, data = env.batch.get_model(i), env.batch.get_data(i)
+        mujoco.mj_forward(model, data)
+        res = np.zeros(6)
+        torso = data.xpos[model.body("torso").id]
+        for b, name in enumerate(BODIES):
+            body = model.body(name).id
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_XBODY, body, res, 0)
+            k = O.BODY_VELOCITIES.start + 2 * b
+            np.testing.assert_allclose(obs[i, k:k + 2], res[[3, 5]], atol=1e-3, err_msg=name)
+            k = O.BODY_POSITIONS.start + 2 * b
+            np.testing.assert_allclose(obs[i, k:k + 2], (data.xpos[body] - torso)[[0, 2]],
+                                       atol=2e-5, err_msg=name)
+        np.testing.assert_allclose(obs[i, 0], torso[2], atol=1e-6)  # flat ground at height 0

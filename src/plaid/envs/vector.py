@@ -17,6 +17,7 @@ untouched.
 from __future__ import annotations
 
 import copy
+import functools
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -26,7 +27,7 @@ import mujoco.batch
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_positions
+from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_kinematics
 from plaid.physics import terrain as terrains
 from plaid.physics.biped import NUM_JOINTS, TORQUE_LIMITS, BipedIndex, build_model, write_terrain
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
@@ -91,6 +92,15 @@ class EnvConfig:
         return int(round(self.episode_seconds * self.control_hz))
 
 
+@functools.lru_cache(maxsize=8)
+def _clip_table(gait: GaitConfig, samples: int = 1024) -> np.ndarray:
+    """The clip's body kinematics (``clip_body_kinematics``), computed once per gait."""
+    model = build_model(TerrainGrid(length=10.0, flat_start=1.0), substeps=1)  # any terrain
+    table = clip_body_kinematics(model, ReferenceGait(gait), samples)
+    table.flags.writeable = False
+    return table
+
+
 class BipedVectorEnv(VectorEnv):
     """``num_envs`` bipeds on the terrain(s) of ``config``, stepped in parallel."""
 
@@ -134,13 +144,13 @@ class BipedVectorEnv(VectorEnv):
         self.index = BipedIndex.of(template)
         self.gait = ReferenceGait(config.gait)
         self._gait_table = GaitTable(self.gait)
-        self._clip_bodies = clip_body_positions(template, self.gait)
+        # the clip's body positions (end-effector reward) and velocities (first observations)
+        self._clip_bodies = _clip_table(config.gait)
         self._rest_height = float(template.body_pos[self.index.body_ids[0]][2])
         self.batch = mujoco.batch.Batch(template, self.num_envs, num_threads, persistent=True)
         self.batch.set_models(self.models)
         b = self.batch
         self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
-        self._time, self._warmstart = b.bind("time"), b.bind("qacc_warmstart")
         self._xpos, self._xipos = b.bind("xpos"), b.bind("xipos")
         self._cvel, self._com = b.bind("cvel"), b.bind("subtree_com")
         self._sensordata, self._force = b.bind("sensordata"), b.bind("actuator_force")
@@ -151,7 +161,10 @@ class BipedVectorEnv(VectorEnv):
         self._ctrl_mid, self._ctrl_half = 0.5 * (low + high), 0.5 * (high - low)
         self._ctrl_low, self._ctrl_high = low, high
         self._mass_frac = self.index.body_mass / self.index.total_mass
-        self._bodies = self.index.body_ids
+        ids = self.index.body_ids
+        if not (np.diff(ids) == 1).all():
+            raise ValueError("the biped's bodies must be MuJoCo bodies 1..12 in BODIES order")
+        self._bodies = slice(int(ids[0]), int(ids[-1]) + 1)  # a view, never a copy
         self._root_body = self.index.body_ids[0]
 
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
@@ -199,6 +212,7 @@ class BipedVectorEnv(VectorEnv):
         self._steps[ids] = 0
         self._returns[ids] = 0.0
         # reference state initialisation: the clip's pose and velocity at the start phase
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         angles, velocities, height = self._gait_table.lookup(rng_phase)
         ground = self._ground(ids, np.zeros(len(ids)))
         qpos = self._qpos
@@ -212,11 +226,13 @@ class BipedVectorEnv(VectorEnv):
         qvel[ids, 2] = 0.0
         qvel[ids, 3:] = velocities
         self._ctrl[ids] = np.clip(angles, self._ctrl_low, self._ctrl_high)
-        self._time[ids] = 0.0
-        self._warmstart[ids] = 0.0
-        self.batch.forward(ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        # The batch computes this state's kinematics at the next step (a reset leaves nothing to
+        # continue from), so the first observation is the clip's, from its table: the same
+        # numbers up to the table's interpolation, without a Batch.forward per reset.
         self._warnings[ids] = self._warning_counts()[ids]
-        self._observe(ids, *self._kinematics(ids))
+        clip = self._clip_lookup(rng_phase)
+        root = np.stack([np.zeros(len(ids)), qpos[ids, 1] + self._rest_height], axis=-1)
+        self._observe(ids, root[:, None, :] + clip[..., :2], clip[..., 2:])
 
     def _warning_counts(self) -> np.ndarray:
         """Total MuJoCo warnings each env has raised since its reset; ``warning`` is
@@ -241,16 +257,16 @@ class BipedVectorEnv(VectorEnv):
         subtree centre of mass c; a point p of the body moves at ``lin + w x (p - c)``, and in the
         x-z plane ``w = (0, wy, 0)`` gives ``(lin_x + wy r_z, lin_z - wy r_x)``.
         """
-        xpos = self._xpos[ids][:, self._bodies]
-        cvel = self._cvel[ids][:, self._bodies]
-        com = self._com[ids][:, self._root_body][:, None, :]
+        xpos = self._xpos[ids, self._bodies]
+        cvel = self._cvel[ids, self._bodies]
+        com = self._com[ids, self._root_body][:, None, :]
         wy, lin = cvel[..., 1], cvel[..., 3:]
 
         def at(points: np.ndarray) -> np.ndarray:
             r = points - com
             return np.stack([lin[..., 0] + wy * r[..., 2], lin[..., 2] - wy * r[..., 0]], -1)
 
-        return xpos[..., [0, 2]], at(xpos), at(self._xipos[ids][:, self._bodies])
+        return xpos[..., ::2], at(xpos), at(self._xipos[ids, self._bodies])
 
     def _observe(self, ids, pos: np.ndarray, body_vel: np.ndarray, *_) -> None:
         grid = self.config.grid
@@ -259,10 +275,11 @@ class BipedVectorEnv(VectorEnv):
             self._heights, ids, grid.x_min, grid.dx,
             np.concatenate([root[:, :1], root[:, :1] + obs_layout.TERRAIN_OFFSETS], axis=1),
         )
-        self._obs[ids] = obs_layout.observe(
-            np.empty((len(root), obs_layout.OBS_SIZE)), root, pos, body_vel, self.phase(ids),
-            samples[:, 1:], samples[:, 0],
-        )
+        out = self._obs if isinstance(ids, slice) else np.empty((len(root), obs_layout.OBS_SIZE))
+        obs_layout.observe(out[ids] if isinstance(ids, slice) else out, root, pos, body_vel,
+                           self.phase(ids), samples[:, 1:], samples[:, 0])
+        if not isinstance(ids, slice):
+            self._obs[ids] = out
 
     # --- stepping ------------------------------------------------------------------------------
 
@@ -316,7 +333,7 @@ class BipedVectorEnv(VectorEnv):
             ref_velocities=ref_velocities,
             com_velocity=com_vel[..., 0] @ self._mass_frac,
             end_effectors=(pos[:, ee] - pos[:, :1]),
-            ref_end_effectors=self._clip_lookup(frac_phase)[:, ee],
+            ref_end_effectors=self._clip_lookup(frac_phase)[:, ee, :2],
             root_height=obs[:, 0],
             ref_root_height=ref_height,
             torque_fraction=self._force / TORQUE_LIMITS,
@@ -351,7 +368,7 @@ class BipedVectorEnv(VectorEnv):
         return out_obs, reward, terminated, truncated, info
 
     def _clip_lookup(self, phase: np.ndarray) -> np.ndarray:
-        """The clip's body positions relative to the root at ``phase`` in [0, 1), ``(n, 12, 2)``."""
+        """The clip's bodies at ``phase``, ``(n, 12, 4)``: (x, z) relative to the root, (vx, vz)."""
         table = self._clip_bodies
         pos = phase * len(table)
         i0 = pos.astype(np.intp) % len(table)

@@ -237,6 +237,13 @@ def clip_body_positions(model, gait: ReferenceGait, samples: int = 240) -> np.nd
     Forward kinematics of the clip in ``model`` (a compiled biped), at phases ``k / samples``;
     used by the end-effector reward. Interpolate linearly between samples.
     """
+    return clip_body_kinematics(model, gait, samples)[..., :2]
+
+
+def clip_body_kinematics(model, gait: ReferenceGait, samples: int = 240) -> np.ndarray:
+    """The clip's bodies over one cycle, ``(samples, 12, 4)``: (x, z) relative to the root and
+    the world (vx, vz) of each body's origin, at phases ``k / samples``, with the clip's own
+    joint and root velocities (``gait.qvel``)."""
     import mujoco
 
     from plaid.physics.biped import BODIES
@@ -244,13 +251,18 @@ def clip_body_positions(model, gait: ReferenceGait, samples: int = 240) -> np.nd
     data = mujoco.MjData(model)
     ids = [model.body(name).id for name in BODIES]
     rest = model.body_pos[ids[0]][2]
-    out = np.empty((samples, len(ids), 2))
-    for k, q in enumerate(gait.qpos(np.arange(samples) / samples)):
+    phases = np.arange(samples) / samples
+    out = np.empty((samples, len(ids), 4))
+    vel = np.zeros(6)
+    for k, (q, v) in enumerate(zip(gait.qpos(phases), gait.qvel(phases))):
         data.qpos[:] = q
         data.qpos[1] -= rest
-        mujoco.mj_kinematics(model, data)
-        rel = data.xpos[ids] - data.xpos[ids[0]]
-        out[k] = rel[:, [0, 2]]
+        data.qvel[:] = v
+        mujoco.mj_forward(model, data)
+        out[k, :, :2] = (data.xpos[ids] - data.xpos[ids[0]])[:, [0, 2]]
+        for b, body in enumerate(ids):
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_XBODY, body, vel, 0)
+            out[k, b, 2:] = vel[[3, 5]]
     return out
 
 
