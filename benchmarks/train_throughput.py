@@ -46,7 +46,7 @@ def main() -> None:
     per_update = config.num_envs * config.ppo.num_steps
     config = dataclasses.replace(config, total_steps=per_update * args.updates)
     trainer = Trainer(config, tempfile.mkdtemp(prefix="train_throughput_"))
-    trainer.evaluator = lambda policy, record=False: {"score": 0.0, "terms": {}}  # no eval
+    trainer._evaluate = lambda: {}  # no evaluation
 
     # time the parts: wrap the env step and the update
     parts = {"env": 0.0, "update": 0.0}

@@ -18,14 +18,16 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 import yaml
 
 from plaid.algos.base import Algorithm
+from plaid.algos.distill import Distill, DistillConfig
 from plaid.algos.ppo import PPO, PPOConfig
 from plaid.algos.ptd import PTDConfig
 from plaid.config import to_dict
@@ -38,7 +40,7 @@ from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
 from plaid.train.evaluate import Evaluator
 from plaid.train.logger import RunLogger
 
-ALGOS = ("ppo", "ptd", "cacla")
+ALGOS = ("ppo", "ptd", "cacla", "distill")
 
 
 @dataclass(frozen=True)
@@ -82,6 +84,12 @@ class TrainConfig:
     init: str = ""
     """Run directory or checkpoint to start from (transfer learning); a blind init becomes
     sighted by input injection when net.kind is sighted."""
+    tasks: tuple[str, ...] = ()
+    """Several tasks at once: the envs are split across these terrains in turn (MultiTasker,
+    distillation), and every evaluation scores each of them; empty: ``task`` alone."""
+    experts: dict = field(default_factory=dict)
+    """algo distill: task -> run directory or checkpoint of that task's expert."""
+    distill: DistillConfig = DistillConfig()
 
     def __post_init__(self) -> None:
         terrain_spec(self.task)
@@ -93,6 +101,13 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.minutes < 0 or self.eval_every < 0:
             raise ValueError("minutes and eval_every must be >= 0")
+        for task in self.tasks:
+            terrain_spec(task)
+        if self.algo == "distill":
+            missing = sorted(set(self.all_tasks) - set(self.experts))
+            if missing:
+                raise ValueError(f"algo distill needs an expert for every task; experts lacks "
+                                 f"{', '.join(missing)}")
         if not self.eval_seconds * self.env.control_hz >= 1:
             raise ValueError(f"eval_seconds must last at least one control step "
                              f"(1/{self.env.control_hz:g} s), got {self.eval_seconds}")
@@ -101,10 +116,27 @@ class TrainConfig:
     def env_config(self) -> EnvConfig:
         return dataclasses.replace(self.env, terrain=self.task)
 
+    @property
+    def all_tasks(self) -> tuple[str, ...]:
+        """The tasks trained and evaluated: ``tasks``, or ``(task,)``."""
+        return tuple(self.tasks) or (self.task,)
+
+    def env_tasks(self) -> list[str]:
+        """The terrain of each env: the tasks in turn."""
+        tasks = self.all_tasks
+        return [tasks[i % len(tasks)] for i in range(self.num_envs)]
+
 
 def make_algorithm(config: TrainConfig, policy, value) -> Algorithm:
     if config.algo == "ppo":
         return PPO(policy, value, config.ppo, config.num_envs)
+    if config.algo == "distill":
+        experts = {}
+        for task in config.all_tasks:
+            expert_policy, expert_value, _ = load_networks(config.experts[task])
+            experts[task] = (expert_policy, expert_value)
+        return Distill(policy, value, experts, config.env_tasks(), config.distill,
+                       config.num_envs)
     from plaid.algos.ptd import PTD
 
     return PTD(policy, value, config.ptd, config.num_envs)
@@ -134,8 +166,9 @@ class Trainer:
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
         env_cfg = config.env_config
-        self.env = BipedVectorEnv(config.num_envs, env_cfg, num_threads=config.physics_threads,
-                                  seed=config.seed)
+        self.env = BipedVectorEnv(config.num_envs, env_cfg,
+                                  terrains_per_env=config.env_tasks() if config.tasks else None,
+                                  num_threads=config.physics_threads, seed=config.seed)
         latest = self.ckpt_dir / "latest.pt"
         data = load_checkpoint(latest, require=("trainer", "algo", "env", "rng",
                                                 "policy_spec", "value_spec")) if resume else None
@@ -146,8 +179,11 @@ class Trainer:
         else:
             policy, value = build_policy(config.net), build_value(config.net)
         self.algo = make_algorithm(config, policy, value)
-        self.evaluator = Evaluator(env_cfg, config.task, config.eval_episodes,
-                                   config.eval_seconds, config.eval_seed, config.physics_threads)
+        self.evaluators = {
+            task: Evaluator(env_cfg, task, config.eval_episodes, config.eval_seconds,
+                            config.eval_seed, config.physics_threads)
+            for task in config.all_tasks
+        }
         self.steps = 0
         self.updates = 0
         self.train_seconds = 0.0
@@ -250,7 +286,18 @@ class Trainer:
 
     def _evaluate(self) -> dict:
         start = time.perf_counter()
-        result = self.evaluator(self.algo.act_deterministic)
+        results = {task: evaluate(self.algo.act_deterministic)
+                   for task, evaluate in self.evaluators.items()}
+        if len(results) == 1:
+            result = next(iter(results.values()))
+        else:  # the mean over tasks, and each task's own numbers
+            result = {"task": ",".join(results), "episodes": self.config.eval_episodes}
+            for key in ("score", "fall_rate", "distance", "speed", "seconds"):
+                result[key] = float(np.mean([r[key] for r in results.values()]))
+                for task, r in results.items():
+                    result[f"{key}_{task}"] = r[key]
+            result["terms"] = {k: float(np.mean([r["terms"][k] for r in results.values()]))
+                               for k in TERMS}
         self.eval_seconds += time.perf_counter() - start
         result["steps"] = self.steps
         result["minutes"] = self.train_seconds / 60.0

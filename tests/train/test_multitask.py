@@ -1,0 +1,78 @@
+"""Several tasks in one run (MultiTasker's envs split across terrains) and distillation."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from plaid.algos.distill import Distill, DistillConfig
+from plaid.algos.ppo import PPOConfig
+from plaid.networks import NetConfig
+from plaid.train.runner import TrainConfig, Trainer, load_networks
+from plaid.viz.plots import read_csv
+
+STEPS = 4 * 16  # env steps per update of the tiny configs
+TINY = TrainConfig(
+    task="flat", num_envs=4, total_steps=STEPS * 2,
+    ppo=PPOConfig(num_steps=16, epochs=1, minibatch_size=64), net=NetConfig(hidden=(32, 32)),
+    eval_every=0, eval_episodes=2, eval_seconds=0.5, torch_threads=1, physics_threads=1,
+)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def test_envs_are_split_across_the_tasks_and_each_task_is_scored(tmp_path):
+    cfg = dataclasses.replace(TINY, tasks=("flat", "incline"))
+    assert cfg.env_tasks() == ["flat", "incline", "flat", "incline"]
+    trainer = Trainer(cfg, tmp_path)
+    assert trainer.env.terrains == ("flat", "incline", "flat", "incline")
+    summary = trainer.run(progress=False)
+    row = read_csv(tmp_path / "eval.csv")
+    flat, incline = row["score_flat"][-1], row["score_incline"][-1]
+    assert 0 <= flat <= 1 and 0 <= incline <= 1
+    assert summary["score"] == pytest.approx((flat + incline) / 2, abs=1e-5)
+
+
+def test_an_unknown_task_or_a_missing_expert_is_a_clear_error():
+    with pytest.raises(ValueError, match="lava"):
+        dataclasses.replace(TINY, tasks=("flat", "lava"))
+    with pytest.raises(ValueError, match="experts lacks incline"):
+        dataclasses.replace(TINY, algo="distill", tasks=("flat", "incline"),
+                            experts={"flat": "runs/x"})
+
+
+def test_distillation_runs_from_two_experts_and_keeps_them_frozen(tmp_path):
+    experts = {}
+    for task in ("flat", "incline"):
+        run = tmp_path / task
+        Trainer(dataclasses.replace(TINY, task=task, seed=len(task)), run).run(progress=False)
+        experts[task] = str(run)
+    cfg = dataclasses.replace(
+        TINY, algo="distill", tasks=("flat", "incline"), experts=experts, init=experts["incline"],
+        total_steps=STEPS * 3,
+        distill=DistillConfig(num_steps=16, epochs=2, minibatch_size=32, anneal_updates=2,
+                              dataset_size=1000),
+    )
+    trainer = Trainer(cfg, tmp_path / "student")
+    assert isinstance(trainer.algo, Distill)
+    frozen = {t: [p.detach().clone() for p in trainer.algo.experts[t][0].parameters()]
+              for t in experts}
+    summary = trainer.run(progress=False)
+    assert summary["updates"] == 3
+    progress = read_csv(tmp_path / "student" / "progress.csv")
+    assert {"action_mse", "action_mse_flat", "action_mse_incline", "beta"} <= set(progress)
+    assert np.isfinite(progress["action_mse"]).all()
+    for task, params in frozen.items():
+        for before, after in zip(params, trainer.algo.experts[task][0].parameters()):
+            assert torch.equal(before, after)
+    # the student starts from the newest expert: with beta = 1 at the first update it was
+    # driven by the experts, and its checkpoint loads as a policy
+    policy, _, _ = load_networks(tmp_path / "student")
+    assert policy.kind == "blind"
