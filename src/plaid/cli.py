@@ -82,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     train.add_argument("--task", choices=list(TERRAINS), default=None,
                        help="terrain to learn (default: flat)")
-    train.add_argument("--algo", choices=["ppo", "ptd", "cacla"], default=None,
+    train.add_argument("--algo", choices=["ppo", "ptd", "cacla", "distill"], default=None,
                        help="learner (default: ppo)")
     train.add_argument("--seed", type=int, default=None, help="random seed (default: 0)")
     train.add_argument("--out", type=Path, required=True, help="run directory")

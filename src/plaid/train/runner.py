@@ -340,7 +340,7 @@ class Trainer:
     def summary(self) -> dict[str, Any]:
         ev = self.last_eval or {}
         return {
-            "task": self.config.task,
+            "task": ",".join(self.config.all_tasks),
             "algo": self.config.algo,
             "steps": self.steps,
             "updates": self.updates,
