@@ -158,8 +158,6 @@ def _train(args: argparse.Namespace) -> int:
     from plaid.train.checkpoint import CheckpointError
     from plaid.train.runner import TrainConfig, Trainer
 
-    import dataclasses
-
     import yaml
 
     try:
@@ -175,16 +173,14 @@ def _train(args: argparse.Namespace) -> int:
         flags = {"task": args.task, "algo": args.algo, "seed": args.seed,
                  "total_steps": args.steps, "minutes": args.minutes, "init": args.init}
         flags = {k: v for k, v in flags.items() if v is not None}
-        if flags:
-            config = dataclasses.replace(config, **flags)
-        config = apply_overrides(config, args.overrides)
+        config = apply_overrides(config, args.overrides, flags)
     except (ConfigError, ValueError, OSError) as err:
         return _fail("train", str(err))
     try:
         trainer = Trainer(config, args.out, resume=args.resume)
     except (CheckpointError, ValueError) as err:
         return _fail("train", str(err))
-    print(f"training {config.algo} on {config.task} for {config.total_steps:,} steps"
+    print(f"training {config.algo} on {', '.join(config.all_tasks)} for {config.total_steps:,} steps"
           + (f" or {config.minutes} minutes" if config.minutes else "")
           + f"; run directory {args.out}", flush=True)
     summary = trainer.run(progress=not args.no_progress)

@@ -130,9 +130,11 @@ def load_yaml(path: str | Path, cls: type[T]) -> T:
     return from_dict(cls, data, "")
 
 
-def apply_overrides(config: T, overrides: list[str]) -> T:
-    """``config`` with ``a.b.c=value`` overrides applied (values parsed as YAML scalars)."""
+def apply_overrides(config: T, overrides: list[str], fields: dict | None = None) -> T:
+    """``config`` with top-level ``fields`` replaced and ``a.b.c=value`` overrides applied
+    (values parsed as YAML), validated once, after all of them."""
     data = to_dict(config)
+    data.update(to_dict(fields or {}))
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"override {item!r} must look like field.path=value")
