@@ -53,6 +53,7 @@ import torch
 from torch import Tensor
 
 from plaid.algos.base import Algorithm
+from plaid.algos.buffers import RingBuffer, rng_from_state, rng_state
 
 LOSSES = ("mse", "kl")
 
@@ -139,70 +140,15 @@ def gaussian_kl(mean_p: Tensor, log_std_p: Tensor, mean_q: Tensor, log_std_q: Te
     return log_std_q - log_std_p + (var_p + (mean_p - mean_q) ** 2) / (2.0 * var_q) - 0.5
 
 
-class DistillDataset:
-    """A ring buffer of labelled states in preallocated numpy arrays."""
-
-    FIELDS = ("obs", "task", "expert_mean", "expert_value")
+class DistillDataset(RingBuffer):
+    """The aggregated dataset: states with their task and their expert's mean and value."""
 
     def __init__(self, capacity: int, obs_dim: int, action_dim: int):
-        self.capacity, self.obs_dim, self.action_dim = int(capacity), int(obs_dim), int(action_dim)
-        self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
-        self.task = np.zeros(capacity, dtype=np.int64)
-        self.expert_mean = np.zeros((capacity, action_dim), dtype=np.float32)
-        self.expert_value = np.zeros(capacity, dtype=np.float32)
-        self.ptr = 0  # the next row to write
-        self.size = 0
-
-    def __len__(self) -> int:
-        return self.size
-
-    def add(self, obs, task, expert_mean, expert_value) -> None:
-        n = len(task)
-        if n > self.capacity:  # only the newest fit
-            keep = slice(n - self.capacity, n)
-            obs, task = obs[keep], task[keep]
-            expert_mean, expert_value = expert_mean[keep], expert_value[keep]
-            self.ptr = (self.ptr + n - self.capacity) % self.capacity
-            n = self.capacity
-        rows = (self.ptr + np.arange(n)) % self.capacity
-        self.obs[rows] = obs[:, :self.obs_dim]
-        self.task[rows] = task
-        self.expert_mean[rows] = expert_mean
-        self.expert_value[rows] = expert_value
-        self.ptr = (self.ptr + n) % self.capacity
-        self.size = min(self.size + n, self.capacity)
-
-    def newest(self, n: int) -> np.ndarray:
-        """Row indices of the ``n`` newest states (at most the dataset's size)."""
-        n = min(n, self.size)
-        return (self.ptr - n + np.arange(n)) % self.capacity
-
-    def clear(self) -> None:
-        self.ptr = self.size = 0
-
-    def batch(self, idx: np.ndarray) -> dict[str, Tensor]:
-        return {name: torch.from_numpy(getattr(self, name)[idx]) for name in self.FIELDS}
-
-    def state_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {name: torch.from_numpy(getattr(self, name)[:self.size].copy())
-                               for name in self.FIELDS}
-        out.update(ptr=self.ptr, size=self.size, capacity=self.capacity)
-        return out
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        size, capacity = int(state["size"]), int(state["capacity"])
-        if capacity != self.capacity:
-            raise ValueError(f"distillation dataset capacity {capacity} in the state, "
-                             f"{self.capacity} here")
-        if (tuple(state["obs"].shape[1:]) != (self.obs_dim,)
-                or tuple(state["expert_mean"].shape[1:]) != (self.action_dim,)):
-            raise ValueError(f"dataset rows of shape obs {tuple(state['obs'].shape[1:])}, "
-                             f"actions {tuple(state['expert_mean'].shape[1:])} in the state; "
-                             f"({self.obs_dim},), ({self.action_dim},) here")
-        for name in self.FIELDS:
-            getattr(self, name)[:size] = state[name].numpy()
-            getattr(self, name)[size:] = 0
-        self.ptr, self.size = int(state["ptr"]), size
+        self.obs_dim, self.action_dim = int(obs_dim), int(action_dim)
+        super().__init__(capacity, {
+            "obs": ((obs_dim,), np.float32), "task": ((), np.int64),
+            "expert_mean": ((action_dim,), np.float32), "expert_value": ((), np.float32),
+        }, name="distillation dataset")
 
 
 class Distill(Algorithm):
@@ -313,7 +259,8 @@ class Distill(Algorithm):
         noise = self.rng.standard_normal((self.num_envs, self.action_dim)).astype(np.float32)
         student_action = student_mean.numpy() + self.noise * noise
         actions = np.where(use_expert[:, None], expert_mean.numpy(), student_action)
-        self.dataset.add(obs, self.env_task_ids, expert_mean.numpy(), expert_value.numpy())
+        self.dataset.add(obs=obs, task=self.env_task_ids, expert_mean=expert_mean.numpy(),
+                         expert_value=expert_value.numpy())
         self.expert_actions += int(use_expert.sum())
         self.last_expert_mask = use_expert
         self._pending = True
@@ -425,7 +372,7 @@ class Distill(Algorithm):
             "expert_actions": self.expert_actions,
             "beta": self.beta,
             "noise": self.noise,
-            "rng": _plain(self.rng.bit_generator.state),
+            "rng": rng_state(self.rng),
             "dataset": self.dataset.state_dict(),
         }
 
@@ -444,17 +391,6 @@ class Distill(Algorithm):
         self.steps_since_update = int(state["steps_since_update"])
         self.new_since_update = int(state["new_since_update"])
         self.expert_actions = int(state["expert_actions"])
-        rng = np.random.Generator(np.random.PCG64())
-        rng.bit_generator.state = state["rng"]
-        self.rng = rng
+        self.rng = rng_from_state(state["rng"])
         self.dataset.load_state_dict(state["dataset"])
         self._pending = False
-
-
-def _plain(value: Any) -> Any:
-    """numpy scalars inside a bit generator's state as Python numbers (for weights_only)."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, np.integer):
-        return int(value)
-    return value

@@ -57,6 +57,7 @@ import torch
 
 from plaid.algos import losses
 from plaid.algos.base import Algorithm
+from plaid.algos.buffers import RingBuffer, rng_from_state, rng_state
 
 OPTIMIZERS = ("sgd", "adam")
 ACTION_LIMIT = 1.0  # the env's action box is [-1, 1] in every dimension
@@ -135,71 +136,16 @@ class PTDConfig:
         return float(self.epsilon_start + (self.epsilon_end - self.epsilon_start) * frac)
 
 
-class ReplayBuffer:
-    """A ring buffer of transitions in preallocated numpy arrays."""
-
-    FIELDS = ("obs", "actions", "rewards", "next_obs", "terminated", "explored")
+class ReplayBuffer(RingBuffer):
+    """The replay: transitions (obs, action, reward, next obs, terminated, explored)."""
 
     def __init__(self, capacity: int, obs_dim: int, action_dim: int):
-        self.capacity, self.obs_dim, self.action_dim = int(capacity), int(obs_dim), int(action_dim)
-        self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
-        self.actions = np.zeros((capacity, action_dim), dtype=np.float32)
-        self.rewards = np.zeros(capacity, dtype=np.float32)
-        self.next_obs = np.zeros((capacity, obs_dim), dtype=np.float32)
-        self.terminated = np.zeros(capacity, dtype=bool)
-        self.explored = np.zeros(capacity, dtype=bool)
-        self.ptr = 0  # the next row to write
-        self.size = 0
-
-    def __len__(self) -> int:
-        return self.size
-
-    def add(self, obs, actions, rewards, next_obs, terminated, explored) -> None:
-        n = len(rewards)
-        if n > self.capacity:  # only the newest fit
-            keep = slice(n - self.capacity, n)
-            obs, actions, rewards = obs[keep], actions[keep], rewards[keep]
-            next_obs, terminated, explored = next_obs[keep], terminated[keep], explored[keep]
-            self.ptr = (self.ptr + n - self.capacity) % self.capacity
-            n = self.capacity
-        rows = (self.ptr + np.arange(n)) % self.capacity
-        self.obs[rows] = obs[:, :self.obs_dim]
-        self.actions[rows] = actions
-        self.rewards[rows] = rewards
-        self.next_obs[rows] = next_obs[:, :self.obs_dim]
-        self.terminated[rows] = terminated
-        self.explored[rows] = explored
-        self.ptr = (self.ptr + n) % self.capacity
-        self.size = min(self.size + n, self.capacity)
-
-    def newest(self, n: int) -> np.ndarray:
-        """Row indices of the ``n`` newest transitions (at most the buffer's size)."""
-        n = min(n, self.size)
-        return (self.ptr - n + np.arange(n)) % self.capacity
-
-    def batch(self, idx: np.ndarray) -> dict[str, torch.Tensor]:
-        return {name: torch.from_numpy(getattr(self, name)[idx]) for name in self.FIELDS}
-
-    def state_dict(self) -> dict[str, Any]:
-        """The stored rows in storage order (tensors), with the write position."""
-        out: dict[str, Any] = {name: torch.from_numpy(getattr(self, name)[:self.size].copy())
-                               for name in self.FIELDS}
-        out.update(ptr=self.ptr, size=self.size, capacity=self.capacity)
-        return out
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        size, capacity = int(state["size"]), int(state["capacity"])
-        if capacity != self.capacity:
-            raise ValueError(f"replay capacity {capacity} in the state, {self.capacity} here")
-        obs = state["obs"]
-        if obs.shape[1:] != (self.obs_dim,) or state["actions"].shape[1:] != (self.action_dim,):
-            raise ValueError(f"replay rows of shape obs {tuple(obs.shape[1:])}, actions "
-                             f"{tuple(state['actions'].shape[1:])} in the state; "
-                             f"({self.obs_dim},), ({self.action_dim},) here")
-        for name in self.FIELDS:
-            getattr(self, name)[:size] = state[name].numpy()
-            getattr(self, name)[size:] = 0
-        self.ptr, self.size = int(state["ptr"]), size
+        self.obs_dim, self.action_dim = int(obs_dim), int(action_dim)
+        super().__init__(capacity, {
+            "obs": ((obs_dim,), np.float32), "actions": ((action_dim,), np.float32),
+            "rewards": ((), np.float32), "next_obs": ((obs_dim,), np.float32),
+            "terminated": ((), bool), "explored": ((), bool),
+        }, name="replay")
 
 
 class PTD(Algorithm):
@@ -262,8 +208,8 @@ class PTD(Algorithm):
             rows = np.flatnonzero(ended)
             nxt[rows] = np.asarray(infos["final_obs"])[rows, :self.obs_dim]
             nxt[rows] = np.nan_to_num(nxt[rows], nan=0.0, posinf=0.0, neginf=0.0)
-        self.buffer.add(obs, actions, np.asarray(rewards, dtype=np.float32), nxt, terminated,
-                        explored)
+        self.buffer.add(obs=obs, actions=actions, rewards=np.asarray(rewards, dtype=np.float32),
+                        next_obs=nxt, terminated=terminated, explored=explored)
         n = len(rewards)
         self.env_steps += n
         self.new_since_update += n
@@ -380,7 +326,7 @@ class PTD(Algorithm):
             "steps_since_update": self.steps_since_update,
             "new_since_update": self.new_since_update,
             "epsilon": self.epsilon,
-            "rng": _plain(self.rng.bit_generator.state),
+            "rng": rng_state(self.rng),
             "replay": self.buffer.state_dict(),
         }
 
@@ -394,17 +340,6 @@ class PTD(Algorithm):
         self.env_steps = int(state["env_steps"])
         self.steps_since_update = int(state["steps_since_update"])
         self.new_since_update = int(state["new_since_update"])
-        rng = np.random.Generator(np.random.PCG64())
-        rng.bit_generator.state = state["rng"]
-        self.rng = rng
+        self.rng = rng_from_state(state["rng"])
         self.buffer.load_state_dict(state["replay"])
         self._pending = None
-
-
-def _plain(value: Any) -> Any:
-    """numpy scalars inside a bit generator's state as Python numbers (for weights_only)."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
