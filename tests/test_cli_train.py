@@ -7,7 +7,6 @@ import io
 import json
 
 import pytest
-import torch
 
 from plaid.cli import main
 
@@ -20,12 +19,7 @@ TINY_SETS = [
 STEPS = 4 * 16 * 2
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

@@ -19,12 +19,7 @@ SIGHTED = NetConfig(kind="sighted", hidden=(32, 32))
 ACTION_DIM = 11
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def make_expert(seed: int, cfg: NetConfig = TINY, log_std: float = -1.0,

@@ -22,12 +22,7 @@ STAT_KEYS = {"policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction
              "explained_variance", "lr", "std", "stopped_early", "updates"}
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def make(config: PPOConfig = CONFIG, seed: int = 0):

@@ -19,12 +19,7 @@ TINY = NetConfig(hidden=(16,))
 ACTION_DIM = 11
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def make(config: PTDConfig = PTDConfig(), num_envs: int = 4, seed: int = 0) -> PTD:

@@ -26,13 +26,7 @@ from plaid.networks import (
 LOG_2PI = math.log(2.0 * math.pi)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    """Multi-threaded QR (orthogonal init) crawls when the 2 cores are shared; use one."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _obs(n, seed=0, terrain_scale=0.3):

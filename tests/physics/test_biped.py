@@ -27,7 +27,7 @@ from plaid.physics.biped import (
     load_spec,
     write_terrain,
 )
-from plaid.physics.terrain import TerrainGrid, TerrainProfile, generate, make_config
+from plaid.physics.terrain import TerrainGrid, TerrainProfile, generate
 
 GRID = TerrainGrid()
 
