@@ -1,4 +1,4 @@
-"""The plaid command line: `plaid render` and `plaid run`."""
+"""The plaid command line: `plaid render` and `plaid demo`."""
 
 from __future__ import annotations
 
@@ -69,8 +69,8 @@ def test_no_command_is_an_error(capsys):
     assert "COMMAND" in capsys.readouterr().err  # argparse names the missing command
 
 
-def test_run_writes_the_demo(tmp_path, capsys):
-    assert main(["run", "--out", str(tmp_path), "--train-steps", "0"]) == 0
+def test_demo_writes_the_gallery_and_the_reference_walks(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--train-steps", "0"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     summary = json.loads(lines[-1])
     assert set(summary) == {"outputs", "minutes"}

@@ -7,9 +7,17 @@
   (``plaid render RUN_OR_CHECKPOINT``), as a GIF or MP4 and a gait strip; with ``--gallery``,
   also the terrain gallery.
 * ``plaid plot``: learning curves of runs, as a PNG.
-* ``plaid run``: the demonstration that ``make run`` runs: the terrain gallery, the reference walk
-  on flat and mixed terrain, and PPO learning to walk on flat (300k steps), scored and rendered;
-  its last line is a JSON summary of what it wrote.
+* ``plaid experiment``: a grid of curricula (PLAiD and its baselines) x seeds, every stage a
+  resumable unit; run the same command again to continue after a stop.
+* ``plaid report``: the paper's tables, the task x stage matrix and the figures of an experiment,
+  as Markdown and a self-contained HTML page.
+* ``plaid add-skill``: one more skill for a finished PLAiD run (transfer learning, then a
+  distillation of old and new), with what the old skills lost.
+* ``plaid run``: the main job that ``make run`` runs: the full PLAiD curriculum over the five
+  terrains (preset ``plaid``), the zero-shot mixed-terrain test and the report; its last line is
+  a JSON summary.
+* ``plaid demo``: the terrain gallery, the reference walk on flat and mixed terrain, and PPO
+  learning to walk on flat, scored and rendered.
 """
 
 from __future__ import annotations
@@ -130,8 +138,12 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--title", default=None)
     plot.set_defaults(handler=_plot)
 
+    from plaid.experiment.commands import add_commands
+
+    add_commands(commands)
+
     run = commands.add_parser(
-        "run", help="the demonstration `make run` runs: terrains, reference walks, a learned walk",
+        "demo", help="a first look: terrains, reference walks, a learned walk on flat",
         description="Write the terrain gallery and the reference walk on flat and mixed "
                     "terrain, then train PPO on flat for --train-steps, score it over 100 s "
                     "episodes and render it; the last line printed is a JSON summary.",
@@ -144,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="train PPO on flat for this many env steps (about 2 minutes on 2 "
                           "cores), then score and render the learned walk (0 to skip; "
                           "default: %(default)s)")
-    run.set_defaults(handler=_run)
+    run.set_defaults(handler=_demo)
     return parser
 
 
@@ -188,34 +200,13 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_policy(source: str, which: str = "best"):
-    """The deterministic policy of a run or checkpoint, and the config it was trained with."""
-    from plaid.config import from_dict
-    from plaid.networks import from_spec
-    from plaid.train.checkpoint import load_checkpoint, resolve
-    from plaid.train.runner import TrainConfig
-
-    import torch
-
-    data = load_checkpoint(resolve(source, which), require=("policy_spec", "algo", "trainer"))
-    policy = from_spec(data["policy_spec"])
-    policy.load_state_dict(data["algo"]["policy"])
-    policy.eval()
-    config = from_dict(TrainConfig, data["trainer"]["config"])
-
-    @torch.no_grad()
-    def act(obs):
-        return policy(torch.as_tensor(obs, dtype=torch.float32)).numpy()
-
-    return act, config
-
-
 def _eval(args: argparse.Namespace) -> int:
     from plaid.train.checkpoint import CheckpointError
     from plaid.train.evaluate import Evaluator
+    from plaid.train.runner import load_policy
 
     try:
-        act, config = _load_policy(args.source, args.which)
+        act, config = load_policy(args.source, args.which)
     except CheckpointError as err:
         return _fail("eval", str(err))
     task = args.task or config.task
@@ -233,37 +224,49 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def _render_policy(args: argparse.Namespace) -> int:
-    from plaid.train.checkpoint import CheckpointError
-    from plaid.train.evaluate import Evaluator
+def render_policy(source, task: str | None, out: Path, seconds: float = 4.0, fmt: str = "gif",
+                  seed: int = 0, width: int = 480, stem: str | None = None) -> dict:
+    """Render a run's (or checkpoint's) policy on one terrain: an animation and a gait strip
+    (``<stem>.<fmt>`` and ``<stem>_strip.png``, stem ``policy_<task>`` by default). Returns
+    the paths written and the episode's score and fall."""
     import numpy as np
 
+    from plaid.train.evaluate import Evaluator
+    from plaid.train.runner import load_policy
     from plaid.viz.render import SideView, gait_strip, save_animation
 
-    try:
-        act, config = _load_policy(args.source)
-    except CheckpointError as err:
-        return _fail("render", str(err))
-    start = time.perf_counter()
-    task = args.task or config.task
-    evaluator = Evaluator(config.env_config, task, episodes=1, seconds=args.seconds,
-                          seed=args.seed)
+    act, config = load_policy(source)
+    task = task or config.task
+    stem = stem or f"policy_{task}"
+    evaluator = Evaluator(config.env_config, task, episodes=1, seconds=seconds, seed=seed)
     result = evaluator(act, record=True)
     qpos, profile = result["trajectory"][0], result["profiles"][0]
     model = evaluator.env.models[0]
-    view = SideView(model, width=args.width, height=args.width * 9 // 16)
-    if args.fmt == "gif":  # GIF delays are whole centiseconds: resample 30 Hz to 25 fps
+    view = SideView(model, width=width, height=width * 9 // 16)
+    if fmt == "gif":  # GIF delays are whole centiseconds: resample 30 Hz to 25 fps
         qpos = qpos[np.round(np.arange(0, len(qpos), 30 / 25)).astype(int).clip(0, len(qpos) - 1)]
     frames = view.frames(qpos, profile)
-    args.out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     written = {
-        "animation": save_animation(frames, args.out / f"policy_{task}.{args.fmt}",
-                                    fps=25 if args.fmt == "gif" else 30),
-        "strip": gait_strip(qpos, profile, model, args.out / f"policy_{task}_strip.png"),
+        "animation": save_animation(frames, out / f"{stem}.{fmt}", fps=25 if fmt == "gif" else 30),
+        "strip": gait_strip(qpos, profile, model, out / f"{stem}_strip.png"),
     }
-    for name, path in written.items():
+    return {"task": task, "written": written, "score": result["score"],
+            "fell": bool(result["fall_rate"])}
+
+
+def _render_policy(args: argparse.Namespace) -> int:
+    from plaid.train.checkpoint import CheckpointError
+
+    start = time.perf_counter()
+    try:
+        rendered = render_policy(args.source, args.task, args.out, args.seconds, args.fmt,
+                                 args.seed, args.width)
+    except CheckpointError as err:
+        return _fail("render", str(err))
+    for name, path in rendered["written"].items():
         print(f"{name:>9}: {path}")
-    print(f"{task}: score {result['score']:.3f}, fell: {bool(result['fall_rate'])}, "
+    print(f"{rendered['task']}: score {rendered['score']:.3f}, fell: {rendered['fell']}, "
           f"rendered in {time.perf_counter() - start:.1f} s")
     return 0
 
@@ -314,14 +317,12 @@ def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str,
                        "env_steps": summary["steps"], "training_minutes": summary["minutes"]}
     print(f"    scored {summary['score']:.3f} over 10 episodes of 100 s "
           f"(fall rate {summary['fall_rate']:.1f}) after {summary['steps']:,} env steps", flush=True)
-    render = argparse.Namespace(source=str(run_dir), task="flat", seconds=5.0, fmt="gif",
-                                out=out, seed=seed, width=480)
-    _render_policy(render)
+    render_policy(run_dir, "flat", out, seconds=5.0, seed=seed)
     return {"run": run_dir, "policy_animation": out / "policy_flat.gif",
             "policy_strip": out / "policy_flat_strip.png"}
 
 
-def _run(args: argparse.Namespace) -> int:
+def _demo(args: argparse.Namespace) -> int:
     from plaid.viz.render import render_reference, terrain_gallery
 
     start = time.perf_counter()

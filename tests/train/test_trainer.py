@@ -457,9 +457,9 @@ def _episode_by_hand(policy, seconds: float, seed: int) -> tuple[float, bool, in
 
 
 def test_evaluator_scores_are_fractions(tiny_run):
-    from plaid.cli import _load_policy
+    from plaid.train.runner import load_policy
 
-    act, _ = _load_policy(str(tiny_run[0]))
+    act, _ = load_policy(str(tiny_run[0]))
     for policy in (act, zeros, collapse):
         result = Evaluator(EVAL_ENV, "flat", 3, 1.0, seed=11, num_threads=1)(policy)
         assert len(result["scores"]) == 3

@@ -42,6 +42,9 @@ from plaid.train.logger import RunLogger
 
 ALGOS = ("ppo", "ptd", "cacla", "distill")
 
+RUNTIME_FIELDS = ("torch_threads", "physics_threads")
+"""Fields that change how fast a run goes, not what it computes: a run may resume with others."""
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -131,10 +134,12 @@ def make_algorithm(config: TrainConfig, policy, value) -> Algorithm:
     if config.algo == "ppo":
         return PPO(policy, value, config.ppo, config.num_envs)
     if config.algo == "distill":
-        experts = {}
-        for task in config.all_tasks:
-            expert_policy, expert_value, _ = load_networks(config.experts[task])
-            experts[task] = (expert_policy, expert_value)
+        experts, loaded = {}, {}
+        for task in config.all_tasks:  # one copy of an expert that serves several tasks
+            path = resolve(config.experts[task])
+            if path not in loaded:
+                loaded[path] = load_networks(path)[:2]
+            experts[task] = loaded[path]
         return Distill(policy, value, experts, config.env_tasks(), config.distill,
                        config.num_envs)
     from plaid.algos.ptd import PTD
@@ -156,6 +161,24 @@ def load_networks(source: str | Path, kind: str | None = None):
                                   f"injection goes from blind to sighted")
         policy, value = inject_terrain(policy), inject_terrain(value)
     return policy, value, data
+
+
+def load_policy(source: str | Path, which: str = "best"):
+    """The deterministic policy (numpy observations -> mean actions) of a run or checkpoint,
+    and the config it was trained with."""
+    from plaid.config import from_dict
+
+    data = load_checkpoint(resolve(source, which), require=("policy_spec", "algo", "trainer"))
+    policy = from_spec(data["policy_spec"])
+    policy.load_state_dict(data["algo"]["policy"])
+    policy.eval()
+    config = from_dict(TrainConfig, data["trainer"]["config"])
+
+    @torch.no_grad()
+    def act(obs):
+        return policy(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+
+    return act, config
 
 
 class Trainer:
@@ -195,7 +218,8 @@ class Trainer:
         self.episode_stats = _EpisodeStats()
         resume_step = None
         if data is not None:
-            changed = _differences(data["trainer"]["config"], to_dict(config))
+            changed = [k for k in _differences(data["trainer"]["config"], to_dict(config))
+                       if k not in RUNTIME_FIELDS]
             if changed:
                 raise CheckpointError(f"{latest} was written with a different config "
                                       f"(fields {', '.join(changed)} differ); resume with the "

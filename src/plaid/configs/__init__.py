@@ -1,0 +1,1 @@
+"""Experiment presets: YAML files of ExperimentConfig fields (``plaid experiment NAME``)."""

@@ -1,0 +1,1 @@
+"""Experiments: curricula of stages (PLAiD and its baselines), the grid that runs them, and the report."""

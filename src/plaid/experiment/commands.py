@@ -1,0 +1,242 @@
+"""The experiment commands of the ``plaid`` CLI: ``experiment``, ``report``, ``add-skill`` and
+``run`` (the main job)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from plaid.config import ConfigError
+
+FINAL_MIXED = "final_mixed"
+"""File stem of the final policy's animation and strip on mixed terrain (the paper's Figure 7)."""
+
+
+def add_commands(commands) -> None:
+    experiment = commands.add_parser(
+        "experiment", help="run a grid of curricula (PLAiD and its baselines) x seeds",
+        description="Run every (method, seed) chain of stages of CONFIG (a preset name or a "
+                    "YAML file of ExperimentConfig fields) into --out. Every stage is a "
+                    "resumable unit: run the same command again after a stop and it continues "
+                    "where it stopped; finished stages are never recomputed.",
+    )
+    experiment.add_argument("config", metavar="CONFIG", help="preset name or YAML file")
+    experiment.add_argument("--methods", default=None,
+                            help="comma-separated methods (default: the config's); of "
+                                 "plaid, multitasker, parallel, tl-only, tl-only-distill")
+    experiment.add_argument("--seeds", default=None,
+                            help="seeds, e.g. 0-4 or 0,2 (default: the config's)")
+    experiment.add_argument("--out", type=Path, required=True, help="experiment directory")
+    experiment.add_argument("--workers", type=int, default=None,
+                            help="stages run at once, sharing the cores (default: the config's)")
+    experiment.add_argument("--no-report", action="store_true",
+                            help="do not write the report at the end")
+    experiment.add_argument("--no-progress", action="store_true", help="no progress bars")
+    experiment.set_defaults(handler=_experiment)
+
+    report = commands.add_parser(
+        "report", help="tables, task x stage matrix and figures of an experiment",
+        description="Write report.md and a self-contained report.html (the paper's Tables 1 "
+                    "and 2 beside ours, the task x stage matrix, learning curves) for an "
+                    "experiment directory; a partial grid gives a partial report.",
+    )
+    report.add_argument("out", type=Path, metavar="EXPERIMENT_DIR")
+    report.add_argument("--dest", type=Path, default=None,
+                        help="report folder (default: EXPERIMENT_DIR/report)")
+    report.set_defaults(handler=_report)
+
+    add_skill = commands.add_parser(
+        "add-skill", help="add one more skill to a finished PLAiD run",
+        description="Transfer-learn TASK from the final PLAiD policy of EXPERIMENT_DIR, then "
+                    "distil the old skills and the new one into one policy; prints what the "
+                    "old skills lost (relative change against the previous final policy).",
+    )
+    add_skill.add_argument("out", type=Path, metavar="EXPERIMENT_DIR")
+    add_skill.add_argument("--task", required=True, help="the new skill's terrain (registered "
+                                                         "terrains included)")
+    add_skill.add_argument("--seeds", default=None,
+                           help="which PLAiD seeds to extend (default: all in the experiment)")
+    add_skill.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_skill.set_defaults(handler=_add_skill)
+
+    run = commands.add_parser(
+        "run", help="the main job (`make run`): the full PLAiD curriculum, then the report",
+        description="Learn flat, incline, steps, slopes and gaps one after the other with "
+                    "PLAiD (preset 'plaid', about an hour on 2 cores; preset 'quick' takes a "
+                    "few minutes), score every stage on every task and on mixed terrain, "
+                    "render the final policy on mixed terrain and write the report. Stopped, "
+                    "the same command resumes. The last line is a JSON summary.",
+    )
+    run.add_argument("--preset", default="plaid",
+                     help="preset name or YAML file (default: %(default)s)")
+    run.add_argument("--out", type=Path, default=None,
+                     help="experiment directory (default: out/<preset>)")
+    run.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
+    run.add_argument("--no-progress", action="store_true", help="no progress bars")
+    run.set_defaults(handler=_run)
+
+
+def _fail(command: str, message: str) -> int:
+    print(f"plaid {command}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _outcome_rc(outcome) -> int:
+    for label, error in outcome.failed.items():
+        print(f"stage {label} failed:\n{error}", file=sys.stderr)
+    if outcome.skipped:
+        print(f"skipped (a stage they need failed): {', '.join(outcome.skipped)}",
+              file=sys.stderr)
+    return 0 if outcome.ok else 1
+
+
+def _experiment(args: argparse.Namespace) -> int:
+    from plaid.experiment.config import load_experiment, parse_seeds
+    from plaid.experiment.grid import build_grid, run_grid
+
+    try:
+        config = load_experiment(args.config)
+        methods = args.methods.split(",") if args.methods else None
+        seeds = parse_seeds(args.seeds) if args.seeds else None
+        if args.workers is not None and args.workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {args.workers}")
+        grid = build_grid(config, args.out, methods, seeds)
+    except (ConfigError, ValueError, OSError) as err:
+        return _fail("experiment", str(err))
+    outcome = run_grid(grid, args.workers, progress=not args.no_progress)
+    rc = _outcome_rc(outcome)
+    summary = {"out": str(args.out), "stages_run": len(outcome.ran),
+               "stages_already_done": len(outcome.done), "failed": sorted(outcome.failed),
+               "skipped": outcome.skipped, "minutes": round(outcome.minutes, 2)}
+    if not args.no_report:
+        summary["report"] = str(_write_report(args.out))
+    print(json.dumps(summary), flush=True)
+    return rc
+
+
+def _write_report(out: Path) -> Path:
+    from plaid.experiment.report import write_report
+
+    return write_report(out)
+
+
+def _report(args: argparse.Namespace) -> int:
+    from plaid.experiment.report import write_report
+
+    dest = args.dest or args.out / "report"
+    extra = {}  # the final policy's animation, rendered by `plaid run` into OUT/report
+    if dest.resolve() != (args.out / "report").resolve():
+        extra = {p.name: p for p in (args.out / "report").glob(f"{FINAL_MIXED}*")}
+    try:
+        path = write_report(args.out, dest, extra_images=extra or None)
+    except (ValueError, OSError) as err:
+        return _fail("report", str(err))
+    print(path)
+    return 0
+
+
+def _final_stage(out: Path, method: str, seed: int) -> Path:
+    manifest = json.loads((out / "grid.json").read_text())
+    return out / manifest["chains"][method][str(seed)][-1]["dir"]
+
+
+def _render_final(out: Path, seed: int) -> None:
+    """The final PLAiD policy crossing mixed terrain (the paper's Figure 7)."""
+    from plaid.cli import render_policy
+
+    render_policy(_final_stage(out, "plaid", seed), "mixed", out / "report", seconds=12.0,
+                  seed=seed, width=560, stem=FINAL_MIXED)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from plaid.experiment.config import load_experiment
+    from plaid.experiment.grid import build_grid, run_grid
+    from plaid.experiment.report import load_grid, summary
+
+    start = time.perf_counter()
+    name = Path(args.preset).stem
+    out = args.out or Path("out") / name
+    try:
+        config = load_experiment(args.preset)
+        grid = build_grid(config, out, ["plaid"], [args.seed])
+    except (ConfigError, ValueError, OSError) as err:
+        return _fail("run", str(err))
+    stages = len(grid.jobs)
+    print(f"plaid run: PLAiD over {', '.join(config.tasks)} ({stages} stages, preset {name}, "
+          f"seed {args.seed}) into {out}", flush=True)
+    outcome = run_grid(grid, 1, progress=not args.no_progress)
+    rc = _outcome_rc(outcome)
+    if rc:
+        return rc
+    print("rendering the final policy on mixed terrain ...", flush=True)
+    _render_final(out, args.seed)  # into out/report, where the report finds it
+    report = _write_report(out)
+    result = summary(load_grid(out), "plaid", args.seed)
+    train_minutes = sum(json.loads((out / j.describe()["dir"] / "result.json").read_text())
+                        ["wall_minutes"] for j in grid.jobs)
+    line = {"minutes": round((time.perf_counter() - start) / 60.0, 2),
+            "stage_minutes": round(train_minutes, 2), **result, "report": str(report)}
+    print(f"report: {report}")
+    print(json.dumps(line), flush=True)
+    return 0
+
+
+def _add_skill(args: argparse.Namespace) -> int:
+    """TL + distillation of one more task; a stopped add-skill resumes when run again."""
+    from plaid.experiment.config import load_experiment, parse_seeds, replace
+    from plaid.experiment.grid import build_grid, run_grid
+    from plaid.experiment.stage import read_result
+
+    out: Path = args.out
+    backup = out / f"grid-before-{args.task}.json"
+    try:
+        if not (out / "experiment.yaml").is_file() or not (out / "grid.json").is_file():
+            raise ValueError(f"{out} is not an experiment directory (no experiment.yaml and "
+                             f"grid.json)")
+        config = load_experiment(out / "experiment.yaml")
+        resuming = backup.is_file() and config.tasks[-1] == args.task
+        if resuming:
+            config = replace(config, tasks=config.tasks[:-1])
+        elif args.task in config.tasks:
+            raise ValueError(f"--task {args.task!r}: the run has already learned it "
+                             f"(tasks {', '.join(config.tasks)})")
+        manifest = json.loads((backup if resuming else out / "grid.json").read_text())
+        if "plaid" not in manifest["chains"]:
+            raise ValueError(f"{out} has no PLAiD chain to add a skill to")
+        seeds = parse_seeds(args.seeds) if args.seeds else tuple(
+            int(s) for s in manifest["chains"]["plaid"])
+        before = {}
+        for seed in seeds:
+            if str(seed) not in manifest["chains"]["plaid"]:
+                raise ValueError(f"--seeds: {out} has no PLAiD seed {seed}")
+            final = out / manifest["chains"]["plaid"][str(seed)][-1]["dir"]
+            result = read_result(final)
+            if result is None:
+                raise ValueError(f"PLAiD seed {seed} in {out} has not finished ({final.name} "
+                                 f"has no result); run its experiment to the end first")
+            before[seed] = result["scores"]
+        new = replace(config, tasks=tuple(config.tasks) + (args.task,), methods=("plaid",))
+        grid = build_grid(new, out, ["plaid"], seeds)
+    except (ConfigError, ValueError, OSError) as err:
+        return _fail("add-skill", str(err))
+    if not resuming:  # the grid becomes the PLAiD chains over the longer task list
+        shutil.copyfile(out / "grid.json", backup)
+        (out / "grid.json").unlink()
+    outcome = run_grid(grid, 1, progress=not args.no_progress)
+    rc = _outcome_rc(outcome)
+    if rc:
+        return rc
+    lost, scores = {}, {}
+    for seed in seeds:
+        after = read_result(_final_stage(out, "plaid", seed))["scores"]
+        scores[seed] = {t: after[t]["score"] for t in new.eval_tasks}
+        lost[seed] = {t: round((after[t]["score"] - before[seed][t]["score"])
+                               / max(before[seed][t]["score"], 1e-9), 4) for t in config.tasks}
+    report = _write_report(out)
+    print(json.dumps({"task": args.task, "scores": scores, "change_of_old_skills": lost,
+                      "report": str(report)}), flush=True)
+    return 0

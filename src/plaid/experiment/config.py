@@ -1,0 +1,204 @@
+"""The experiment config: the task order, the budget of every kind of stage, the base training
+config every stage starts from, and how each stage's policy is scored.
+
+    config = load_experiment("plaid")            # a preset shipped in plaid/configs/
+    config = load_experiment("my_grid.yaml")     # or a YAML file of ExperimentConfig fields
+
+One YAML file holds everything a curriculum needs (see ``src/plaid/configs/*.yaml``); unknown keys,
+wrong types and unknown tasks, methods or stage names are errors that name the field, raised
+before any work starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from plaid.config import ConfigError, from_dict, load_yaml
+from plaid.physics.terrain import terrain_spec
+from plaid.train.runner import TrainConfig
+
+METHODS: tuple[str, ...] = ("plaid", "multitasker", "parallel", "tl-only", "tl-only-distill")
+"""PLAiD and the paper's baselines (TL-Only with and without its final distillation)."""
+
+METHOD_LABELS = {"plaid": "PLAiD", "multitasker": "MultiTasker", "parallel": "Parallel",
+                 "tl-only": "TL-Only", "tl-only-distill": "TL-Only (with Distill)"}
+
+ZERO_SHOT_TASK = "mixed"
+"""Scored after every stage and never trained on."""
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How long a stage trains: the first of the two limits reached ends it."""
+
+    steps: int = 1_000_000
+    """Env steps (all envs together)."""
+    minutes: float = 0.0
+    """Minutes of training, evaluation excluded (0: no limit). A step budget gives the same
+    result on every machine; a minute budget does not."""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1:
+            raise ValueError(f"steps must be an integer >= 1, got {self.steps!r}")
+        if not self.minutes >= 0:
+            raise ValueError(f"minutes must be >= 0, got {self.minutes!r}")
+
+
+@dataclass(frozen=True)
+class StageEval:
+    """How every stage's policy is scored on every task (the task x stage matrix)."""
+
+    episodes: int = 10
+    """Episodes per task, each on its own terrain."""
+    seconds: float = 100.0
+    """Length of each episode (s), the paper's 100 s."""
+    seed: int = 2000
+    """Seed of the terrains and starts; differs from the training evaluations' (which choose the
+    ``best`` checkpoint), so the reported scores are not the ones the choice was made on."""
+    checkpoint: str = "best"
+    """Which checkpoint of a stage is its policy (and the next stage's start): best or latest."""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) \
+                or self.episodes < 1:
+            raise ValueError(f"episodes must be an integer >= 1, got {self.episodes!r}")
+        if not self.seconds > 0:
+            raise ValueError(f"seconds must be > 0, got {self.seconds!r}")
+        if self.checkpoint not in ("best", "latest"):
+            raise ValueError(f"checkpoint must be 'best' or 'latest', got {self.checkpoint!r}")
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A curriculum and its baselines. Every field can be set from YAML."""
+
+    tasks: tuple[str, ...] = ("flat", "incline", "steps", "slopes", "gaps")
+    """The skills, in the order they are learned (terrain names; registered terrains too)."""
+    blind_tasks: tuple[str, ...] = ("flat", "incline")
+    """Tasks learned without terrain input while nothing before them in the chain could see;
+    every other stage, and every distilled student, is sighted (a blind start gets the terrain
+    inputs by input injection)."""
+    methods: tuple[str, ...] = ("plaid",)
+    """Methods ``plaid experiment`` runs when ``--methods`` is not given."""
+    seeds: tuple[int, ...] = (0,)
+    """Seeds ``plaid experiment`` runs when ``--seeds`` is not given."""
+    first: Budget = Budget(steps=1_000_000)
+    """RL from scratch: the first task, and each of Parallel's experts."""
+    transfer: Budget = Budget(steps=1_200_000)
+    """Each transfer-learning stage (PLAiD, TL-Only)."""
+    multitask: Budget = Budget(steps=1_200_000)
+    """Each MultiTasker stage (RL over all the tasks so far)."""
+    distill: Budget = Budget(steps=600_000)
+    """Each distillation."""
+    train: TrainConfig = TrainConfig()
+    """The training config every stage starts from; each stage sets its own task(s), algo (ppo,
+    or distill), seed, budget, init, experts and net.kind."""
+    stages: dict = field(default_factory=dict)
+    """Per-stage overrides of ``train`` fields, by stage name (dotted keys or nested mappings):
+    ``{tl_gaps: {total_steps: 2000000}, distill_gaps: {distill.lr: 1e-4}}``."""
+    evaluation: StageEval = StageEval()
+    workers: int = 1
+    """Stages run at once by the local backend, the cores shared between them."""
+
+    def __post_init__(self) -> None:
+        if not self.tasks:
+            raise ValueError("tasks must name at least one task")
+        if len(set(self.tasks)) != len(self.tasks):
+            raise ValueError(f"tasks must not repeat a task, got {list(self.tasks)}")
+        for name in ("tasks", "blind_tasks"):
+            for task in getattr(self, name):
+                if task == ZERO_SHOT_TASK:
+                    raise ValueError(f"{name}: {ZERO_SHOT_TASK!r} is the zero-shot test, scored "
+                                     f"after every stage; it cannot be trained on")
+                try:
+                    terrain_spec(task)
+                except ValueError as err:
+                    raise ValueError(f"{name}: {err}") from None
+        check_methods(self.methods, "methods")
+        if not self.seeds:
+            raise ValueError("seeds must name at least one seed")
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
+            raise ValueError(f"workers must be an integer >= 1, got {self.workers!r}")
+        for stage, overrides in self.stages.items():
+            if not isinstance(overrides, dict):
+                raise ValueError(f"stages.{stage}: expected a mapping of training fields, got "
+                                 f"{overrides!r}")
+
+    def budget(self, kind: str) -> Budget:
+        return {"rl": self.first, "tl": self.transfer, "multitask": self.multitask,
+                "distill": self.distill}[kind]
+
+    @property
+    def eval_tasks(self) -> tuple[str, ...]:
+        """Columns of the task x stage matrix: the tasks, then the zero-shot ``mixed``."""
+        return tuple(self.tasks) + (ZERO_SHOT_TASK,)
+
+
+def check_methods(methods, where: str = "--methods") -> tuple[str, ...]:
+    methods = tuple(methods)
+    if not methods:
+        raise ValueError(f"{where} must name at least one method of {', '.join(METHODS)}")
+    for m in methods:
+        if m not in METHODS:
+            raise ValueError(f"{where}: unknown method {m!r}; the methods are "
+                             f"{', '.join(METHODS)}")
+    return methods
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """``"0-4"`` -> (0, 1, 2, 3, 4); ``"0,2,5"`` -> (0, 2, 5); ranges and lists combine."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            part = part.strip()
+            if "-" in part[1:]:
+                lo, hi = part.split("-", 1) if not part.startswith("-") else (part, "")
+                lo, hi = int(lo), int(hi)
+                if hi < lo:
+                    raise ValueError
+                seeds += range(lo, hi + 1)
+            else:
+                seeds.append(int(part))
+    except ValueError:
+        raise ValueError(f"--seeds {text!r}: expected seeds like 0-4 or 0,1,3") from None
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"--seeds {text!r} repeats a seed")
+    return tuple(seeds)
+
+
+PRESETS_PACKAGE = "plaid.configs"
+
+
+def presets() -> list[str]:
+    """Names of the experiment presets shipped with plaid."""
+    return sorted(p.name[:-5] for p in resources.files(PRESETS_PACKAGE).iterdir()
+                  if p.name.endswith(".yaml"))
+
+
+def load_experiment(source: str | Path) -> ExperimentConfig:
+    """A preset by name, or a YAML file of :class:`ExperimentConfig` fields."""
+    path = Path(source)
+    if not path.is_file():
+        if str(source) not in presets():
+            raise ConfigError(f"{source}: no such file, and not a preset ({', '.join(presets())})")
+        path = Path(str(resources.files(PRESETS_PACKAGE) / f"{source}.yaml"))
+    try:
+        return load_yaml(path, ExperimentConfig)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+
+
+def replace(config: ExperimentConfig, **changes) -> ExperimentConfig:
+    """``config`` with fields replaced, validated again (through :func:`from_dict`)."""
+    from plaid.config import to_dict
+
+    data = to_dict(config)
+    data.update(to_dict(changes))
+    return from_dict(ExperimentConfig, data)
+
+
+__all__ = ["Budget", "ExperimentConfig", "StageEval", "METHODS", "METHOD_LABELS",
+           "ZERO_SHOT_TASK", "check_methods", "load_experiment", "parse_seeds", "presets",
+           "replace"]

@@ -1,0 +1,255 @@
+"""The experiment grid: methods x seeds, every chain a sequence of resumable stages.
+
+    grid = build_grid(load_experiment("plaid"), "out/grid", methods=["plaid", "tl-only"],
+                      seeds=[0, 1])
+    outcome = run_grid(grid, workers=2)
+
+``out/`` holds ``experiment.yaml`` (the config), ``grid.json`` (each chain's stages and their
+directories, read by the report) and ``stages/`` (one directory per distinct stage, shared by the
+chains that contain it). Run the same command again after a kill and finished stages are
+skipped, the interrupted one resumes from its last checkpoint, and the rest run.
+
+The local backend runs up to ``workers`` stages at once, each as its own process with an equal
+share of the cores, as soon as the stages it starts from have finished; one worker runs the
+stages in this process, with a progress bar. A stage that fails is reported with its error, the
+stages that need it are skipped, and the others go on.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import yaml
+
+from plaid.config import ConfigError, to_dict
+from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
+from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
+from plaid.experiment.stage import read_result, run_stage
+from plaid.train.checkpoint import atomic_write_text
+
+MANIFEST = "grid.json"
+
+
+@dataclass
+class Grid:
+    config: ExperimentConfig
+    out: Path
+    methods: tuple[str, ...]
+    seeds: tuple[int, ...]
+    chains: dict[str, dict[int, list[StageJob]]]
+
+    def users(self) -> dict[Path, list[str]]:
+        """The methods whose chains contain each stage."""
+        users: dict[Path, list[str]] = {}
+        for method in self.methods:
+            for seed in self.seeds:
+                for job in self.chains[method][seed]:
+                    if method not in users.setdefault(job.dir, []):
+                        users[job.dir].append(method)
+        return users
+
+    def label(self, job: StageJob) -> str:
+        return f"{job.stage.name} seed {job.seed} ({', '.join(self.users()[job.dir])})"
+
+    @property
+    def jobs(self) -> list[StageJob]:
+        """Every distinct stage once, each after the stages it depends on."""
+        unique: dict[Path, StageJob] = {}
+        for seed in self.seeds:
+            for method in self.methods:
+                for job in self.chains[method][seed]:
+                    unique.setdefault(job.dir, job)
+        return list(unique.values())
+
+
+def build_grid(config: ExperimentConfig, out: str | Path, methods=None, seeds=None) -> Grid:
+    """Plan every chain; raises ``ConfigError`` for a bad method, stage name or override before
+    any work starts."""
+    methods = check_methods(methods if methods is not None else config.methods)
+    seeds = tuple(int(s) for s in (seeds if seeds is not None else config.seeds))
+    if not seeds:
+        raise ConfigError("--seeds must name at least one seed")
+    check_stage_names(config, methods)
+    out = Path(out)
+    chains = {m: {s: chain_jobs(m, s, config, out) for s in seeds} for m in methods}
+    return Grid(config, out, methods, seeds, chains)
+
+
+def write_manifest(grid: Grid, merge: bool = True) -> Path:
+    """``experiment.yaml`` and ``grid.json``; with ``merge``, the chains of an earlier grid in
+    the same directory (over the same tasks) are kept beside this one's."""
+    path = grid.out / MANIFEST
+    chains: dict[str, dict[str, list]] = {}
+    methods: list[str] = []
+    seeds: list[int] = []
+    if merge and path.is_file():
+        old = json.loads(path.read_text())
+        if old["tasks"] != list(grid.config.tasks):
+            raise ConfigError(f"{grid.out} holds an experiment over the tasks {old['tasks']}, "
+                              f"not {list(grid.config.tasks)}; use another --out")
+        chains, methods, seeds = old["chains"], old["methods"], old["seeds"]
+    for method in grid.methods:
+        for seed in grid.seeds:
+            chains.setdefault(method, {})[str(seed)] = [
+                j.describe() for j in grid.chains[method][seed]]
+    methods = [m for m in dict.fromkeys(list(methods) + list(grid.methods))]
+    seeds = sorted(set(seeds) | set(grid.seeds))
+    manifest = {"tasks": list(grid.config.tasks), "eval_tasks": list(grid.config.eval_tasks),
+                "methods": methods, "seeds": seeds, "chains": chains}
+    grid.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(grid.out / "experiment.yaml",
+                      yaml.safe_dump(to_dict(grid.config), sort_keys=False))
+    return atomic_write_text(path, json.dumps(manifest, indent=1) + "\n")
+
+
+@dataclass
+class Outcome:
+    done: list[str] = field(default_factory=list)
+    ran: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+    skipped: list[str] = field(default_factory=list)
+    minutes: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed and not self.skipped
+
+
+def _run_job(job: StageJob, evaluation: StageEval, threads: int, progress: bool) -> dict:
+    if not progress:
+        os.environ["PLAID_NO_PROGRESS"] = "1"
+    return run_stage(job, evaluation, progress=progress, torch_threads=threads,
+                     physics_threads=threads)
+
+
+class _Progress:
+    """Stages done, running and failed, and an estimate of the time left."""
+
+    def __init__(self, jobs: list[StageJob], workers: int, log: Callable[[str], None],
+                 label: Callable[[StageJob], str]):
+        self.label = label
+        self.total = len(jobs)
+        self.steps = {j.dir: j.config.total_steps for j in jobs}
+        self.workers = workers
+        self.log = log
+        self.start = time.perf_counter()
+        self.finished_steps = 0
+        self.finished_minutes = 0.0
+        self.count = 0
+
+    def finish(self, job: StageJob, result: dict, ran: bool, running: int) -> None:
+        self.count += 1
+        if ran:
+            self.finished_steps += self.steps.pop(job.dir)
+            self.finished_minutes += result["wall_minutes"]
+        else:
+            self.steps.pop(job.dir)
+        scores = ", ".join(f"{t} {result['scores'][t]['score']:.3f}"
+                           for t in result["tasks"] if t in result["scores"])
+        how = f"{result['wall_minutes']:.1f} min" if ran else "already done"
+        self.log(f"[{self.count}/{self.total}] {self.label(job)}: {scores} ({how}); "
+                 f"{running} running; {self.eta()}")
+
+    def fail(self, job: StageJob, error: str) -> None:
+        self.count += 1
+        self.steps.pop(job.dir, None)
+        self.log(f"[{self.count}/{self.total}] {self.label(job)}: FAILED: {error.strip().splitlines()[-1]}")
+
+    def eta(self) -> str:
+        if not self.finished_steps:
+            return "time left unknown until a stage finishes"
+        left = sum(self.steps.values()) * self.finished_minutes / self.finished_steps
+        return f"about {left / self.workers:.0f} min left"
+
+
+def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
+             log: Callable[[str], None] = print) -> Outcome:
+    """Run every unfinished stage of ``grid`` (see the module docstring)."""
+    write_manifest(grid)
+    workers = max(1, int(workers or grid.config.workers))
+    jobs = grid.jobs
+    cores = os.cpu_count() or 1
+    threads = max(1, cores // workers)
+    outcome = Outcome()
+    tracker = _Progress(jobs, workers, log, grid.label)
+    start = time.perf_counter()
+    log(f"grid: {len(grid.methods)} method(s) x {len(grid.seeds)} seed(s), {len(jobs)} distinct "
+        f"stages, {workers} at a time on {cores} cores; output {grid.out}")
+    pending = {j.dir: j for j in jobs}
+    finished: set[Path] = set()
+    broken: set[Path] = set()
+
+    def settle(job: StageJob, result: dict | None, error: str | None, ran: bool, running: int):
+        if error is None:
+            finished.add(job.dir)
+            (outcome.ran if ran else outcome.done).append(grid.label(job))
+            tracker.finish(job, result, ran, running)
+        else:
+            broken.add(job.dir)
+            outcome.failed[grid.label(job)] = error
+            tracker.fail(job, error)
+
+    def ready() -> list[StageJob]:
+        out = []
+        for d, job in list(pending.items()):
+            if any(dep in broken for dep in job.depends):
+                pending.pop(d)
+                broken.add(d)
+                outcome.skipped.append(grid.label(job))
+                log(f"skipped {grid.label(job)}: a stage it needs failed")
+            elif all(dep in finished for dep in job.depends):
+                out.append(job)
+        return out
+
+    for job in list(pending.values()):  # finished earlier: no process needed
+        result = read_result(job.dir)
+        if result is not None and all(t in result["scores"] for t in job.eval_tasks):
+            pending.pop(job.dir)
+            settle(job, result, None, False, 0)
+    if workers == 1:
+        while pending:
+            batch = ready()
+            if not batch:
+                break
+            job = batch[0]
+            pending.pop(job.dir)
+            log(f"running {grid.label(job)} -> {job.dir}")
+            try:
+                result = _run_job(job, grid.config.evaluation, threads, progress)
+            except Exception:  # noqa: BLE001 - reported, and the grid goes on
+                settle(job, None, traceback.format_exc(), True, 0)
+            else:
+                settle(job, result, None, True, 0)
+    else:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            running: dict[Future, StageJob] = {}
+            while pending or running:
+                for job in ready():
+                    if len(running) >= workers:
+                        break
+                    pending.pop(job.dir)
+                    log(f"running {grid.label(job)} -> {job.dir}")
+                    running[pool.submit(_run_job, job, grid.config.evaluation, threads,
+                                        False)] = job
+                if not running:
+                    break
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in done:
+                    job = running.pop(future)
+                    try:
+                        result = future.result()
+                    except Exception:  # noqa: BLE001 - reported, and the grid goes on
+                        settle(job, None, traceback.format_exc(), True, len(running))
+                    else:
+                        settle(job, result, None, True, len(running))
+    outcome.minutes = (time.perf_counter() - start) / 60.0
+    return outcome

@@ -1,0 +1,92 @@
+"""Running one stage: train (or resume), then score its policy on every task.
+
+A stage directory is a training run (``config.yaml``, logs, ``checkpoints/``) plus
+``result.json``, written atomically when the stage has finished and been scored. So:
+
+* ``result.json`` present: the stage is done and is never recomputed; if the experiment has
+  gained tasks since (``plaid add-skill``), only the missing tasks are scored and added.
+* a ``checkpoints/latest.pt`` without ``result.json``: the stage stopped part-way and resumes
+  from that checkpoint, exactly (the trainer's resume is bit-exact); a stage killed while being
+  scored resumes a finished training, which trains no further, and is scored again.
+* anything else (killed before its first checkpoint): the partial directory is cleared and the
+  stage starts again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+from plaid.experiment.config import StageEval
+from plaid.experiment.plan import StageJob
+from plaid.train.checkpoint import atomic_write_text
+from plaid.train.evaluate import Evaluator
+from plaid.train.runner import Trainer, load_policy
+
+RESULT = "result.json"
+SCORE_KEYS = ("score", "score_std", "fall_rate", "distance", "speed", "seconds")
+
+
+def read_result(stage_dir: Path) -> dict | None:
+    path = Path(stage_dir) / RESULT
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def score_policy(stage_dir: Path, tasks, evaluation: StageEval, num_threads: int = 0,
+                 checkpoint: str | None = None) -> dict[str, dict[str, Any]]:
+    """The paper's score (and fall rate, distance, speed) of a stage's policy on each task."""
+    act, train = load_policy(stage_dir, checkpoint or evaluation.checkpoint)
+    env_config = dataclasses.replace(train.env_config, terrain_params={})
+    scores = {}
+    for task in tasks:
+        result = Evaluator(env_config, task, evaluation.episodes, evaluation.seconds,
+                           evaluation.seed, num_threads)(act)
+        scores[task] = {k: round(float(result[k]), 6) for k in SCORE_KEYS}
+        scores[task]["scores"] = result["scores"]
+    return scores
+
+
+def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
+              torch_threads: int | None = None, physics_threads: int | None = None) -> dict:
+    """Train ``job`` (or resume it), score it on ``job.eval_tasks`` and write its result."""
+    done = read_result(job.dir)
+    if done is not None:
+        missing = [t for t in job.eval_tasks if t not in done["scores"]]
+        if missing:
+            done["scores"].update(score_policy(job.dir, missing, evaluation,
+                                               physics_threads or 0))
+            _write_result(job.dir, done)
+        return done
+    missing_inputs = [str(d) for d in job.depends if read_result(d) is None]
+    if missing_inputs:
+        raise RuntimeError(f"{job.label} needs the finished stage(s) {', '.join(missing_inputs)}")
+    start = time.perf_counter()
+    config = job.config
+    threads = {k: v for k, v in (("torch_threads", torch_threads),
+                                 ("physics_threads", physics_threads)) if v is not None}
+    if threads:
+        config = dataclasses.replace(config, **threads)
+    resume = (job.dir / "checkpoints" / "latest.pt").is_file()
+    if not resume and job.dir.exists():
+        shutil.rmtree(job.dir)
+    summary = Trainer(config, job.dir, resume=resume).run(progress=progress)
+    train_done = time.perf_counter()
+    scores = score_policy(job.dir, job.eval_tasks, evaluation, config.physics_threads)
+    stage = job.stage
+    result = {
+        "stage": stage.name, "kind": stage.kind, "tasks": list(stage.tasks),
+        "new_task": stage.new_task, "seed": job.seed, "key": job.key,
+        "summary": summary, "scores": scores,
+        "score_minutes": round((time.perf_counter() - train_done) / 60.0, 3),
+        "wall_minutes": round((time.perf_counter() - start) / 60.0, 3),
+    }
+    _write_result(job.dir, result)
+    return result
+
+
+def _write_result(stage_dir: Path, result: dict) -> None:
+    atomic_write_text(Path(stage_dir) / RESULT, json.dumps(result, indent=1) + "\n")

@@ -1,0 +1,100 @@
+"""`plaid experiment`, `plaid report`, `plaid add-skill` and `plaid run` at tiny sizes."""
+
+import json
+
+import pytest
+import yaml
+
+from plaid.cli import main
+from plaid.experiment.stage import read_result
+from plaid.physics.terrain import TERRAINS, FlatConfig, register_terrain
+
+from .test_grid import TINY
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+@pytest.fixture
+def tiny_yaml(tmp_path):
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(dict(TINY, tasks=["flat"])))
+    return path
+
+
+def last_json(capsys) -> dict:
+    return json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--methods", "plaid,dagger"], "unknown method 'dagger'"),
+    (["--seeds", "2-1"], "--seeds"),
+    (["--workers", "0"], "--workers"),
+])
+def test_bad_experiment_arguments_fail_before_any_work(tmp_path, tiny_yaml, capsys, argv, match):
+    out = tmp_path / "out"
+    assert main(["experiment", str(tiny_yaml), "--out", str(out)] + argv) == 2
+    assert match in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_bad_config_file_names_the_field(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("tasks: [flat]\ntrain: {num_envz: 4}\n")
+    assert main(["experiment", str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml" in err and "num_envz" in err and "did you mean 'num_envs'" in err
+
+
+def test_run_learns_the_curriculum_and_ends_with_a_json_summary(tmp_path, capsys):
+    preset = tmp_path / "tiny.yaml"
+    preset.write_text(yaml.safe_dump(TINY))
+    out = tmp_path / "out"
+    assert main(["run", "--preset", str(preset), "--out", str(out), "--no-progress"]) == 0
+    summary = last_json(capsys)
+    assert set(summary) >= {"minutes", "scores", "average", "forgetting", "mixed", "report"}
+    assert set(summary["scores"]) == {"flat", "incline"}
+    assert summary["average"] == pytest.approx(
+        (summary["scores"]["flat"] + summary["scores"]["incline"]) / 2, abs=1e-4)
+    manifest = json.loads((out / "grid.json").read_text())
+    final = read_result(out / manifest["chains"]["plaid"]["0"][-1]["dir"])
+    assert summary["scores"]["flat"] == pytest.approx(final["scores"]["flat"]["score"], abs=1e-4)
+    assert summary["mixed"] == pytest.approx(final["scores"]["mixed"]["score"], abs=1e-4)
+    report = out / "report"
+    assert summary["report"] == str(report / "report.md")
+    for name in ("report.md", "report.html", "final_mixed.gif", "final_mixed_strip.png"):
+        assert (report / name).is_file(), name
+    assert "final_mixed" in (report / "report.md").read_text()
+    # `plaid report` writes the same report again, anywhere
+    assert main(["report", str(out), "--dest", str(tmp_path / "copy")]) == 0
+    assert (tmp_path / "copy" / "report.html").is_file()
+
+
+def test_add_skill_extends_a_finished_plaid_run_with_a_registered_terrain(tmp_path, tiny_yaml,
+                                                                          capsys):
+    out = tmp_path / "out"
+    assert main(["experiment", str(tiny_yaml), "--out", str(out), "--methods", "plaid",
+                 "--no-progress", "--no-report"]) == 0
+    capsys.readouterr()
+    register_terrain("pavement", lambda rng, x, cfg: 0.0 * x, FlatConfig)
+    try:
+        assert main(["add-skill", str(out), "--task", "pavement", "--no-progress"]) == 0
+        summary = last_json(capsys)
+        assert summary["task"] == "pavement"
+        assert set(summary["change_of_old_skills"]["0"]) == {"flat"}
+        manifest = json.loads((out / "grid.json").read_text())
+        assert manifest["tasks"] == ["flat", "pavement"]
+        assert [s["name"] for s in manifest["chains"]["plaid"]["0"]] == [
+            "rl_flat", "tl_pavement", "distill_pavement"]
+        assert (out / "grid-before-pavement.json").is_file()
+        # the first stage was not retrained, only scored on the new task
+        first = read_result(out / manifest["chains"]["plaid"]["0"][0]["dir"])
+        assert set(first["scores"]) == {"flat", "pavement", "mixed"}
+        assert main(["add-skill", str(out), "--task", "flat"]) == 2
+        assert "already learned" in capsys.readouterr().err
+    finally:
+        TERRAINS.pop("pavement")
+
+
+def test_add_skill_needs_an_experiment(tmp_path, capsys):
+    assert main(["add-skill", str(tmp_path), "--task", "steps"]) == 2
+    assert "not an experiment directory" in capsys.readouterr().err

@@ -1,0 +1,150 @@
+"""The grid on the local backend: stages run once, resume after a kill, and fail alone."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from plaid.config import from_dict
+from plaid.experiment.config import METHODS, ExperimentConfig
+from plaid.experiment.grid import build_grid, run_grid
+from plaid.experiment.stage import read_result
+
+STEPS = 4 * 16  # env steps per update of the tiny config
+
+TINY = {
+    "tasks": ["flat", "incline"],
+    "first": {"steps": STEPS * 2}, "transfer": {"steps": STEPS * 2},
+    "multitask": {"steps": STEPS * 2}, "distill": {"steps": STEPS * 2},
+    "train": {
+        "num_envs": 4, "torch_threads": 1, "physics_threads": 1,
+        "ppo": {"num_steps": 16, "epochs": 1, "minibatch_size": 64},
+        "distill": {"num_steps": 16, "epochs": 1, "minibatch_size": 32, "anneal_updates": 2,
+                    "dataset_size": 1000},
+        "net": {"hidden": [32, 32]},
+        "eval_every": 0, "eval_episodes": 2, "eval_seconds": 0.5,
+    },
+    "evaluation": {"episodes": 2, "seconds": 0.5},
+}
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+def tiny(**changes) -> ExperimentConfig:
+    return from_dict(ExperimentConfig, {**TINY, **changes})
+
+
+def scores(out: Path) -> dict:
+    """Every finished stage's scores, by directory name."""
+    return {d.name: read_result(d)["scores"] for d in sorted((out / "stages").iterdir())
+            if read_result(d) is not None}
+
+
+def test_a_grid_runs_every_distinct_stage_once_and_writes_its_manifest(tmp_path):
+    grid = build_grid(tiny(), tmp_path, METHODS, [0])
+    assert len(grid.jobs) == 7  # rl_flat and tl_incline are shared
+    logs = []
+    outcome = run_grid(grid, progress=False, log=logs.append)
+    assert outcome.ok and len(outcome.ran) == 7
+    manifest = json.loads((tmp_path / "grid.json").read_text())
+    assert manifest["tasks"] == ["flat", "incline"]
+    assert manifest["eval_tasks"] == ["flat", "incline", "mixed"]
+    assert [s["name"] for s in manifest["chains"]["plaid"]["0"]] == [
+        "rl_flat", "tl_incline", "distill_incline"]
+    for method in METHODS:
+        for entry in manifest["chains"][method]["0"]:
+            result = read_result(tmp_path / entry["dir"])
+            assert result["stage"] == entry["name"]
+            assert set(result["scores"]) == {"flat", "incline", "mixed"}
+            assert all(0 <= s["score"] <= 1 for s in result["scores"].values())
+    assert any("[7/7]" in line for line in logs)
+    # the same command again recomputes nothing
+    before = {d.name: (d / "result.json").stat().st_mtime_ns
+              for d in (tmp_path / "stages").iterdir()}
+    again = run_grid(build_grid(tiny(), tmp_path, METHODS, [0]), progress=False,
+                     log=lambda _: None)
+    assert again.ok and again.ran == [] and len(again.done) == 7
+    assert {d.name: (d / "result.json").stat().st_mtime_ns
+            for d in (tmp_path / "stages").iterdir()} == before
+
+
+def test_a_second_command_adds_its_chains_to_the_manifest(tmp_path):
+    run_grid(build_grid(tiny(), tmp_path, ["plaid"], [0]), progress=False, log=lambda _: None)
+    run_grid(build_grid(tiny(), tmp_path, ["tl-only"], [1]), progress=False, log=lambda _: None)
+    manifest = json.loads((tmp_path / "grid.json").read_text())
+    assert manifest["methods"] == ["plaid", "tl-only"] and manifest["seeds"] == [0, 1]
+    assert set(manifest["chains"]["plaid"]) == {"0"} and set(manifest["chains"]["tl-only"]) == {"1"}
+    with pytest.raises(ValueError, match="holds an experiment over the tasks"):
+        run_grid(build_grid(tiny(tasks=["flat"]), tmp_path, ["plaid"], [0]), progress=False)
+
+
+def test_a_failing_stage_is_reported_and_the_rest_of_the_grid_goes_on(tmp_path):
+    grid = build_grid(tiny(), tmp_path, ["plaid", "multitasker"], [0])
+    broken = {j.stage.name: j for j in grid.chains["plaid"][0]}["tl_incline"]
+    (broken.dir / "checkpoints").mkdir(parents=True)
+    (broken.dir / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
+    outcome = run_grid(grid, progress=False, log=lambda _: None)
+    assert list(outcome.failed) == ["tl_incline seed 0 (plaid)"]
+    assert "latest.pt" in outcome.failed["tl_incline seed 0 (plaid)"]
+    assert outcome.skipped == ["distill_incline seed 0 (plaid)"]
+    multi = grid.chains["multitasker"][0]
+    assert all(read_result(j.dir) is not None for j in multi)
+
+
+@pytest.mark.slow
+def test_two_workers_give_the_results_of_one(tmp_path):
+    one, two = tmp_path / "one", tmp_path / "two"
+    run_grid(build_grid(tiny(), one, ["plaid", "parallel"], [0]), workers=1, progress=False,
+             log=lambda _: None)
+    outcome = run_grid(build_grid(tiny(), two, ["plaid", "parallel"], [0]), workers=2,
+                       progress=False, log=lambda _: None)
+    assert outcome.ok
+    assert scores(one) == scores(two)
+
+
+@pytest.mark.slow
+def test_a_killed_grid_resumes_with_nothing_lost_or_recomputed(tmp_path):
+    """SIGKILL the experiment command in the middle of its second stage, run it again, and get
+    exactly the results of a run that was never stopped."""
+    config = dict(TINY, first={"steps": STEPS * 2}, transfer={"steps": STEPS * 12})
+    config["train"] = dict(TINY["train"], checkpoint_every=STEPS * 2)
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(config))
+    command = [sys.executable, "-m", "plaid.cli", "experiment", str(path), "--methods",
+               "plaid", "--seeds", "0", "--no-report", "--no-progress"]
+    env = dict(os.environ, PLAID_NO_PROGRESS="1")
+
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(command + ["--out", str(killed)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    first = second = None
+    while time.monotonic() < deadline and proc.poll() is None:
+        stages = sorted((killed / "stages").glob("*")) if (killed / "stages").exists() else []
+        first = next((d for d in stages if d.name.startswith("rl_flat")), None)
+        second = next((d for d in stages if d.name.startswith("tl_incline")), None)
+        if second is not None and (second / "checkpoints" / "latest.pt").is_file():
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert second is not None and read_result(second) is None, "not killed mid-stage"
+    first_done = (first / "result.json").stat().st_mtime_ns
+
+    resumed = subprocess.run(command + ["--out", str(killed)], env=env, capture_output=True,
+                             text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    summary = json.loads(resumed.stdout.strip().splitlines()[-1])
+    assert summary["stages_already_done"] == 1 and summary["stages_run"] == 2
+    assert (first / "result.json").stat().st_mtime_ns == first_done
+
+    clean = tmp_path / "clean"
+    subprocess.run(command + ["--out", str(clean)], env=env, check=True, capture_output=True,
+                   timeout=300)
+    assert scores(killed) == scores(clean) and len(scores(clean)) == 3

@@ -1,0 +1,141 @@
+"""Curricula as chains of stages, their training configs and their keys."""
+
+import pytest
+
+from plaid.config import ConfigError, from_dict
+from plaid.experiment.config import (METHODS, ExperimentConfig, load_experiment, parse_seeds,
+                                     presets)
+from plaid.experiment.plan import chain_jobs, check_stage_names, plan, stage_config
+
+FIVE = ExperimentConfig()
+
+
+def names(method, config=FIVE):
+    return [s.name for s in plan(method, config)]
+
+
+def test_plaid_alternates_transfer_and_distillation():
+    assert names("plaid") == ["rl_flat", "tl_incline", "distill_incline", "tl_steps",
+                              "distill_steps", "tl_slopes", "distill_slopes", "tl_gaps",
+                              "distill_gaps"]
+    chain = {s.name: s for s in plan("plaid", FIVE)}
+    assert chain["tl_incline"].init == "rl_flat"
+    assert chain["distill_incline"].init == "tl_incline"  # the student starts from the newest
+    assert dict(chain["distill_incline"].experts) == {"flat": "rl_flat", "incline": "tl_incline"}
+    # old tasks from the previous distilled policy, the new one from its expert: two policies
+    assert dict(chain["distill_steps"].experts) == {
+        "flat": "distill_incline", "incline": "distill_incline", "steps": "tl_steps"}
+    assert chain["tl_steps"].init == "distill_incline"
+    assert chain["distill_gaps"].tasks == FIVE.tasks
+    # blind for flat and incline, sighted (by injection) from the first distillation on
+    assert [chain[n].sighted for n in ("rl_flat", "tl_incline", "distill_incline", "tl_steps")] \
+        == [False, False, True, True]
+
+
+def test_the_baselines_chains():
+    assert names("multitasker") == ["rl_flat", "multi_incline", "multi_steps", "multi_slopes",
+                                    "multi_gaps"]
+    multi = plan("multitasker", FIVE)
+    assert multi[2].tasks == ("flat", "incline", "steps") and multi[2].init == "multi_incline"
+    assert [s.sighted for s in multi] == [False, False, True, True, True]
+    assert names("parallel") == ["rl_flat", "rl_incline", "rl_steps", "rl_slopes", "rl_gaps",
+                                 "distill_all"]
+    parallel = plan("parallel", FIVE)
+    assert all(s.init is None for s in parallel[:5])
+    assert dict(parallel[-1].experts) == {t: f"rl_{t}" for t in FIVE.tasks}
+    assert names("tl-only") == ["rl_flat", "tl_incline", "tl_steps", "tl_slopes", "tl_gaps"]
+    assert plan("tl-only", FIVE)[2].init == "tl_incline"
+    assert names("tl-only-distill") == names("tl-only") + ["distill_all"]
+    assert dict(plan("tl-only-distill", FIVE)[-1].experts) == {
+        "flat": "rl_flat", "incline": "tl_incline", "steps": "tl_steps", "slopes": "tl_slopes",
+        "gaps": "tl_gaps"}
+
+
+def test_one_task_is_one_stage_for_every_method():
+    one = ExperimentConfig(tasks=("flat",))
+    assert {m: names(m, one) for m in METHODS} == {m: ["rl_flat"] for m in METHODS}
+
+
+def test_stage_configs_set_task_learner_budget_and_network():
+    chain = {s.name: s for s in plan("plaid", FIVE)}
+    tl = stage_config(chain["tl_steps"], 3, FIVE, init="a/best.pt")
+    assert (tl.task, tl.tasks, tl.algo, tl.seed, tl.total_steps, tl.init, tl.net.kind) == (
+        "steps", (), "ppo", 3, FIVE.transfer.steps, "a/best.pt", "sighted")
+    d = stage_config(chain["distill_incline"], 0, FIVE, init="x",
+                     experts={"flat": "f", "incline": "i"})
+    assert (d.algo, d.tasks, d.total_steps, d.experts) == (
+        "distill", ("flat", "incline"), FIVE.distill.steps, {"flat": "f", "incline": "i"})
+    first = stage_config(chain["rl_flat"], 0, FIVE)
+    assert first.total_steps == FIVE.first.steps and first.net.kind == "blind"
+
+
+def test_per_stage_overrides_apply_to_their_stage_only():
+    cfg = from_dict(ExperimentConfig, {"stages": {"tl_gaps": {"total_steps": 123,
+                                                              "ppo": {"lr": 1e-4}}}})
+    chain = {s.name: s for s in plan("plaid", cfg)}
+    gaps = stage_config(chain["tl_gaps"], 0, cfg)
+    assert gaps.total_steps == 123 and gaps.ppo.lr == 1e-4
+    assert stage_config(chain["tl_steps"], 0, cfg).total_steps == cfg.transfer.steps
+    with pytest.raises(ConfigError, match="stages.tl_gaps.*ppo.nope"):
+        bad = from_dict(ExperimentConfig, {"stages": {"tl_gaps": {"ppo": {"nope": 1}}}})
+        stage_config(plan("plaid", bad)[-2], 0, bad)
+    typo = from_dict(ExperimentConfig, {"stages": {"tl_gapz": {"total_steps": 5}}})
+    with pytest.raises(ConfigError, match="no stage named 'tl_gapz'"):
+        check_stage_names(typo, ["plaid"])
+
+
+def test_identical_stages_share_a_directory_and_different_ones_do_not(tmp_path):
+    plaid = {j.stage.name: j for j in chain_jobs("plaid", 0, FIVE, tmp_path)}
+    tl_only = {j.stage.name: j for j in chain_jobs("tl-only", 0, FIVE, tmp_path)}
+    multi = {j.stage.name: j for j in chain_jobs("multitasker", 0, FIVE, tmp_path)}
+    assert plaid["rl_flat"].dir == tl_only["rl_flat"].dir == multi["rl_flat"].dir
+    assert plaid["tl_incline"].dir == tl_only["tl_incline"].dir
+    assert plaid["tl_steps"].dir != tl_only["tl_steps"].dir  # starts from another policy
+    other_seed = {j.stage.name: j for j in chain_jobs("plaid", 1, FIVE, tmp_path)}
+    assert other_seed["rl_flat"].dir != plaid["rl_flat"].dir
+    # the key is independent of where the experiment lives and of thread counts
+    moved = {j.stage.name: j for j in chain_jobs("plaid", 0, FIVE, tmp_path / "elsewhere")}
+    assert [j.key for j in moved.values()] == [j.key for j in plaid.values()]
+    threads = from_dict(ExperimentConfig, {"train": {"torch_threads": 1, "physics_threads": 1}})
+    assert [j.key for j in chain_jobs("plaid", 0, threads, tmp_path)] == \
+        [j.key for j in plaid.values()]
+    assert set(plaid["distill_steps"].depends) == {plaid["tl_steps"].dir,
+                                                   plaid["distill_incline"].dir}
+    assert plaid["distill_steps"].config.experts["steps"] == str(
+        plaid["tl_steps"].dir / "checkpoints" / "best.pt")
+
+
+@pytest.mark.parametrize("data, match", [
+    ({"tasks": ["flat", "lava"]}, "lava"),
+    ({"tasks": ["flat", "mixed"]}, "zero-shot"),
+    ({"tasks": ["flat", "flat"]}, "repeat"),
+    ({"tasks": []}, "at least one task"),
+    ({"methods": ["plaid", "dagger"]}, "unknown method 'dagger'"),
+    ({"first": {"steps": 0}}, "steps must be an integer >= 1"),
+    ({"transfer": {"stepz": 10}}, "did you mean 'steps'"),
+    ({"evaluation": {"checkpoint": "last"}}, "best' or 'latest"),
+    ({"distill": {"steps": "many"}}, "distill.steps: expected an integer"),
+    ({"workers": 0}, "workers must be"),
+    ({"train": {"algo": "sarsa"}}, "algo 'sarsa'"),
+])
+def test_bad_experiment_configs_name_the_field(data, match):
+    with pytest.raises(ConfigError, match=match):
+        from_dict(ExperimentConfig, data)
+
+
+def test_seeds_parse_ranges_and_lists():
+    assert parse_seeds("0-4") == (0, 1, 2, 3, 4)
+    assert parse_seeds("0,2, 5") == (0, 2, 5)
+    assert parse_seeds("1-2,7") == (1, 2, 7)
+    for bad in ("a", "3-1", "1,1", ""):
+        with pytest.raises(ValueError, match="--seeds"):
+            parse_seeds(bad)
+
+
+def test_presets_load_and_an_unknown_one_lists_them():
+    assert {"plaid", "quick"} <= set(presets())
+    for name in presets():
+        config = load_experiment(name)
+        assert config.tasks == ("flat", "incline", "steps", "slopes", "gaps")
+    with pytest.raises(ConfigError, match="not a preset.*plaid"):
+        load_experiment("plaidd")
