@@ -59,6 +59,7 @@ import numpy as np  # noqa: E402
 from plaid.experiment.paper import (PAPER_LABELS, TABLE1_RELATIVE_CHANGE,  # noqa: E402
                                     TABLE2_FINAL_SCORE)
 from plaid.viz.plots import read_csv  # noqa: E402
+from plaid.train.checkpoint import atomic_write_text  # noqa: E402
 
 MISSING = "—"
 """What a table shows where a number is missing (a stage not finished)."""
@@ -782,13 +783,6 @@ def _embeddable(path: Path, caption: str) -> Path:
     return path
 
 
-def _write(path: Path, text: str) -> None:
-    """Write a file atomically (a reader never sees half of it)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def write_report(out: str | os.PathLike, report_dir: str | os.PathLike | None = None,
                  extra_images: dict[str, Path] | None = None) -> Path:
     """Write ``report.md``, ``report.html`` (self-contained) and ``img/*.png`` for the
@@ -812,6 +806,6 @@ def write_report(out: str | os.PathLike, report_dir: str | os.PathLike | None = 
                "figure3": _plot_figure3(grid, img / "figure3_distillation.png"),
                "figure5": _plot_figure5(grid, img / "figure5_tl_only.png")}
     markdown = _markdown(grid, report_dir, figures, renders)
-    _write(report_dir / "report.md", markdown + "\n")
-    _write(report_dir / "report.html", _html(markdown, report_dir))
+    atomic_write_text(report_dir / "report.md", markdown + "\n")
+    atomic_write_text(report_dir / "report.html", _html(markdown, report_dir))
     return report_dir / "report.md"
