@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-from plaid.physics.terrain import TERRAINS
+from plaid.physics.terrain import terrain_names
 
 FORMATS = ("gif", "mp4")
 
@@ -64,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("source", nargs="?", default=None, metavar="RUN_OR_CHECKPOINT",
                         help="a training run or checkpoint: render its policy instead of the "
                              "reference walk")
-    render.add_argument("--task", choices=list(TERRAINS), default=None,
+    render.add_argument("--task", choices=list(terrain_names()), default=None,
                         help="terrain to walk on (default: the run's task for a policy, flat "
                              "for the reference walk)")
     render.add_argument("--seconds", type=_positive(float), default=4.0,
@@ -88,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "--config, then the flags, then --set overrides; the run directory gets "
                     "config.yaml, progress.csv, eval.csv, tb/ and checkpoints/.",
     )
-    train.add_argument("--task", choices=list(TERRAINS), default=None,
+    train.add_argument("--task", choices=list(terrain_names()), default=None,
                        help="terrain to learn (default: flat)")
     train.add_argument("--algo", choices=["ppo", "ptd", "cacla", "distill"], default=None,
                        help="learner (default: ppo)")
@@ -116,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(a fall scores 0 for the rest), with fall rate, distance and speed.",
     )
     evaluate.add_argument("source", metavar="RUN_OR_CHECKPOINT")
-    evaluate.add_argument("--task", choices=list(TERRAINS), default=None,
+    evaluate.add_argument("--task", choices=list(terrain_names()), default=None,
                           help="terrain (default: the task it was trained on)")
     evaluate.add_argument("--episodes", type=_positive(int), default=10)
     evaluate.add_argument("--seconds", type=_positive(float), default=100.0)

@@ -319,6 +319,13 @@ def _load_entry_points() -> None:
             register_terrain(ep.name, generate, config)
 
 
+def terrain_names() -> tuple[str, ...]:
+    """Every terrain: the built-in ones, those registered, and those of installed packages'
+    ``plaid.terrains`` entry points."""
+    _load_entry_points()
+    return tuple(TERRAINS)
+
+
 def terrain_spec(name: str) -> TerrainSpec:
     """The registered terrain called ``name``, or a clear error listing the known ones."""
     if name not in TERRAINS:
