@@ -148,3 +148,14 @@ def test_a_killed_grid_resumes_with_nothing_lost_or_recomputed(tmp_path):
     subprocess.run(command + ["--out", str(clean)], env=env, check=True, capture_output=True,
                    timeout=300)
     assert scores(killed) == scores(clean) and len(scores(clean)) == 3
+
+
+def test_a_stage_killed_before_its_first_checkpoint_starts_again(tmp_path):
+    grid = build_grid(tiny(tasks=["flat"]), tmp_path, ["plaid"], [0])
+    (job,) = grid.jobs
+    job.dir.mkdir(parents=True)
+    (job.dir / "progress.csv").write_text("steps\n64\n")  # logs of a run that never saved
+    assert run_grid(grid, progress=False, log=lambda _: None).ok
+    rows = (job.dir / "progress.csv").read_text().splitlines()
+    assert rows[0].startswith("steps") and len(rows) == 3  # two updates, from scratch
+    assert read_result(job.dir)["summary"]["steps"] == STEPS * 2
