@@ -133,12 +133,12 @@ def _run_job(job: StageJob, evaluation: StageEval, threads: int, progress: bool)
 class _Progress:
     """Stages done, running and failed, and an estimate of the time left."""
 
-    def __init__(self, jobs: list[StageJob], workers: int, log: Callable[[str], None],
+    def __init__(self, jobs: list[StageJob], slots: int, log: Callable[[str], None],
                  label: Callable[[StageJob], str]):
         self.label = label
         self.total = len(jobs)
         self.steps = {j.dir: j.config.total_steps for j in jobs}
-        self.workers = workers
+        self.slots = slots
         self.log = log
         self.start = time.perf_counter()
         self.finished_steps = 0
@@ -167,27 +167,112 @@ class _Progress:
         if not self.finished_steps:
             return "time left unknown until a stage finishes"
         left = sum(self.steps.values()) * self.finished_minutes / self.finished_steps
-        return f"about {left / self.workers:.0f} min left"
+        return f"about {left / self.slots:.0f} min left"
+
+
+class Backend:
+    """Where stages run. The grid hands a backend every stage whose inputs are done, up to
+    ``slots`` at once, and takes back each stage's result (or error) as it finishes."""
+
+    slots: int = 1
+    cores_per_stage: int = 1
+
+    def describe(self) -> str:
+        raise NotImplementedError
+
+    def submit(self, job: StageJob) -> None:
+        raise NotImplementedError
+
+    def wait(self) -> list[tuple[StageJob, dict | None, str | None]]:
+        """Block until at least one submitted stage ends: ``(job, result, None)`` for a stage
+        that finished, ``(job, None, error text)`` for one that failed."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+
+class InProcess(Backend):
+    """One stage at a time in this process, on every core, with a progress bar."""
+
+    def __init__(self, evaluation: StageEval, progress: bool = True):
+        self.evaluation, self.progress = evaluation, progress
+        self.cores_per_stage = os.cpu_count() or 1
+        self.queue: list[StageJob] = []
+
+    def describe(self) -> str:
+        return f"one stage at a time on {self.cores_per_stage} cores"
+
+    def submit(self, job: StageJob) -> None:
+        self.queue.append(job)
+
+    def wait(self):
+        job = self.queue.pop(0)
+        try:
+            result = _run_job(job, self.evaluation, self.cores_per_stage, self.progress)
+        except Exception:  # noqa: BLE001 - reported, and the grid goes on
+            return [(job, None, traceback.format_exc())]
+        return [(job, result, None)]
+
+
+class ProcessPool(Backend):
+    """``workers`` stages at once, each its own process with an equal share of the cores."""
+
+    def __init__(self, evaluation: StageEval, workers: int):
+        self.evaluation, self.slots = evaluation, workers
+        self.cores = os.cpu_count() or 1
+        self.cores_per_stage = max(1, self.cores // workers)
+        self.pool = ProcessPoolExecutor(max_workers=workers,
+                                        mp_context=multiprocessing.get_context("spawn"))
+        self.running: dict[Future, StageJob] = {}
+
+    def describe(self) -> str:
+        return f"{self.slots} stages at a time on {self.cores} cores"
+
+    def submit(self, job: StageJob) -> None:
+        future = self.pool.submit(_run_job, job, self.evaluation, self.cores_per_stage, False)
+        self.running[future] = job
+
+    def wait(self):
+        done, _ = wait(self.running, return_when=FIRST_COMPLETED)
+        out = []
+        for future in done:
+            job = self.running.pop(future)
+            try:
+                out.append((job, future.result(), None))
+            except Exception:  # noqa: BLE001 - reported, and the grid goes on
+                out.append((job, None, traceback.format_exc()))
+        return out
+
+    def close(self) -> None:
+        self.pool.shutdown(cancel_futures=True)
+
+
+def local_backend(grid: Grid, workers: int | None = None, progress: bool = True) -> Backend:
+    workers = max(1, int(workers or grid.config.workers))
+    if workers == 1:
+        return InProcess(grid.config.evaluation, progress)
+    return ProcessPool(grid.config.evaluation, workers)
 
 
 def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
-             log: Callable[[str], None] = print) -> Outcome:
-    """Run every unfinished stage of ``grid`` (see the module docstring)."""
+             log: Callable[[str], None] = print, backend: Backend | None = None) -> Outcome:
+    """Run every unfinished stage of ``grid`` (see the module docstring) on ``backend``
+    (default: the local one with ``workers``)."""
     write_manifest(grid)
-    workers = max(1, int(workers or grid.config.workers))
+    backend = backend or local_backend(grid, workers, progress)
     jobs = grid.jobs
-    cores = os.cpu_count() or 1
-    threads = max(1, cores // workers)
     outcome = Outcome()
-    tracker = _Progress(jobs, workers, log, grid.label)
+    tracker = _Progress(jobs, backend.slots, log, grid.label)
     start = time.perf_counter()
     log(f"grid: {len(grid.methods)} method(s) x {len(grid.seeds)} seed(s), {len(jobs)} distinct "
-        f"stages, {workers} at a time on {cores} cores; output {grid.out}")
+        f"stages, {backend.describe()}; output {grid.out}")
     pending = {j.dir: j for j in jobs}
     finished: set[Path] = set()
     broken: set[Path] = set()
+    running = 0
 
-    def settle(job: StageJob, result: dict | None, error: str | None, ran: bool, running: int):
+    def settle(job: StageJob, result: dict | None, error: str | None, ran: bool):
         if error is None:
             finished.add(job.dir)
             (outcome.ran if ran else outcome.done).append(grid.label(job))
@@ -209,47 +294,26 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
                 out.append(job)
         return out
 
-    for job in list(pending.values()):  # finished earlier: no process needed
+    for job in list(pending.values()):  # finished earlier: nothing to run
         result = read_result(job.dir)
         if result is not None and all(t in result["scores"] for t in job.eval_tasks):
             pending.pop(job.dir)
-            settle(job, result, None, False, 0)
-    if workers == 1:
-        while pending:
-            batch = ready()
-            if not batch:
-                break
-            job = batch[0]
-            pending.pop(job.dir)
-            log(f"running {grid.label(job)} -> {job.dir}")
-            try:
-                result = _run_job(job, grid.config.evaluation, threads, progress)
-            except Exception:  # noqa: BLE001 - reported, and the grid goes on
-                settle(job, None, traceback.format_exc(), True, 0)
-            else:
-                settle(job, result, None, True, 0)
-    else:
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            running: dict[Future, StageJob] = {}
-            while pending or running:
-                for job in ready():
-                    if len(running) >= workers:
-                        break
-                    pending.pop(job.dir)
-                    log(f"running {grid.label(job)} -> {job.dir}")
-                    running[pool.submit(_run_job, job, grid.config.evaluation, threads,
-                                        False)] = job
-                if not running:
+            settle(job, result, None, False)
+    try:
+        while pending or running:
+            for job in ready():
+                if running >= backend.slots:
                     break
-                done, _ = wait(running, return_when=FIRST_COMPLETED)
-                for future in done:
-                    job = running.pop(future)
-                    try:
-                        result = future.result()
-                    except Exception:  # noqa: BLE001 - reported, and the grid goes on
-                        settle(job, None, traceback.format_exc(), True, len(running))
-                    else:
-                        settle(job, result, None, True, len(running))
+                pending.pop(job.dir)
+                log(f"running {grid.label(job)} -> {job.dir}")
+                backend.submit(job)
+                running += 1
+            if not running:
+                break
+            for job, result, error in backend.wait():
+                running -= 1
+                settle(job, result, error, True)
+    finally:
+        backend.close()
     outcome.minutes = (time.perf_counter() - start) / 60.0
     return outcome
