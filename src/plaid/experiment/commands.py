@@ -33,6 +33,12 @@ def add_commands(commands) -> None:
     experiment.add_argument("--out", type=Path, required=True, help="experiment directory")
     experiment.add_argument("--workers", type=int, default=None,
                             help="stages run at once, sharing the cores (default: the config's)")
+    experiment.add_argument("--backend", choices=["local", "ray"], default="local",
+                            help="where stages run: this machine's processes, or Ray tasks "
+                                 "(default: %(default)s)")
+    experiment.add_argument("--address", default=None, metavar="auto|HOST:PORT",
+                            help="--backend ray: the cluster to join (default: a local Ray "
+                                 "instance sized to this machine)")
     experiment.add_argument("--no-report", action="store_true",
                             help="do not write the report at the end")
     experiment.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -105,9 +111,17 @@ def _experiment(args: argparse.Namespace) -> int:
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers must be >= 1, got {args.workers}")
         grid = build_grid(config, args.out, methods, seeds)
-    except (ConfigError, ValueError, OSError) as err:
+        if args.address and args.backend != "ray":
+            raise ValueError("--address needs --backend ray")
+        backend = None
+        if args.backend == "ray":
+            from plaid.experiment.ray_backend import RayBackend
+
+            backend = RayBackend(config.evaluation, args.address,
+                                 config.cluster.cpus_per_stage, config.cluster.retries)
+    except (ConfigError, ValueError, OSError, RuntimeError) as err:
         return _fail("experiment", str(err))
-    outcome = run_grid(grid, args.workers, progress=not args.no_progress)
+    outcome = run_grid(grid, args.workers, progress=not args.no_progress, backend=backend)
     rc = _outcome_rc(outcome)
     summary = {"out": str(args.out), "stages_run": len(outcome.ran),
                "stages_already_done": len(outcome.done), "failed": sorted(outcome.failed),

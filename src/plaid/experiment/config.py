@@ -71,6 +71,22 @@ class StageEval:
 
 
 @dataclass(frozen=True)
+class ClusterConfig:
+    """How stages run on the Ray backend (``plaid experiment --backend ray``)."""
+
+    cpus_per_stage: int = 2
+    """CPUs each stage asks Ray for (its physics and PyTorch threads)."""
+    retries: int = 2
+    """Times a stage whose worker died is run again (resuming from its last checkpoint)."""
+
+    def __post_init__(self) -> None:
+        for name, low in (("cpus_per_stage", 1), ("retries", 0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
+
+
+@dataclass(frozen=True)
 class ExperimentConfig:
     """A curriculum and its baselines. Every field can be set from YAML."""
 
@@ -101,6 +117,7 @@ class ExperimentConfig:
     evaluation: StageEval = StageEval()
     workers: int = 1
     """Stages run at once by the local backend, the cores shared between them."""
+    cluster: ClusterConfig = ClusterConfig()
 
     def __post_init__(self) -> None:
         if not self.tasks:
@@ -199,6 +216,6 @@ def replace(config: ExperimentConfig, **changes) -> ExperimentConfig:
     return from_dict(ExperimentConfig, data)
 
 
-__all__ = ["Budget", "ExperimentConfig", "StageEval", "METHODS", "METHOD_LABELS",
+__all__ = ["Budget", "ClusterConfig", "ExperimentConfig", "StageEval", "METHODS", "METHOD_LABELS",
            "ZERO_SHOT_TASK", "check_methods", "load_experiment", "parse_seeds", "presets",
            "replace"]

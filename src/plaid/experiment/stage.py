@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import shutil
 import time
 from pathlib import Path
@@ -73,7 +74,8 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     resume = (job.dir / "checkpoints" / "latest.pt").is_file()
     if not resume and job.dir.exists():
         shutil.rmtree(job.dir)
-    summary = Trainer(config, job.dir, resume=resume).run(progress=progress)
+    summary = Trainer(config, job.dir, resume=resume).run(progress=progress,
+                                                           stop_when=_fault_hook(job))
     train_done = time.perf_counter()
     scores = score_policy(job.dir, job.eval_tasks, evaluation, config.physics_threads)
     stage = job.stage
@@ -86,6 +88,23 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     }
     _write_result(job.dir, result)
     return result
+
+
+def _fault_hook(job: StageJob):
+    """For tests of fault tolerance: ``PLAID_FAULT_EXIT=<stage name>:<marker file>`` ends this
+    process once, in the middle of that stage (at an evaluation, with a checkpoint on disk),
+    the way a killed worker ends; the marker file records that it happened."""
+    name, _, marker = os.environ.get("PLAID_FAULT_EXIT", "").partition(":")
+    if name != job.stage.name or not marker:
+        return None
+
+    def stop_when(_result) -> bool:
+        if not os.path.exists(marker) and (job.dir / "checkpoints" / "latest.pt").is_file():
+            Path(marker).touch()
+            os._exit(17)
+        return False
+
+    return stop_when
 
 
 def _write_result(stage_dir: Path, result: dict) -> None:

@@ -1,0 +1,98 @@
+"""The grid on a local Ray instance with 2 CPUs: the local backend's results, worker deaths
+retried, failures reported."""
+
+import sys
+
+import pytest
+
+from plaid.cli import main
+from plaid.experiment.grid import build_grid, run_grid
+from plaid.experiment.stage import read_result
+
+from .test_grid import STEPS, scores, tiny
+
+ray = pytest.importorskip("ray")
+
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("one_torch_thread")]
+
+FAULT_STAGE = "tl_steps"  # only the fault test's grid has this stage
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """One local Ray instance for the module; its workers end themselves once in the middle of
+    a ``tl_steps`` stage (the fault hook), the marker file saying when that happened."""
+    marker = tmp_path_factory.mktemp("fault") / "exited"
+    env = {"PLAID_FAULT_EXIT": f"{FAULT_STAGE}:{marker}", "PLAID_NO_PROGRESS": "1"}
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             configure_logging=False, runtime_env={"env_vars": env})
+    yield marker
+    ray.shutdown()
+
+
+def ray_backend(config, retries=2):
+    from plaid.experiment.ray_backend import RayBackend
+
+    return RayBackend(config.evaluation, cpus_per_stage=1, retries=retries)
+
+
+def test_a_tiny_grid_on_ray_gives_the_local_results(tmp_path, cluster):
+    config = tiny()
+    methods = ["plaid", "multitasker", "tl-only"]
+    local = run_grid(build_grid(config, tmp_path / "local", methods, [0]), progress=False,
+                     log=lambda _: None)
+    logs = []
+    on_ray = run_grid(build_grid(config, tmp_path / "ray", methods, [0]), log=logs.append,
+                      backend=ray_backend(config))
+    assert local.ok and on_ray.ok and len(on_ray.ran) == 4
+    assert "Ray: 2 stage(s) at a time" in logs[0]
+    assert scores(tmp_path / "ray") == scores(tmp_path / "local")
+    again = run_grid(build_grid(config, tmp_path / "ray", methods, [0]), log=lambda _: None,
+                     backend=ray_backend(config))
+    assert again.ran == [] and len(again.done) == 4  # finished stages are skipped
+
+
+def test_a_killed_worker_is_retried_from_its_checkpoint_and_nothing_is_lost(tmp_path, cluster):
+    config = _with_train(tiny(tasks=["flat", "steps"], transfer={"steps": STEPS * 6}),
+                         {"checkpoint_every": STEPS * 2, "eval_every": STEPS * 2})
+    assert not cluster.exists()
+    outcome = run_grid(build_grid(config, tmp_path / "ray", ["plaid"], [0]),
+                       log=lambda _: None, backend=ray_backend(config))
+    assert cluster.exists(), "the fault hook never ended a worker"
+    assert outcome.ok and len(outcome.ran) == 3
+    clean = run_grid(build_grid(config, tmp_path / "clean", ["plaid"], [0]), progress=False,
+                     log=lambda _: None)
+    assert clean.ok
+    assert scores(tmp_path / "ray") == scores(tmp_path / "clean")
+
+
+def test_a_stage_that_keeps_failing_is_reported_and_the_others_finish(tmp_path, cluster):
+    config = tiny()
+    grid = build_grid(config, tmp_path, ["plaid", "multitasker"], [0])
+    broken = {j.stage.name: j for j in grid.chains["plaid"][0]}["tl_incline"]
+    (broken.dir / "checkpoints").mkdir(parents=True)
+    (broken.dir / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
+    outcome = run_grid(grid, log=lambda _: None, backend=ray_backend(config, retries=1))
+    assert list(outcome.failed) == ["tl_incline seed 0 (plaid)"]
+    assert "latest.pt" in outcome.failed["tl_incline seed 0 (plaid)"]
+    assert outcome.skipped == ["distill_incline seed 0 (plaid)"]
+    assert all(read_result(j.dir) is not None for j in grid.chains["multitasker"][0])
+
+
+def _with_train(config, fields):
+    from plaid.config import from_dict, to_dict
+    from plaid.experiment.config import ExperimentConfig
+
+    data = to_dict(config)
+    data["train"].update(fields)
+    return from_dict(ExperimentConfig, data)
+
+
+def test_without_ray_the_backend_says_how_to_install_it(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
+    config = tmp_path / "tiny.yaml"
+    config.write_text("tasks: [flat]\n")
+    assert main(["experiment", str(config), "--out", str(tmp_path / "out"),
+                 "--backend", "ray"]) == 2
+    assert "pip install 'plaid[ray]'" in capsys.readouterr().err
+    assert not (tmp_path / "out" / "stages").exists()
