@@ -29,6 +29,7 @@ def last_json(capsys) -> dict:
     (["--methods", "plaid,dagger"], "unknown method 'dagger'"),
     (["--seeds", "2-1"], "--seeds"),
     (["--workers", "0"], "--workers"),
+    (["--address", "auto"], "--address needs --backend ray"),
 ])
 def test_bad_experiment_arguments_fail_before_any_work(tmp_path, tiny_yaml, capsys, argv, match):
     out = tmp_path / "out"
