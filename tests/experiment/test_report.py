@@ -235,7 +235,7 @@ def test_write_report_writes_markdown_and_a_self_contained_html(out: Path, tmp_p
     text = re.sub(r'src="data:[^"]*"', "", page)
     assert "href=" not in text and "<script" not in text and "http" not in text
     tables = sum(line.startswith("|---") for line in md.splitlines())
-    assert page.count("<table>") == tables == 2 + 1 + len(CHAINS) and "<h2>Status</h2>" in page
+    assert page.count("<table>") == tables == 2 + 1 + 1 + len(CHAINS) and "<h2>Status</h2>" in page
     assert "<code>score_&lt;task&gt;</code>" in page
 
 
@@ -287,3 +287,12 @@ def test_paper_tables_have_every_task_and_the_average() -> None:
             assert list(row) == ["flat", "incline", "steps", "slopes", "gaps", "average"]
     assert TABLE2_FINAL_SCORE["plaid"]["average"] == 0.698
     assert TABLE1_RELATIVE_CHANGE["tl-only"]["average"] == -0.147
+
+
+def test_the_report_says_how_far_each_final_policy_walked(out: Path) -> None:
+    text = write_report(out).read_text()
+    section = text.split("## What the final policy does")[1].split("##")[0]
+    plaid = next(line for line in section.splitlines() if line.startswith("| plaid"))
+    # distances are 100 x score in the fixture: plaid's final flat 0.99 and 0.88, mean 93.5 m
+    assert "0% falls, 93.5 m" in plaid
+    assert "—" in next(line for line in section.splitlines() if line.startswith("| parallel"))

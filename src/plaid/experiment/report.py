@@ -369,6 +369,27 @@ def _table1(grid: Grid) -> list[str]:
     return _table(["method", "seeds", *grid.tasks, AVERAGE], rows)
 
 
+def _behaviour_table(grid: Grid) -> list[str]:
+    """What each method's final policy does on each eval task: falls and distance walked in
+    the evaluation episodes, mean over finished seeds. A score earned standing still (a high
+    pose term, no progress) shows here as a short distance."""
+    rows = []
+    for method in grid.methods:
+        results = [r for seed in grid.seeds
+                   if (r := grid.result(grid.chain(method, seed)[-1])) is not None]
+        cells = []
+        for task in grid.eval_tasks:
+            found = [r["scores"][task] for r in results if task in r.get("scores", {})]
+            if not found:
+                cells.append(MISSING)
+                continue
+            falls = float(np.mean([f.get("fall_rate", math.nan) for f in found]))
+            metres = float(np.mean([f.get("distance", math.nan) for f in found]))
+            cells.append(f"{100 * falls:.0f}% falls, {metres:.1f} m")
+        rows.append([_method_label(method), *cells])
+    return _table(["method", *grid.eval_tasks], rows)
+
+
 def _matrix_table(grid: Grid, method: str) -> list[str]:
     """A method's matrix as a table, with the seeds each stage has finished."""
     stages, values = _matrix_values(grid, method)
@@ -674,6 +695,10 @@ def _markdown(grid: Grid, report_dir: Path, figures: dict[str, Path | None],
         "## Table 2: the final policy's score", "", *_table2(grid), "",
         "## Table 1: relative change of each task's score, final vs expert (forgetting)", "",
         *_table1(grid), "",
+        "## What the final policy does", "",
+        "Falls and distance walked per evaluation episode (the target speed, 1 m/s, covers "
+        "about 100 m in an episode), mean over seeds.", "",
+        *_behaviour_table(grid), "",
         "## The task x stage matrix", "",
         "Each stage's policy scored on every evaluation task, mean over the seeds where it "
         "finished.", "",
