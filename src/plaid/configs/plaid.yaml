@@ -7,13 +7,13 @@ blind_tasks: [flat, incline]
 methods: [plaid]
 seeds: [0]
 first: {steps: 800000}        # flat from scratch (it walks after about 200k)
-transfer: {steps: 1500000}    # each new skill by transfer learning ...
-multitask: {steps: 1500000}
+transfer: {steps: 1000000}    # each new skill by transfer learning ...
+multitask: {steps: 1000000}
 distill: {steps: 300000}      # ... then every skill so far distilled into one policy
-stages:                       # the harder skills get more
+stages:                       # some skills get other budgets
   tl_incline: {total_steps: 800000}
   tl_steps: {total_steps: 2000000}
-  tl_gaps: {total_steps: 2000000}
+  tl_gaps: {total_steps: 1500000}
 train:
   num_envs: 64
   eval_every: 409600
