@@ -146,12 +146,9 @@ class _Progress:
         self.count = 0
 
     def finish(self, job: StageJob, result: dict, ran: bool, running: int) -> None:
-        self.count += 1
-        if ran:
-            self.finished_steps += self.steps.pop(job.dir)
-            self.finished_minutes += result["wall_minutes"]
-        else:
-            self.steps.pop(job.dir)
+        self.count += 1  # stages finished earlier also tell how long a step takes
+        self.finished_steps += self.steps.pop(job.dir)
+        self.finished_minutes += result["wall_minutes"]
         scores = ", ".join(f"{t} {result['scores'][t]['score']:.3f}"
                            for t in result["tasks"] if t in result["scores"])
         how = f"{result['wall_minutes']:.1f} min" if ran else "already done"
