@@ -1,18 +1,17 @@
 # PLAiD against its baselines at one budget: every method over flat, incline and steps, with
-# smaller stages than the main job so that two seeds of all five methods fit in under an hour
+# smaller stages than the main job so that two seeds of all five methods fit in about 45 minutes
 # on 2 cores (stages shared between methods run once):
-#   plaid experiment compare --methods plaid,multitasker,parallel,tl-only,tl-only-distill \
-#       --seeds 0-1 --out out/compare
+#   plaid experiment compare --seeds 0-1 --out out/compare
 tasks: [flat, incline, steps]
 blind_tasks: [flat, incline]
 methods: [plaid, multitasker, parallel, tl-only, tl-only-distill]
 seeds: [0, 1]
-first: {steps: 409600}
-transfer: {steps: 499712}
-multitask: {steps: 499712}
-distill: {steps: 163840}
+first: {steps: 307200}        # 37.5 updates of 64 envs x 128 steps
+transfer: {steps: 409600}
+multitask: {steps: 409600}
+distill: {steps: 122880}
 train:
-  eval_every: 163840
+  eval_every: 204800
   eval_episodes: 5
-  distill: {anneal_updates: 12}
-evaluation: {episodes: 6, seconds: 100.0, seed: 2000}
+  distill: {anneal_updates: 8}
+evaluation: {episodes: 5, seconds: 100.0, seed: 2000}
