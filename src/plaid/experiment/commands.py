@@ -168,8 +168,9 @@ def _render_final(out: Path, seed: int) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from plaid.experiment.config import load_experiment
-    from plaid.experiment.grid import build_grid, run_grid
+    from plaid.experiment.grid import build_grid, run_grid, stage_minutes
     from plaid.experiment.report import load_grid, summary
+    from plaid.experiment.stage import read_result
 
     start = time.perf_counter()
     name = Path(args.preset).stem
@@ -190,10 +191,9 @@ def _run(args: argparse.Namespace) -> int:
     _render_final(out, args.seed)  # into out/report, where the report finds it
     report = _write_report(out)
     result = summary(load_grid(out), "plaid", args.seed)
-    train_minutes = sum(json.loads((out / j.describe()["dir"] / "result.json").read_text())
-                        ["wall_minutes"] for j in grid.jobs)
+    stages_took = sum(stage_minutes(read_result(j.dir)) for j in grid.jobs)
     line = {"minutes": round((time.perf_counter() - start) / 60.0, 2),
-            "stage_minutes": round(train_minutes, 2), **result, "report": str(report)}
+            "stage_minutes": round(stages_took, 2), **result, "report": str(report)}
     print(f"report: {report}")
     print(json.dumps(line), flush=True)
     return 0

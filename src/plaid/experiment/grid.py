@@ -130,6 +130,12 @@ def _run_job(job: StageJob, evaluation: StageEval, threads: int, progress: bool)
                      physics_threads=threads)
 
 
+def stage_minutes(result: dict) -> float:
+    """Minutes a finished stage took: training and its evaluations over all the sessions it ran
+    in, and the scoring (results written before ``total_minutes`` existed: the last session)."""
+    return float(result.get("total_minutes", result["wall_minutes"]))
+
+
 class _Progress:
     """Stages done, running and failed, and an estimate of the time left."""
 
@@ -148,10 +154,10 @@ class _Progress:
     def finish(self, job: StageJob, result: dict, ran: bool, running: int) -> None:
         self.count += 1  # stages finished earlier also tell how long a step takes
         self.finished_steps += self.steps.pop(job.dir)
-        self.finished_minutes += result["wall_minutes"]
+        self.finished_minutes += stage_minutes(result)
         scores = ", ".join(f"{t} {result['scores'][t]['score']:.3f}"
                            for t in result["tasks"] if t in result["scores"])
-        how = f"{result['wall_minutes']:.1f} min" if ran else "already done"
+        how = f"{stage_minutes(result):.1f} min" if ran else "already done"
         self.log(f"[{self.count}/{self.total}] {self.label(job)}: {scores} ({how}); "
                  f"{running} running; {self.eta()}")
 

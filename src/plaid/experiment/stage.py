@@ -79,11 +79,15 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     train_done = time.perf_counter()
     scores = score_policy(job.dir, job.eval_tasks, evaluation, config.physics_threads)
     stage = job.stage
+    score_minutes = (time.perf_counter() - train_done) / 60.0
     result = {
         "stage": stage.name, "kind": stage.kind, "tasks": list(stage.tasks),
         "new_task": stage.new_task, "seed": job.seed, "key": job.key,
         "summary": summary, "scores": scores,
-        "score_minutes": round((time.perf_counter() - train_done) / 60.0, 3),
+        "score_minutes": round(score_minutes, 3),
+        # training + its evaluations (over every session, resumes included) + the scoring
+        "total_minutes": round(summary["minutes"] + summary["eval_minutes"] + score_minutes, 3),
+        # this session's share
         "wall_minutes": round((time.perf_counter() - start) / 60.0, 3),
     }
     _write_result(job.dir, result)
