@@ -1,9 +1,10 @@
 """The same tiny grid on the local backend and on a local Ray instance: Ray's overhead.
 
 Runs PLAiD, MultiTasker and TL-Only over flat and incline with small stages (64 envs, a few
-updates each, 10 s evaluations), once on the local backend (one stage at a time on every core)
-and once on Ray (``--cpus-per-stage`` CPUs per stage, as many stages at once as fit), each into
-a fresh directory. Prints the wall-clock of each, their ratio (``ray_over_local``),
+updates each, 10 s evaluations), once on the local backend and once on a local Ray instance,
+each into a fresh directory, both running cores / ``--cpus-per-stage`` stages at once with
+``--cpus-per-stage`` threads each (the thread count changes PyTorch's summation order, so equal
+threads are what makes equal results possible). Prints the wall-clock of each, their ratio (``ray_over_local``),
 ``same_results`` (every stage's scores identical on both) and each stage's minutes on the local
 backend (the numbers behind the cost estimate in docs/CLUSTER.md).
 
@@ -13,6 +14,7 @@ backend (the numbers behind the cost estimate in docs/CLUSTER.md).
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -53,11 +55,14 @@ def main() -> None:
     from plaid.experiment.ray_backend import RayBackend
 
     config = tiny_config(args.steps)
+    workers = max(1, (os.cpu_count() or 1) // args.cpus_per_stage)
     quiet = lambda _: None  # noqa: E731
     with tempfile.TemporaryDirectory() as tmp:
         local_dir, ray_dir = Path(tmp) / "local", Path(tmp) / "ray"
         start = time.perf_counter()
-        local = run_grid(build_grid(config, local_dir, METHODS, [0]), progress=False, log=quiet)
+        # as many stages at once as Ray runs, with the same threads each: the same arithmetic
+        local = run_grid(build_grid(config, local_dir, METHODS, [0]), workers=workers,
+                         progress=False, log=quiet)
         local_s = time.perf_counter() - start
         start = time.perf_counter()
         backend = RayBackend(config.evaluation, cpus_per_stage=args.cpus_per_stage)
@@ -74,6 +79,7 @@ def main() -> None:
             "ray_over_local": round(ray_s / local_s, 3),
             "same_results": local.ok and on_ray.ok and stage_scores(local_dir) == stage_scores(ray_dir),
             "cpus_per_stage": args.cpus_per_stage,
+            "stages_at_once": workers,
             "steps_per_stage": args.steps,
             "local_stage_minutes": stage_minutes,
         }
