@@ -63,7 +63,8 @@ def test_a_grid_runs_every_distinct_stage_once_and_writes_its_manifest(tmp_path)
             assert result["stage"] == entry["name"]
             assert set(result["scores"]) == {"flat", "incline", "mixed"}
             assert all(0 <= s["score"] <= 1 for s in result["scores"].values())
-    assert any("[7/7]" in line for line in logs)
+    assert any("[7/7]" in line and "7 done, 0 running, 0 failed, 0 waiting" in line
+               for line in logs)
     # the same command again recomputes nothing
     before = {d.name: (d / "result.json").stat().st_mtime_ns
               for d in (tmp_path / "stages").iterdir()}
@@ -89,10 +90,12 @@ def test_a_failing_stage_is_reported_and_the_rest_of_the_grid_goes_on(tmp_path):
     broken = {j.stage.name: j for j in grid.chains["plaid"][0]}["tl_incline"]
     (broken.dir / "checkpoints").mkdir(parents=True)
     (broken.dir / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
-    outcome = run_grid(grid, progress=False, log=lambda _: None)
+    logs = []
+    outcome = run_grid(grid, progress=False, log=logs.append)
     assert list(outcome.failed) == ["tl_incline seed 0 (plaid)"]
     assert "latest.pt" in outcome.failed["tl_incline seed 0 (plaid)"]
     assert outcome.skipped == ["distill_incline seed 0 (plaid)"]
+    assert any("FAILED" in line and "1 failed" in line for line in logs)
     multi = grid.chains["multitasker"][0]
     assert all(read_result(j.dir) is not None for j in multi)
 

@@ -146,10 +146,10 @@ class _Progress:
         self.steps = {j.dir: j.config.total_steps for j in jobs}
         self.slots = slots
         self.log = log
-        self.start = time.perf_counter()
         self.finished_steps = 0
         self.finished_minutes = 0.0
         self.count = 0
+        self.failed = 0
 
     def finish(self, job: StageJob, result: dict, ran: bool, running: int) -> None:
         self.count += 1  # stages finished earlier also tell how long a step takes
@@ -159,12 +159,18 @@ class _Progress:
                            for t in result["tasks"] if t in result["scores"])
         how = f"{stage_minutes(result):.1f} min" if ran else "already done"
         self.log(f"[{self.count}/{self.total}] {self.label(job)}: {scores} ({how}); "
-                 f"{running} running; {self.eta()}")
+                 f"{self.state(running)}; {self.eta()}")
 
-    def fail(self, job: StageJob, error: str) -> None:
+    def fail(self, job: StageJob, error: str, running: int) -> None:
         self.count += 1
+        self.failed += 1
         self.steps.pop(job.dir, None)
-        self.log(f"[{self.count}/{self.total}] {self.label(job)}: FAILED: {error.strip().splitlines()[-1]}")
+        self.log(f"[{self.count}/{self.total}] {self.label(job)}: FAILED: "
+                 f"{error.strip().splitlines()[-1]}; {self.state(running)}")
+
+    def state(self, running: int) -> str:
+        return (f"{self.count - self.failed} done, {running} running, {self.failed} failed, "
+                f"{self.total - self.count - running} waiting")
 
     def eta(self) -> str:
         if not self.finished_steps:
@@ -283,7 +289,7 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
         else:
             broken.add(job.dir)
             outcome.failed[grid.label(job)] = error
-            tracker.fail(job, error)
+            tracker.fail(job, error, running)
 
     def ready() -> list[StageJob]:
         out = []
