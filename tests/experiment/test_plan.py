@@ -133,9 +133,10 @@ def test_seeds_parse_ranges_and_lists():
 
 
 def test_presets_load_and_an_unknown_one_lists_them():
-    assert {"plaid", "quick"} <= set(presets())
-    for name in presets():
-        config = load_experiment(name)
-        assert config.tasks == ("flat", "incline", "steps", "slopes", "gaps")
+    assert {"plaid", "quick", "compare"} <= set(presets())
+    configs = {name: load_experiment(name) for name in presets()}
+    for name in ("plaid", "quick"):  # the whole curriculum
+        assert configs[name].tasks == ("flat", "incline", "steps", "slopes", "gaps")
+    assert configs["compare"].methods == METHODS
     with pytest.raises(ConfigError, match="not a preset.*plaid"):
         load_experiment("plaidd")
