@@ -55,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "distillation, on a planar MuJoCo biped.",
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    terrains = list(terrain_names())
 
     render = commands.add_parser(
         "render", help="render the reference walk on a terrain (GIF/MP4 and a gait strip)",
@@ -64,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("source", nargs="?", default=None, metavar="RUN_OR_CHECKPOINT",
                         help="a training run or checkpoint: render its policy instead of the "
                              "reference walk")
-    render.add_argument("--task", choices=list(terrain_names()), default=None,
+    render.add_argument("--task", choices=terrains, default=None,
                         help="terrain to walk on (default: the run's task for a policy, flat "
                              "for the reference walk)")
     render.add_argument("--seconds", type=_positive(float), default=4.0,
@@ -88,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "--config, then the flags, then --set overrides; the run directory gets "
                     "config.yaml, progress.csv, eval.csv, tb/ and checkpoints/.",
     )
-    train.add_argument("--task", choices=list(terrain_names()), default=None,
+    train.add_argument("--task", choices=terrains, default=None,
                        help="terrain to learn (default: flat)")
     train.add_argument("--algo", choices=["ppo", "ptd", "cacla", "distill"], default=None,
                        help="learner (default: ppo)")
@@ -116,7 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(a fall scores 0 for the rest), with fall rate, distance and speed.",
     )
     evaluate.add_argument("source", metavar="RUN_OR_CHECKPOINT")
-    evaluate.add_argument("--task", choices=list(terrain_names()), default=None,
+    evaluate.add_argument("--task", choices=terrains, default=None,
                           help="terrain (default: the task it was trained on)")
     evaluate.add_argument("--episodes", type=_positive(int), default=10)
     evaluate.add_argument("--seconds", type=_positive(float), default=100.0)

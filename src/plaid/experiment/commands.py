@@ -153,8 +153,9 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _final_stage(out: Path, method: str, seed: int) -> Path:
-    manifest = json.loads((out / "grid.json").read_text())
+def _final_stage(out: Path, method: str, seed: int, manifest: dict | None = None) -> Path:
+    """The last stage of a chain, from ``manifest`` (default: the experiment's grid.json)."""
+    manifest = manifest or json.loads((out / "grid.json").read_text())
     return out / manifest["chains"][method][str(seed)][-1]["dir"]
 
 
@@ -227,7 +228,7 @@ def _add_skill(args: argparse.Namespace) -> int:
         for seed in seeds:
             if str(seed) not in manifest["chains"]["plaid"]:
                 raise ValueError(f"--seeds: {out} has no PLAiD seed {seed}")
-            final = out / manifest["chains"]["plaid"][str(seed)][-1]["dir"]
+            final = _final_stage(out, "plaid", seed, manifest)
             result = read_result(final)
             if result is None:
                 raise ValueError(f"PLAiD seed {seed} in {out} has not finished ({final.name} "

@@ -17,6 +17,7 @@ stages that need it are skipped, and the others go on.
 
 from __future__ import annotations
 
+import functools
 import json
 import multiprocessing
 import os
@@ -32,7 +33,7 @@ import yaml
 from plaid.config import ConfigError, to_dict
 from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
 from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
-from plaid.experiment.stage import read_result, run_stage
+from plaid.experiment.stage import missing_scores, read_result, run_stage
 from plaid.train.checkpoint import atomic_write_text
 
 MANIFEST = "grid.json"
@@ -46,6 +47,7 @@ class Grid:
     seeds: tuple[int, ...]
     chains: dict[str, dict[int, list[StageJob]]]
 
+    @functools.cached_property
     def users(self) -> dict[Path, list[str]]:
         """The methods whose chains contain each stage."""
         users: dict[Path, list[str]] = {}
@@ -57,7 +59,7 @@ class Grid:
         return users
 
     def label(self, job: StageJob) -> str:
-        return f"{job.stage.name} seed {job.seed} ({', '.join(self.users()[job.dir])})"
+        return f"{job.stage.name} seed {job.seed} ({', '.join(self.users[job.dir])})"
 
     @property
     def jobs(self) -> list[StageJob]:
@@ -83,14 +85,14 @@ def build_grid(config: ExperimentConfig, out: str | Path, methods=None, seeds=No
     return Grid(config, out, methods, seeds, chains)
 
 
-def write_manifest(grid: Grid, merge: bool = True) -> Path:
-    """``experiment.yaml`` and ``grid.json``; with ``merge``, the chains of an earlier grid in
-    the same directory (over the same tasks) are kept beside this one's."""
+def write_manifest(grid: Grid) -> Path:
+    """``experiment.yaml`` and ``grid.json``; the chains of an earlier grid in the same
+    directory (over the same tasks) are kept beside this one's."""
     path = grid.out / MANIFEST
     chains: dict[str, dict[str, list]] = {}
     methods: list[str] = []
     seeds: list[int] = []
-    if merge and path.is_file():
+    if path.is_file():
         old = json.loads(path.read_text())
         if old["tasks"] != list(grid.config.tasks):
             raise ConfigError(f"{grid.out} holds an experiment over the tasks {old['tasks']}, "
@@ -100,7 +102,7 @@ def write_manifest(grid: Grid, merge: bool = True) -> Path:
         for seed in grid.seeds:
             chains.setdefault(method, {})[str(seed)] = [
                 j.describe() for j in grid.chains[method][seed]]
-    methods = [m for m in dict.fromkeys(list(methods) + list(grid.methods))]
+    methods = list(dict.fromkeys(list(methods) + list(grid.methods)))
     seeds = sorted(set(seeds) | set(grid.seeds))
     manifest = {"tasks": list(grid.config.tasks), "eval_tasks": list(grid.config.eval_tasks),
                 "methods": methods, "seeds": seeds, "chains": chains}
@@ -305,7 +307,7 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
 
     for job in list(pending.values()):  # finished earlier: nothing to run
         result = read_result(job.dir)
-        if result is not None and all(t in result["scores"] for t in job.eval_tasks):
+        if result is not None and not missing_scores(result, job.eval_tasks):
             pending.pop(job.dir)
             settle(job, result, None, False)
     try:

@@ -31,10 +31,6 @@ from plaid.config import ConfigError, apply_overrides, to_dict
 from plaid.experiment.config import ExperimentConfig, check_methods
 from plaid.train.runner import RUNTIME_FIELDS, TrainConfig
 
-KINDS = ("rl", "tl", "multitask", "distill")
-
-
-
 @dataclass(frozen=True)
 class Stage:
     """One unit of a chain: a training run that starts from ``init`` (a stage of the same
@@ -126,7 +122,7 @@ def stage_config(stage: Stage, seed: int, config: ExperimentConfig, init: str = 
         "experts": dict(experts or {}),
         "net": dataclasses.replace(base.net, kind="sighted" if stage.sighted else "blind"),
     }
-    if fields["algo"] == "distill" and base.algo == "distill":
+    if base.algo == "distill":
         raise ConfigError("train.algo: the RL stages need an RL learner (ppo, ptd or cacla), "
                           "got 'distill'")
     overrides = config.stages.get(stage.name, {})

@@ -37,10 +37,15 @@ def read_result(stage_dir: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def score_policy(stage_dir: Path, tasks, evaluation: StageEval, num_threads: int = 0,
-                 checkpoint: str | None = None) -> dict[str, dict[str, Any]]:
+def missing_scores(result: dict, tasks) -> list[str]:
+    """The tasks a finished stage's result has not been scored on (yet)."""
+    return [t for t in tasks if t not in result["scores"]]
+
+
+def score_policy(stage_dir: Path, tasks, evaluation: StageEval,
+                 num_threads: int = 0) -> dict[str, dict[str, Any]]:
     """The paper's score (and fall rate, distance, speed) of a stage's policy on each task."""
-    act, train = load_policy(stage_dir, checkpoint or evaluation.checkpoint)
+    act, train = load_policy(stage_dir, evaluation.checkpoint)
     env_config = dataclasses.replace(train.env_config, terrain_params={})
     scores = {}
     for task in tasks:
@@ -56,7 +61,7 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     """Train ``job`` (or resume it), score it on ``job.eval_tasks`` and write its result."""
     done = read_result(job.dir)
     if done is not None:
-        missing = [t for t in job.eval_tasks if t not in done["scores"]]
+        missing = missing_scores(done, job.eval_tasks)
         if missing:
             done["scores"].update(score_policy(job.dir, missing, evaluation,
                                                physics_threads or 0))
