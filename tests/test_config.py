@@ -2,7 +2,8 @@
 
 import pytest
 
-from plaid.config import ConfigError, apply_overrides, from_dict, load_yaml, to_dict
+from plaid.config import (ConfigError, apply_overrides, differences, dump_yaml, from_dict,
+                          load_yaml, parse_yaml, to_dict)
 from plaid.envs.vector import EnvConfig
 
 
@@ -48,3 +49,101 @@ def test_overrides():
 def test_bad_values_name_the_field(data, match):
     with pytest.raises(ConfigError, match=match):
         from_dict(EnvConfig, data)
+
+
+# --- YAML 1.2 --------------------------------------------------------------------------------
+
+def test_exponent_numbers_are_floats_in_files_and_overrides(tmp_path):
+    from plaid.algos.ppo import PPOConfig
+
+    path = tmp_path / "ppo.yaml"
+    path.write_text("lr: 1e-4\nclip: 2E-1\n")
+    cfg = load_yaml(path, PPOConfig)
+    assert cfg.lr == pytest.approx(1e-4) and isinstance(cfg.lr, float)
+    assert cfg.clip == pytest.approx(0.2)
+    assert apply_overrides(PPOConfig(), ["lr=1e-4"]).lr == pytest.approx(1e-4)
+    assert apply_overrides(PPOConfig(), ["lr=3.0e-5"]).lr == pytest.approx(3e-5)
+
+
+@pytest.mark.parametrize("text", ["a: [1", "a: {b: 1", "a: 1\na: 2", "a:\n\t- 1", "- 1\n b: 2"])
+def test_malformed_yaml_is_a_config_error_on_one_line(tmp_path, text):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match="not valid YAML") as exc:
+        load_yaml(path, EnvConfig)
+    assert "\n" not in str(exc.value)
+
+
+def test_malformed_override_names_it():
+    with pytest.raises(ConfigError, match=r"override reward.weights=\[1: not valid YAML") as exc:
+        apply_overrides(EnvConfig(), ["reward.weights=[1"])
+    assert "\n" not in str(exc.value)
+
+
+def test_unreadable_or_non_mapping_files(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read it"):
+        load_yaml(tmp_path / "missing.yaml", EnvConfig)
+    (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="expected a mapping of EnvConfig fields, got list"):
+        load_yaml(tmp_path / "list.yaml", EnvConfig)
+    (tmp_path / "empty.yaml").write_text("")
+    assert load_yaml(tmp_path / "empty.yaml", EnvConfig) == EnvConfig()
+
+
+# --- non-finite numbers ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("override, field", [
+    ("episode_seconds=.nan", "episode_seconds"),
+    ("episode_seconds=.inf", "episode_seconds"),
+    ("reward.target_speed=-.inf", "reward.target_speed"),
+    ("episode_seconds=1e400", "episode_seconds"),  # overflows to inf
+    ("terrain_params={step_height: [0.1, .nan]}", r"terrain_params.step_height\[1\]"),
+])
+def test_non_finite_numbers_are_rejected_naming_the_field(override, field):
+    with pytest.raises(ConfigError, match=rf"{field}: expected a finite number"):
+        apply_overrides(EnvConfig(terrain="steps"), [override])
+
+
+@pytest.mark.parametrize("text", ["nan", "inf", "-inf", "NaN"])
+def test_bare_nan_and_inf_are_not_numbers(text):
+    # YAML 1.2 spells them .nan and .inf; nan and inf are strings, and a number field says so
+    with pytest.raises(ConfigError, match="episode_seconds: expected a number"):
+        apply_overrides(EnvConfig(), [f"episode_seconds={text}"])
+
+
+def test_non_finite_numbers_from_python_are_rejected_too():
+    with pytest.raises(ConfigError, match="episode_seconds: expected a finite number"):
+        from_dict(EnvConfig, {"episode_seconds": float("nan")})
+    with pytest.raises(ConfigError, match=r"grid.dx: expected a finite number"):
+        from_dict(EnvConfig, {"grid": {"dx": float("inf")}})
+
+
+# --- what is written reads back --------------------------------------------------------------
+
+def test_dump_yaml_reads_back_identically():
+    data = {"z": 1, "a": {"lr": 1e-10, "big": 1e20, "s": "1e5", "o": "0o7", "yes": "yes",
+                          "empty": "", "none": None, "flag": True, "list": [1, 2.5, "x"]}}
+    text = dump_yaml(data)
+    assert parse_yaml(text) == data
+    assert list(parse_yaml(text)) == ["z", "a"]  # the order kept
+
+
+def test_configs_written_by_pyyaml_read_back_identically():
+    # run directories and experiments write their config with PyYAML's safe_dump
+    import yaml
+
+    from plaid.experiment.config import ExperimentConfig, load_experiment, presets
+    from plaid.train.runner import TrainConfig
+
+    for cls, config in [(TrainConfig, TrainConfig()), (EnvConfig, EnvConfig())] + [
+            (ExperimentConfig, load_experiment(name)) for name in presets()]:
+        text = yaml.safe_dump(to_dict(config), sort_keys=False)
+        assert from_dict(cls, parse_yaml(text)) == config
+        assert from_dict(cls, parse_yaml(dump_yaml(to_dict(config)))) == config
+
+
+def test_differences_names_dotted_fields():
+    a = to_dict(EnvConfig())
+    b = to_dict(apply_overrides(EnvConfig(), ["substeps=12", "reward.target_speed=1.2"]))
+    assert differences(a, b) == ["reward.target_speed", "substeps"]
+    assert differences(a, a) == []

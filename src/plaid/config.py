@@ -4,20 +4,28 @@
     cfg = load_yaml("configs/flat.yaml", EnvConfig)
     cfg = apply_overrides(cfg, ["reward.target_speed=1.2", "substeps=12"])
 
-Nested dataclasses come from nested dicts; tuples from lists; unknown keys and wrong types raise
-``ConfigError`` with the dotted path of the field and what it accepts.
+Nested dataclasses come from nested dicts; tuples from lists; unknown keys, wrong types and
+non-finite numbers (``.nan``, ``.inf``) raise ``ConfigError`` with the dotted path of the field
+and what it accepts.
+
+YAML is read as YAML 1.2 (ruamel.yaml's safe loader), so ``1e-4`` is a number, as it is in
+JSON and Python; PyYAML reads YAML 1.1, where it is a string. :func:`dump_yaml` writes what
+:func:`parse_yaml` reads back as the same data.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import io
+import math
 import types
 import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
-import yaml
+from ruamel.yaml import YAML
+from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
 T = TypeVar("T")
 
@@ -31,10 +39,71 @@ def _did_you_mean(key: str, names: list[str]) -> str:
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
+def _yaml() -> YAML:
+    yaml = YAML(typ="safe", pure=True)  # YAML 1.2; a new instance each time: they keep state
+    yaml.default_flow_style = False
+    yaml.sort_base_mapping_type_on_output = False  # keep the fields in their dataclass order
+    return yaml
+
+
+def _yaml_problem(err: YAMLError) -> str:
+    """One line from a ruamel.yaml error (its own message spans several, with excerpts)."""
+    if isinstance(err, MarkedYAMLError) and err.problem:
+        where = err.problem_mark or err.context_mark
+        at = f" at line {where.line + 1}, column {where.column + 1}" if where else ""
+        context = f" ({err.context})" if err.context else ""
+        return " ".join(f"{err.problem}{context}{at}".split())
+    return " ".join(str(err).split()) or type(err).__name__
+
+
+def parse_yaml(text: str, source: str = "") -> Any:
+    """The data of a YAML 1.2 document; malformed YAML raises ``ConfigError`` saying where it
+    broke, after ``source:`` (what the text is: an override, a file) when given."""
+    try:
+        return _yaml().load(text)
+    except YAMLError as err:
+        prefix = f"{source}: " if source else ""
+        raise ConfigError(f"{prefix}not valid YAML: {_yaml_problem(err)}") from None
+
+
+def read_yaml(path: str | Path) -> Any:
+    """The data of a YAML 1.2 file (``{}`` for an empty one). An unreadable file or malformed
+    YAML raises ``ConfigError``; the message does not repeat the path, its callers name it."""
+    try:
+        text = Path(path).read_text()
+    except OSError as err:
+        raise ConfigError(f"cannot read it ({err.strerror or err})") from None
+    except UnicodeDecodeError:
+        raise ConfigError("not a text file") from None
+    data = parse_yaml(text)
+    return {} if data is None else data
+
+
+def dump_yaml(data: Any) -> str:
+    """YAML text of plain data that :func:`parse_yaml` reads back as the same data (strings
+    that YAML 1.2 would read as numbers, such as ``1e5``, are quoted)."""
+    out = io.StringIO()
+    _yaml().dump(data, out)
+    return out.getvalue()
+
+
+def _finite(value: Any, path: str) -> Any:
+    """``value`` if no number inside it is NaN or infinite."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{path}: expected a finite number, got {value}")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _finite(v, f"{path}.{k}")
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            _finite(v, f"{path}[{i}]")
+    return value
+
+
 def _convert(value: Any, hint: Any, path: str) -> Any:
     origin = typing.get_origin(hint)
     if hint is Any:
-        return value
+        return _finite(value, path)
     if dataclasses.is_dataclass(hint):
         if isinstance(value, hint):
             return value
@@ -67,11 +136,11 @@ def _convert(value: Any, hint: Any, path: str) -> Any:
     if origin is dict or hint is dict:
         if not isinstance(value, dict):
             raise ConfigError(f"{path}: expected a mapping, got {value!r}")
-        return dict(value)
+        return _finite(dict(value), path)
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{path}: expected a number, got {value!r}")
-        return float(value)
+        return _finite(float(value), path)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{path}: expected an integer, got {value!r}")
@@ -84,7 +153,7 @@ def _convert(value: Any, hint: Any, path: str) -> Any:
         if not isinstance(value, str):
             raise ConfigError(f"{path}: expected a string, got {value!r}")
         return value
-    return value
+    return _finite(value, path)
 
 
 def from_dict(cls: type[T], data: dict, path: str = "") -> T:
@@ -124,15 +193,30 @@ def to_dict(config: Any) -> dict:
 
 
 def load_yaml(path: str | Path, cls: type[T]) -> T:
-    """Read a YAML file (``yaml.safe_load``) into the dataclass ``cls``."""
-    text = Path(path).read_text()
-    data = yaml.safe_load(text) or {}
+    """Read a YAML 1.2 file into the dataclass ``cls``; an unreadable file, malformed YAML and
+    bad fields raise ``ConfigError`` (naming the field, not the file)."""
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"expected a mapping of {cls.__name__} fields, "
+                          f"got {type(data).__name__}")
     return from_dict(cls, data, "")
+
+
+def differences(a: dict, b: dict, prefix: str = "") -> list[str]:
+    """Dotted names of the fields where two config dicts (:func:`to_dict`) differ."""
+    out = []
+    for key in sorted(set(a) | set(b), key=str):
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out += differences(x, y, f"{prefix}{key}.")
+        elif x != y:
+            out.append(f"{prefix}{key}")
+    return out
 
 
 def apply_overrides(config: T, overrides: list[str], fields: dict | None = None) -> T:
     """``config`` with top-level ``fields`` replaced and ``a.b.c=value`` overrides applied
-    (values parsed as YAML), validated once, after all of them."""
+    (values parsed as YAML 1.2), validated once, after all of them."""
     data = to_dict(config)
     data.update(to_dict(fields or {}))
     for item in overrides:
@@ -146,5 +230,5 @@ def apply_overrides(config: T, overrides: list[str], fields: dict | None = None)
                 raise ConfigError(f"override {key!r}: {'.'.join(parts[:i + 1])!r} is not a "
                                   f"section of the config")
             node = node[part]
-        node[parts[-1]] = yaml.safe_load(raw)
+        node[parts[-1]] = parse_yaml(raw, f"override {key.strip()}={raw}")
     return from_dict(type(config), data)
