@@ -10,6 +10,7 @@ checkpoint; it is read with ``torch.load(weights_only=True)``, so loading never 
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any, BinaryIO, Callable
@@ -64,11 +65,13 @@ def load_checkpoint(path: str | Path, require: tuple[str, ...] = ()) -> dict[str
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at {path}")
+    if path.stat().st_size == 0:
+        raise CheckpointError(f"{path} is empty (0 bytes), not a plaid checkpoint")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # truncated, corrupt, or holding objects that are not plain data
-        raise CheckpointError(f"{path} is not a readable plaid checkpoint ({type(err).__name__}: "
-                              f"{str(err).splitlines()[0][:200]})") from err
+        raise CheckpointError(f"{path} is not a readable plaid checkpoint "
+                              f"({_one_line(err)})") from err
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError(f"{path} is not a plaid checkpoint")
     if data.get("version") != VERSION:
@@ -78,6 +81,12 @@ def load_checkpoint(path: str | Path, require: tuple[str, ...] = ()) -> dict[str
     if missing:
         raise CheckpointError(f"{path} lacks {', '.join(missing)}")
     return data
+
+
+def _one_line(err: BaseException) -> str:
+    """The whole of an error's message on one line (torch's span several, with colour codes)."""
+    message = " ".join(re.sub(r"\x1b\[[0-9;]*m", "", str(err)).split())
+    return f"{type(err).__name__}: {message}" if message else type(err).__name__
 
 
 def resolve(path: str | Path, which: str = "best") -> Path:
