@@ -83,3 +83,145 @@ def test_demo_writes_the_gallery_and_the_reference_walks(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         Path(p).name for p in outputs.values())
     assert any("terrain gallery" in line for line in lines)
+
+
+# --- conventions ---------------------------------------------------------------------------------
+
+def test_version_comes_from_the_package_metadata(capsys):
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"plaid {version('plaid')}"
+
+
+def test_python_dash_m_plaid_is_the_plaid_command():
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "plaid", "list", "methods"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    from plaid.experiment.config import METHODS
+
+    assert done.stdout.split() == list(METHODS)
+
+
+@pytest.mark.parametrize("what", ["terrains", "presets", "methods"])
+def test_list(what, capsys):
+    from plaid.experiment.config import METHODS, presets
+    from plaid.physics.terrain import terrain_names
+
+    expected = {"terrains": terrain_names(), "presets": presets(), "methods": METHODS}[what]
+    assert main(["list", what]) == 0
+    assert capsys.readouterr().out.split() == list(expected)
+    assert {"flat", "mixed"} <= set(terrain_names()) and "plaid" in presets()
+
+
+def _all_parsers(parser):
+    import argparse
+
+    yield parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                yield from _all_parsers(sub)
+
+
+def test_every_option_has_help():
+    from plaid.cli import build_parser
+
+    missing = [f"{p.prog} {a.option_strings[0]}" for p in _all_parsers(build_parser())
+               for a in p._actions if a.option_strings and not a.help]
+    assert missing == []
+
+
+def test_no_progress_means_the_same_everywhere():
+    from plaid.cli import build_parser
+
+    helps = {a.help for p in _all_parsers(build_parser()) for a in p._actions
+             if "--no-progress" in a.option_strings}
+    assert len(helps) == 1
+
+
+def test_an_argparse_error_is_one_line(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["render", "--seconds", "nan"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("plaid render: error: argument --seconds")
+
+
+@pytest.mark.parametrize("argv", [
+    ["eval", "RUN", "--seconds", "inf"],
+    ["eval", "RUN", "--episodes", "0"],
+    ["render", "--seconds=-inf"],
+])
+def test_float_flags_must_be_finite_and_positive(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert "must be" in capsys.readouterr().err
+
+
+# --- --out: an existing file or an unwritable place, before any work ----------------------------
+
+def _out_commands(tmp_path):
+    tiny = tmp_path / "tiny.yaml"
+    tiny.write_text("tasks: [flat]\n")
+    return {
+        "train": ["train", "--no-progress", "--out"],
+        "experiment": ["experiment", str(tiny), "--no-progress", "--out"],
+        "run": ["run", "--preset", str(tiny), "--no-progress", "--out"],
+        "render": ["render", "--out"],
+        "demo": ["demo", "--train-steps", "0", "--out"],
+    }
+
+
+@pytest.mark.parametrize("command", ["train", "experiment", "run", "render", "demo"])
+def test_out_that_is_a_file(tmp_path, capsys, command):
+    argv = _out_commands(tmp_path)[command]
+    path = tmp_path / "a-file"
+    path.write_text("keep")
+    before = sorted(tmp_path.iterdir())
+    for out in (path, path / "below"):
+        with pytest.raises(SystemExit) as exc:
+            main(argv + [str(out)])
+        assert exc.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"plaid {command}: error: argument --out")
+        assert "is a file, not a directory" in err[0]
+    assert sorted(tmp_path.iterdir()) == before and path.read_text() == "keep"
+
+
+@pytest.mark.parametrize("command", ["train", "experiment", "run", "render", "demo"])
+def test_out_that_cannot_be_written(tmp_path, unwritable_dir, capsys, command):
+    argv = _out_commands(tmp_path)[command]
+    with pytest.raises(SystemExit) as exc:
+        main(argv + [str(unwritable_dir / "out")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot write in" in err[0]
+    assert not (unwritable_dir / "out").exists()
+
+
+# --- malformed experiment files --------------------------------------------------------------
+
+@pytest.mark.parametrize("text, match", [
+    ("tasks: [flat\n", "not valid YAML"),
+    ("tasks: [flat]\ntasks: [steps]\n", "duplicate key"),
+    ("tasks: [flat]\nfirst: {minutes: .nan}\n", "first.minutes: expected a finite number"),
+    ("tasks: [flat]\nstages: {rl_flat: {ppo.lr: .inf}}\n", "stages.rl_flat.ppo.lr: expected a finite"),
+])
+@pytest.mark.parametrize("command", ["experiment", "run"])
+def test_a_malformed_experiment_file(tmp_path, capsys, text, match, command):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    out = tmp_path / "out"
+    argv = ["experiment", str(bad)] if command == "experiment" else ["run", "--preset", str(bad)]
+    assert main(argv + ["--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"plaid {command}: error: ")
+    assert match in err[0] and "bad.yaml" in err[0]
+    assert not out.exists()

@@ -77,7 +77,7 @@ def test_eval_without_json_also_prints_a_readable_line(run, capsys):
     assert main(["eval", str(run[0]), "--episodes", "1", "--seconds", "0.5",
                  "--task", "steps"]) == 0
     captured = capsys.readouterr()
-    assert "score" in captured.err and captured.err.startswith("steps:")
+    assert "score" in captured.err and captured.err.startswith("steps")
     assert json.loads(captured.out.strip().splitlines()[-1])["task"] == "steps"
 
 
@@ -146,3 +146,228 @@ def test_render_of_a_missing_run_returns_2(tmp_path, capsys):
     assert main(["render", str(tmp_path / "gone"), "--out", str(tmp_path / "r")]) == 2
     assert "no checkpoint" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+# --- bad inputs: one line on stderr, exit 2, nothing written or lost ---------------------------
+
+def snapshot(path):
+    """Every file under ``path`` with its bytes: what a refused command must leave alone."""
+    return {p.relative_to(path): p.read_bytes() for p in sorted(path.rglob("*")) if p.is_file()}
+
+
+def error_line(capsys, command="train"):
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith(f"plaid {command}: error: "), lines[0]
+    return lines[0]
+
+
+def test_set_accepts_yaml_12_numbers(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--out", str(out), "--steps", "64", *TINY_SETS, "--set", "ppo.lr=1e-4",
+                 "--set", "num_envs=2", "--set", "ppo.minibatch_size=32",
+                 "--no-progress"]) == 0
+    from plaid.config import load_yaml
+    from plaid.train.runner import TrainConfig
+
+    assert load_yaml(out / "config.yaml", TrainConfig).ppo.lr == pytest.approx(1e-4)
+
+
+@pytest.mark.parametrize("override, field", [
+    ("env.episode_seconds=.nan", "env.episode_seconds"),
+    ("ppo.lr=.inf", "ppo.lr"),
+    ("env.episode_seconds=nan", "env.episode_seconds"),
+    ("env.episode_seconds=inf", "env.episode_seconds"),
+    ("ppo.lr=[1", "ppo.lr"),
+])
+def test_non_finite_or_malformed_set_values(tmp_path, capsys, override, field):
+    out = tmp_path / "run"
+    assert main(["train", "--out", str(out), "--set", override, "--no-progress"]) == 2
+    assert field in error_line(capsys)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("text, match", [
+    ("ppo: {lr: [1}\n", "not valid YAML"),
+    ("ppo:\n  lr: 1\n  lr: 2\n", "duplicate key"),
+    ("env: {episode_seconds: .nan}\n", "env.episode_seconds: expected a finite number"),
+    ("- 1\n", "expected a mapping"),
+])
+def test_bad_config_files(tmp_path, capsys, text, match):
+    config = tmp_path / "bad.yaml"
+    config.write_text(text)
+    out = tmp_path / "run"
+    assert main(["train", "--out", str(out), "--config", str(config), "--no-progress"]) == 2
+    line = error_line(capsys)
+    assert match in line and str(config) in line
+    assert not out.exists()
+
+
+def test_a_config_file_with_yaml_12_numbers(tmp_path, capsys):
+    config = tmp_path / "run.yaml"
+    config.write_text("ppo: {lr: 1e-4}\nenv: {episode_seconds: 1.0e+1}\n")
+    out = tmp_path / "run"
+    # an unknown --set stops it before any work; the file itself was read without complaint
+    assert main(["train", "--out", str(out), "--config", str(config), "--set", "nope=1",
+                 "--no-progress"]) == 2
+    assert "unknown field 'nope'" in error_line(capsys)
+
+
+def test_a_missing_config_file(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--out", str(out), "--config", str(tmp_path / "none.yaml")]) == 2
+    assert "cannot read it" in error_line(capsys)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-1", "0", "soon"])
+def test_minutes_must_be_finite_and_positive(tmp_path, capsys, value):
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--out", str(out), "--minutes", value])
+    assert exc.value.code == 2
+    assert "--minutes" in error_line(capsys)
+    assert not out.exists()
+
+
+def test_out_is_a_file(tmp_path, capsys):
+    path = tmp_path / "file.txt"
+    path.write_text("keep me")
+    for out in (path, path / "sub"):
+        with pytest.raises(SystemExit) as exc:
+            main(["train", "--out", str(out), "--no-progress"])
+        assert exc.value.code == 2
+        assert "is a file, not a directory" in error_line(capsys)
+    assert path.read_text() == "keep me" and sorted(tmp_path.iterdir()) == [path]
+
+
+def test_out_is_not_writable(unwritable_dir, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--out", str(unwritable_dir / "run"), "--no-progress"])
+    assert exc.value.code == 2
+    assert "cannot write in" in error_line(capsys)
+    assert not (unwritable_dir / "run").exists()
+
+
+def _bad_checkpoint(path):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(b"")
+    return path
+
+
+def test_an_empty_checkpoint_is_a_clear_error_everywhere(tmp_path, capsys):
+    empty = _bad_checkpoint(tmp_path / "empty.pt")
+    assert main(["eval", str(empty), "--json"]) == 2
+    assert "is empty" in error_line(capsys, "eval")
+    assert main(["render", str(empty), "--out", str(tmp_path / "r")]) == 2
+    assert "is empty" in error_line(capsys, "render")
+    out = tmp_path / "run"
+    assert main(["train", "--out", str(out), "--init", str(empty), "--no-progress"]) == 2
+    assert "is empty" in error_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty.pt"]
+
+
+def test_resume_with_an_empty_latest_checkpoint(run, tmp_path, capsys):
+    out = tmp_path / "run"
+    (out / "checkpoints").mkdir(parents=True)
+    (out / "config.yaml").write_bytes((run[0] / "config.yaml").read_bytes())
+    _bad_checkpoint(out / "checkpoints" / "latest.pt")
+    before = snapshot(out)
+    assert main(["train", "--out", str(out), "--resume", "--no-progress"]) == 2
+    assert "latest.pt is empty" in error_line(capsys)
+    assert snapshot(out) == before
+
+
+# --- an existing run: --resume or --force, never overwritten -----------------------------------
+
+def test_training_into_a_run_without_resume_or_force_refuses(run, capsys):
+    out = run[0]
+    before = snapshot(out)
+    assert main(["train", "--out", str(out), "--steps", str(STEPS), *TINY_SETS,
+                 "--no-progress"]) == 2
+    line = error_line(capsys)
+    assert "already holds a run" in line and "--resume" in line and "--force" in line
+    assert snapshot(out) == before
+
+
+def test_a_directory_with_only_a_config_counts_as_a_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "config.yaml").write_text("task: flat\n")
+    assert main(["train", "--out", str(out), "--no-progress"]) == 2
+    assert "already holds a run (config.yaml)" in error_line(capsys)
+    assert (out / "config.yaml").read_text() == "task: flat\n"
+
+
+def test_force_moves_the_old_run_aside(run, tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "config.yaml").write_bytes((run[0] / "config.yaml").read_bytes())
+    (out / "checkpoints").mkdir()
+    (out / "checkpoints" / "latest.pt").write_bytes((run[0] / "checkpoints/latest.pt").read_bytes())
+    (out / "notes.txt").write_text("mine")
+    before = snapshot(out)
+    assert main(["train", "--out", str(out), "--steps", "64", *TINY_SETS, "--set", "num_envs=2",
+                 "--set", "ppo.minibatch_size=32", "--force", "--no-progress"]) == 0
+    stdout = capsys.readouterr().out
+    aside = [p for p in tmp_path.iterdir() if p.name.startswith("run.old-")]
+    assert len(aside) == 1 and str(aside[0]) in stdout
+    assert snapshot(aside[0]) == before  # every file of the old run, untouched
+    assert (out / "checkpoints" / "latest.pt").is_file() and not (out / "notes.txt").exists()
+    assert json.loads(stdout.strip().splitlines()[-1])["steps"] == 64
+    # a second --force keeps both old runs
+    assert main(["train", "--out", str(out), "--steps", "64", *TINY_SETS, "--set", "num_envs=2",
+                 "--set", "ppo.minibatch_size=32", "--force", "--no-progress"]) == 0
+    assert len([p for p in tmp_path.iterdir() if p.name.startswith("run.old-")]) == 2
+
+
+def test_force_with_a_bad_init_moves_nothing(run, tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "config.yaml").write_bytes((run[0] / "config.yaml").read_bytes())
+    assert main(["train", "--out", str(out), "--force", "--init", str(tmp_path / "gone"),
+                 "--no-progress"]) == 2
+    assert "no checkpoint" in error_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_force_and_resume_exclude_each_other(run, capsys):
+    assert main(["train", "--out", str(run[0]), "--force", "--resume", "--no-progress"]) == 2
+    assert "exclude each other" in error_line(capsys)
+
+
+@pytest.mark.parametrize("extra, field", [
+    (["--set", "ppo.lr=1e-4"], "ppo.lr"),
+    (["--seed", "7"], "seed"),
+    (["--config", "OTHER"], "num_envs"),
+])
+def test_resume_refuses_a_different_config(run, tmp_path, capsys, extra, field):
+    out = run[0]
+    other = tmp_path / "other.yaml"
+    other.write_text("num_envs: 8\n")
+    extra = [str(other) if a == "OTHER" else a for a in extra]
+    before = snapshot(out)
+    assert main(["train", "--out", str(out), "--resume", *extra, "--no-progress"]) == 2
+    line = error_line(capsys)
+    assert "--resume" in line and field in line and extra[0] in line
+    assert snapshot(out) == before
+
+
+def test_resume_accepts_the_runs_own_config_and_runtime_fields(run, tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    for name in ("config.yaml", "checkpoints", "progress.csv", "eval.csv"):
+        src = run[0] / name
+        if src.is_dir():
+            (out / name).mkdir()
+            for f in src.iterdir():
+                (out / name / f.name).write_bytes(f.read_bytes())
+        else:
+            (out / name).write_bytes(src.read_bytes())
+    own = tmp_path / "own.yaml"
+    own.write_bytes((out / "config.yaml").read_bytes())
+    # the same budget: nothing left to train, but the config is accepted and the run resumed
+    assert main(["train", "--out", str(out), "--resume", "--config", str(own), "--steps",
+                 str(STEPS), "--set", "physics_threads=1", "--no-progress"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["steps"] == STEPS

@@ -18,6 +18,10 @@
   a JSON summary.
 * ``plaid demo``: the terrain gallery, the reference walk on flat and mixed terrain, and PPO
   learning to walk on flat, scored and rendered.
+* ``plaid list terrains|presets|methods``: the names the other commands accept.
+
+A bad input is one line on stderr, ``plaid <command>: error: ...``, and exit code 2, before any
+work starts (:mod:`plaid.cli_common`).
 """
 
 from __future__ import annotations
@@ -29,31 +33,30 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+from plaid.cli_common import Parser, add_no_progress, fail, finite_positive, out_dir
 from plaid.physics.terrain import terrain_names
 
 FORMATS = ("gif", "mp4")
+LISTS = ("terrains", "presets", "methods")
 
 
-def _positive(kind: type):
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-        if value <= 0:
-            raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-        return value
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
 
-    parse.__name__ = kind.__name__
-    return parse
+    try:
+        return version("plaid")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        return "unknown (not installed)"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="plaid",
         description="PLAiD: progressive learning and integration of locomotion skills via "
                     "distillation, on a planar MuJoCo biped.",
     )
+    parser.add_argument("--version", action="version", version=f"plaid {_version()}",
+                        help="print plaid's version and exit")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     terrains = list(terrain_names())
 
@@ -68,15 +71,15 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--task", choices=terrains, default=None,
                         help="terrain to walk on (default: the run's task for a policy, flat "
                              "for the reference walk)")
-    render.add_argument("--seconds", type=_positive(float), default=4.0,
+    render.add_argument("--seconds", type=finite_positive(float), default=4.0,
                         help="length of the animation in seconds (default: %(default)s)")
     render.add_argument("--format", dest="fmt", choices=FORMATS, default="gif",
                         help="animation format (default: %(default)s)")
-    render.add_argument("--out", type=Path, default=Path("out/render"),
+    render.add_argument("--out", type=out_dir, default=Path("out/render"),
                         help="output folder (default: %(default)s)")
     render.add_argument("--seed", type=int, default=0,
                         help="seed of the terrain (default: %(default)s)")
-    render.add_argument("--width", type=_positive(int), default=480,
+    render.add_argument("--width", type=finite_positive(int), default=480,
                         help="animation width in pixels; the height is 9/16 of it "
                              "(default: %(default)s)")
     render.add_argument("--gallery", action="store_true",
@@ -94,21 +97,29 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--algo", choices=["ppo", "ptd", "cacla", "distill"], default=None,
                        help="learner (default: ppo)")
     train.add_argument("--seed", type=int, default=None, help="random seed (default: 0)")
-    train.add_argument("--out", type=Path, required=True, help="run directory")
-    train.add_argument("--steps", type=_positive(int), default=None,
+    train.add_argument("--out", type=out_dir, required=True,
+                       help="run directory; one that already holds a run needs --resume or "
+                            "--force")
+    train.add_argument("--steps", type=finite_positive(int), default=None,
                        help="budget in env steps (default: the config's total_steps)")
-    train.add_argument("--minutes", type=_positive(float), default=None,
+    train.add_argument("--minutes", type=finite_positive(float), default=None,
                        help="budget in minutes of training")
     train.add_argument("--init", default=None, metavar="RUN_OR_CHECKPOINT",
                        help="start from this policy (transfer learning); a blind policy is "
                             "made sighted by input injection when net.kind=sighted")
-    train.add_argument("--config", type=Path, default=None, help="YAML file of TrainConfig fields")
+    train.add_argument("--config", type=Path, default=None,
+                       help="YAML file of TrainConfig fields (with --resume: only if it is the "
+                            "run's own config)")
     train.add_argument("--set", dest="overrides", action="append", default=[],
                        metavar="FIELD=VALUE", help="override a config field, e.g. "
                        "--set ppo.lr=1e-4 --set net.kind=sighted (repeatable)")
     train.add_argument("--resume", action="store_true",
-                       help="continue the run in --out from its last checkpoint")
-    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+                       help="continue the run in --out from its last checkpoint, with its own "
+                            "config (torch_threads and physics_threads may change)")
+    train.add_argument("--force", action="store_true",
+                       help="start afresh even if --out holds a run: the old run is moved "
+                            "aside to OUT.old-<time>, never deleted")
+    add_no_progress(train)
     train.set_defaults(handler=_train)
 
     evaluate = commands.add_parser(
@@ -116,12 +127,17 @@ def build_parser() -> argparse.ArgumentParser:
         description="The paper's score: mean reward per step over episodes of --seconds "
                     "(a fall scores 0 for the rest), with fall rate, distance and speed.",
     )
-    evaluate.add_argument("source", metavar="RUN_OR_CHECKPOINT")
+    evaluate.add_argument("source", metavar="RUN_OR_CHECKPOINT",
+                          help="a training run directory or a checkpoint file")
     evaluate.add_argument("--task", choices=terrains, default=None,
                           help="terrain (default: the task it was trained on)")
-    evaluate.add_argument("--episodes", type=_positive(int), default=10)
-    evaluate.add_argument("--seconds", type=_positive(float), default=100.0)
-    evaluate.add_argument("--seed", type=int, default=1000, help="seed of the terrains")
+    evaluate.add_argument("--episodes", type=finite_positive(int), default=10,
+                          help="episodes, each on its own terrain (default: %(default)s)")
+    evaluate.add_argument("--seconds", type=finite_positive(float), default=100.0,
+                          help="length of each episode in seconds; the paper's is 100 "
+                               "(default: %(default)s)")
+    evaluate.add_argument("--seed", type=int, default=1000,
+                          help="seed of the terrains and starts (default: %(default)s)")
     evaluate.add_argument("--which", choices=["best", "latest"], default="best",
                           help="checkpoint of a run directory (default: %(default)s)")
     evaluate.add_argument("--json", action="store_true", help="print only the JSON line")
@@ -132,11 +148,14 @@ def build_parser() -> argparse.ArgumentParser:
         description="Evaluation score and training reward against training minutes or env "
                     "steps, one line per run.",
     )
-    plot.add_argument("runs", nargs="+", metavar="RUN")
+    plot.add_argument("runs", nargs="+", metavar="RUN", help="training run directories")
     plot.add_argument("--out", type=Path, required=True, help="PNG file to write")
-    plot.add_argument("--labels", nargs="+", default=None)
-    plot.add_argument("--x", choices=["minutes", "steps"], default="minutes")
-    plot.add_argument("--title", default=None)
+    plot.add_argument("--labels", nargs="+", default=None,
+                      help="legend label of each run, in order (default: the directory names)")
+    plot.add_argument("--x", choices=["minutes", "steps"], default="minutes",
+                      help="horizontal axis: training minutes or env steps "
+                           "(default: %(default)s)")
+    plot.add_argument("--title", default=None, help="figure title (default: none)")
     plot.set_defaults(handler=_plot)
 
     from plaid.experiment.commands import add_commands
@@ -149,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "terrain, then train PPO on flat for --train-steps, score it over 100 s "
                     "episodes and render it; the last line printed is a JSON summary.",
     )
-    run.add_argument("--out", type=Path, default=Path("out/demo"),
+    run.add_argument("--out", type=out_dir, default=Path("out/demo"),
                      help="output folder (default: %(default)s)")
     run.add_argument("--seed", type=int, default=0,
                      help="seed of the terrains and of the training (default: %(default)s)")
@@ -158,47 +177,126 @@ def build_parser() -> argparse.ArgumentParser:
                           "cores), then score and render the learned walk (0 to skip; "
                           "default: %(default)s)")
     run.set_defaults(handler=_demo)
+
+    listing = commands.add_parser(
+        "list", help="list the terrains, experiment presets or methods, one name a line",
+        description="Print the names that --task (terrains), `plaid experiment` and `plaid run "
+                    "--preset` (presets) and --methods (methods) accept, one a line.",
+    )
+    listing.add_argument("what", choices=LISTS, help="what to list: %(choices)s")
+    listing.set_defaults(handler=_list)
     return parser
 
 
-def _fail(command: str, message: str) -> int:
-    print(f"plaid {command}: error: {message}", file=sys.stderr)
-    return 2
+def _list(args: argparse.Namespace) -> int:
+    if args.what == "terrains":
+        names = terrain_names()
+    else:
+        from plaid.experiment.config import METHODS, presets
+
+        names = presets() if args.what == "presets" else METHODS
+    for name in names:
+        print(name)
+    return 0
+
+
+RUN_FILES = ("config.yaml", "checkpoints", "progress.csv", "eval.csv", "tb")
+"""What a training run writes into its directory: one of them there means the directory holds a
+run, which ``plaid train`` continues (--resume) or moves aside (--force), never overwrites."""
 
 
 def _train(args: argparse.Namespace) -> int:
-    from plaid.config import ConfigError, apply_overrides, from_dict, load_yaml
+    from plaid.config import ConfigError
     from plaid.train.checkpoint import CheckpointError
-    from plaid.train.runner import TrainConfig, Trainer
+    from plaid.train.runner import Trainer, load_networks
 
-    import yaml
-
+    if args.resume and args.force:
+        return fail("train", "--resume and --force exclude each other: --resume continues the "
+                             "run in --out, --force moves it aside and starts afresh")
+    held = [name for name in RUN_FILES if (args.out / name).exists()]
+    if held and not (args.resume or args.force):
+        return fail("train", f"--out {args.out} already holds a run ({', '.join(held)}); "
+                             f"continue it with --resume, or start afresh with --force (which "
+                             f"moves the old run aside)")
     try:
-        if args.resume:
-            saved = args.out / "config.yaml"
-            if not saved.is_file():
-                return _fail("train", f"--resume: {args.out} has no config.yaml (not a run)")
-            config = from_dict(TrainConfig, yaml.safe_load(saved.read_text()) or {})
-        elif args.config is not None:
-            config = load_yaml(args.config, TrainConfig)
-        else:
-            config = TrainConfig()
-        flags = {"task": args.task, "algo": args.algo, "seed": args.seed,
-                 "total_steps": args.steps, "minutes": args.minutes, "init": args.init}
-        flags = {k: v for k, v in flags.items() if v is not None}
-        config = apply_overrides(config, args.overrides, flags)
-    except (ConfigError, ValueError, OSError) as err:
-        return _fail("train", str(err))
+        config = _train_config(args)
+        # the policies it starts from, checked before anything is moved or written
+        sources = [] if args.resume or not config.init else [(config.init, config.net.kind)]
+        sources += [(path, None) for path in dict.fromkeys(config.experts.values())]
+        for source, kind in sources:
+            load_networks(source, kind)
+    except (ConfigError, CheckpointError, ValueError) as err:
+        return fail("train", str(err))
+    if held and args.force:
+        try:
+            aside = _move_aside(args.out)
+        except OSError as err:
+            return fail("train", f"--force: cannot move {args.out} aside ({err})")
+        print(f"moved the old run in {args.out} to {aside}", flush=True)
     try:
         trainer = Trainer(config, args.out, resume=args.resume)
     except (CheckpointError, ValueError) as err:
-        return _fail("train", str(err))
+        return fail("train", str(err))
     print(f"training {config.algo} on {', '.join(config.all_tasks)} for {config.total_steps:,} steps"
           + (f" or {config.minutes} minutes" if config.minutes else "")
           + f"; run directory {args.out}", flush=True)
     summary = trainer.run(progress=not args.no_progress)
     print(json.dumps(summary), flush=True)
     return 0
+
+
+def _train_config(args: argparse.Namespace):
+    """The TrainConfig of ``plaid train``: the defaults (or the run's own config.yaml with
+    --resume), then --config, then the flags, then --set. With --resume, settings that change
+    what the run computes are an error: a run continues with its own config."""
+    from plaid.config import ConfigError, apply_overrides, differences, load_yaml, to_dict
+    from plaid.train.runner import RUNTIME_FIELDS, TrainConfig
+
+    def load(path: Path, what: str) -> TrainConfig:
+        try:
+            return load_yaml(path, TrainConfig)
+        except ConfigError as err:
+            raise ConfigError(f"{what} {path}: {err}") from None
+
+    flags = {"task": args.task, "algo": args.algo, "seed": args.seed,
+             "total_steps": args.steps, "minutes": args.minutes, "init": args.init}
+    flags = {k: v for k, v in flags.items() if v is not None}
+    if not args.resume:
+        base = load(args.config, "--config") if args.config is not None else TrainConfig()
+        return apply_overrides(base, args.overrides, flags)
+    saved_path = args.out / "config.yaml"
+    if not saved_path.is_file():
+        raise ConfigError(f"--resume: {args.out} has no config.yaml (not a run)")
+    saved = load(saved_path, "--resume:")
+    base = load(args.config, "--config") if args.config is not None else saved
+    config = apply_overrides(base, args.overrides, flags)
+    changed = [k for k in differences(to_dict(saved), to_dict(config))
+               if k.split(".")[0] not in RUNTIME_FIELDS]
+    if changed:
+        given = ([f"--config {args.config}"] if args.config is not None else []) \
+            + (["--set"] if args.overrides else []) \
+            + [f"--{'steps' if k == 'total_steps' else k}" for k in flags]
+        raise ConfigError(f"--resume continues {args.out} with its own config, and "
+                          f"{', '.join(given)} would change {', '.join(changed)}; drop them "
+                          f"(only {' and '.join(RUNTIME_FIELDS)} may change), or train a new "
+                          f"run into another --out")
+    return config
+
+
+def _move_aside(out: Path) -> Path:
+    """Rename the run directory ``out`` to ``<out>.old-<time>`` beside it (``-2``, ``-3`` ...
+    when taken); nothing is deleted. Returns the new path."""
+    out = out.resolve()
+    if Path.cwd().resolve().is_relative_to(out):
+        raise OSError("it is the current directory or holds it")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    aside = out.with_name(f"{out.name}.old-{stamp}")
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = out.with_name(f"{out.name}.old-{stamp}-{n}")
+    out.rename(aside)
+    return aside
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -209,12 +307,12 @@ def _eval(args: argparse.Namespace) -> int:
     try:
         act, config = load_policy(args.source, args.which)
     except CheckpointError as err:
-        return _fail("eval", str(err))
+        return fail("eval", str(err))
     task = args.task or config.task
     try:
         evaluator = Evaluator(config.env_config, task, args.episodes, args.seconds, args.seed)
     except ValueError as err:
-        return _fail("eval", str(err))
+        return fail("eval", str(err))
     result = evaluator(act)
     result["source"] = str(args.source)
     if not args.json:
@@ -264,7 +362,7 @@ def _render_policy(args: argparse.Namespace) -> int:
         rendered = render_policy(args.source, args.task, args.out, args.seconds, args.fmt,
                                  args.seed, args.width)
     except CheckpointError as err:
-        return _fail("render", str(err))
+        return fail("render", str(err))
     for name, path in rendered["written"].items():
         print(f"{name:>9}: {path}")
     print(f"{rendered['task']}: score {rendered['score']:.3f}, fell: {rendered['fell']}, "
@@ -294,12 +392,12 @@ def _plot(args: argparse.Namespace) -> int:
     missing = [r for r in args.runs if not (Path(r) / "eval.csv").is_file()
                and not (Path(r) / "progress.csv").is_file()]
     if missing:
-        return _fail("plot", f"not run directories (no eval.csv or progress.csv): "
+        return fail("plot", f"not run directories (no eval.csv or progress.csv): "
                              f"{', '.join(missing)}")
     try:
         path = learning_curves(args.runs, args.out, args.labels, args.x, args.title)
     except ValueError as err:
-        return _fail("plot", str(err))
+        return fail("plot", str(err))
     print(path)
     return 0
 

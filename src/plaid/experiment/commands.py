@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+from plaid.cli_common import add_no_progress, out_dir
+from plaid.cli_common import fail as _fail
 from plaid.config import ConfigError
 
 FINAL_MIXED = "final_mixed"
@@ -30,7 +32,7 @@ def add_commands(commands) -> None:
                                  "plaid, multitasker, parallel, tl-only, tl-only-distill")
     experiment.add_argument("--seeds", default=None,
                             help="seeds, e.g. 0-4 or 0,2 (default: the config's)")
-    experiment.add_argument("--out", type=Path, required=True, help="experiment directory")
+    experiment.add_argument("--out", type=out_dir, required=True, help="experiment directory")
     experiment.add_argument("--workers", type=int, default=None,
                             help="stages run at once, sharing the cores (default: the config's)")
     experiment.add_argument("--backend", choices=["local", "ray"], default="local",
@@ -41,7 +43,7 @@ def add_commands(commands) -> None:
                                  "instance sized to this machine)")
     experiment.add_argument("--no-report", action="store_true",
                             help="do not write the report at the end")
-    experiment.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_no_progress(experiment)
     experiment.set_defaults(handler=_experiment)
 
     report = commands.add_parser(
@@ -66,7 +68,7 @@ def add_commands(commands) -> None:
                                                          "terrains included)")
     add_skill.add_argument("--seeds", default=None,
                            help="which PLAiD seeds to extend (default: all in the experiment)")
-    add_skill.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_no_progress(add_skill)
     add_skill.set_defaults(handler=_add_skill)
 
     run = commands.add_parser(
@@ -79,16 +81,11 @@ def add_commands(commands) -> None:
     )
     run.add_argument("--preset", default="plaid",
                      help="preset name or YAML file (default: %(default)s)")
-    run.add_argument("--out", type=Path, default=None,
+    run.add_argument("--out", type=out_dir, default=None,
                      help="experiment directory (default: out/<preset>)")
     run.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
-    run.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_no_progress(run)
     run.set_defaults(handler=_run)
-
-
-def _fail(command: str, message: str) -> int:
-    print(f"plaid {command}: error: {message}", file=sys.stderr)
-    return 2
 
 
 def _outcome_rc(outcome) -> int:

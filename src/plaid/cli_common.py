@@ -1,0 +1,89 @@
+"""What every ``plaid`` command shares: the parser class, the error line, and the argument types
+and flags used by more than one command.
+
+A bad input is one line on stderr, ``plaid <command>: error: <what and where>``, and exit code 2,
+before any work starts: :func:`fail` for the errors a handler finds, :class:`Parser` for those
+argparse finds (it prints that one line, not the usage block).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, pointing at ``--help`` for the usage."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {_one_line(message)} (see {self.prog} --help)\n")
+
+
+def fail(command: str, message: str) -> int:
+    """Print ``plaid <command>: error: <message>`` on one line to stderr; returns exit code 2."""
+    print(f"plaid {command}: error: {_one_line(message)}", file=sys.stderr)
+    return 2
+
+
+def _one_line(message: str) -> str:
+    return " ".join(str(message).split())
+
+
+def add_no_progress(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bars (for logs and scripts)")
+
+
+def finite_positive(kind: type):
+    """An argparse type: a number of ``kind`` (int or float) that is finite and > 0."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            what = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
+        if not math.isfinite(value) or value <= 0:
+            raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+        return value
+
+    parse.__name__ = kind.__name__  # argparse names the type in its messages
+    return parse
+
+
+def out_dir_problem(path: Path) -> str | None:
+    """Why ``path`` cannot be (or become) an output directory, or None when it can: it is an
+    existing file, a path through a file, or a place where this user cannot write. Creates
+    nothing (it writes and removes one temporary file in the nearest existing folder)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        return f"{path} is a file, not a directory"
+    existing = path
+    while not existing.exists():
+        if existing.parent == existing:
+            break
+        existing = existing.parent
+    if existing.exists() and not existing.is_dir():
+        return f"{path}: {existing} is a file, not a directory"
+    try:  # os.access is not enough: root passes it, and it ignores read-only file systems
+        fd, tmp = tempfile.mkstemp(prefix=".plaid-write-check-", dir=existing)
+    except OSError as err:
+        return f"{path}: cannot write in {existing} ({err.strerror or err})"
+    os.close(fd)
+    os.unlink(tmp)
+    return None
+
+
+def out_dir(text: str) -> Path:
+    """An argparse type for ``--out DIR``: a directory that exists or can be made, writable."""
+    problem = out_dir_problem(Path(text))
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return Path(text)
+
+
+out_dir.__name__ = "directory"
