@@ -17,7 +17,7 @@ def test_registered_envs_pass_the_gymnasium_checker(terrain):
 
 
 def test_seeded_resets_repeat_and_episodes_end_with_their_last_state():
-    env = gym.make("plaid/Biped-steps-v0", episode_seconds=0.2)  # 6 control steps
+    env = gym.make("plaid/Biped-steps-v0", max_episode_steps=6)  # 0.2 s
     obs_a, _ = env.reset(seed=4)
     obs_b, _ = env.reset(seed=4)
     np.testing.assert_array_equal(obs_a, obs_b)
@@ -38,3 +38,39 @@ def test_wrong_action_shape_is_a_clear_error():
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"\(11,\)"):
         env.unwrapped.step(np.zeros(3))
+
+
+def test_the_spec_has_the_papers_100_s_and_timelimit_truncates():
+    from gymnasium.wrappers import TimeLimit
+
+    spec = gym.spec("plaid/Biped-flat-v0")
+    assert spec.max_episode_steps == 3000  # 100 s at 30 Hz
+    env = gym.make("plaid/Biped-flat-v0")
+    assert any(isinstance(w, TimeLimit) for w in _wrappers(env))
+    assert env.unwrapped._vec.config.max_episode_steps > 10 ** 9  # the inner limit is off
+
+
+def _wrappers(env):
+    while isinstance(env, gym.Wrapper):
+        yield env
+        env = env.env
+
+
+def test_the_truncation_is_timelimits_and_the_next_episode_starts_on_reset():
+    env = gym.make("plaid/Biped-flat-v0", max_episode_steps=3)
+    env.reset(seed=1)
+    action = np.zeros(11, dtype=np.float32)
+    ends = [env.step(action)[2:4] for _ in range(3)]
+    assert ends == [(False, False), (False, False), (False, True)]
+    env.reset()
+    assert env.step(action)[2:4] == (False, False)  # TimeLimit counts again from 0
+
+
+def test_the_unwrapped_env_has_no_time_limit_and_episode_seconds_is_refused():
+    from plaid.envs.single import BipedEnv
+
+    env = BipedEnv("flat")
+    env.reset(seed=0)
+    assert env.config.max_episode_steps > 10 ** 9
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        gym.make("plaid/Biped-flat-v0", episode_seconds=0.2)

@@ -7,16 +7,18 @@ __all__ = ["BipedEnv", "BipedVectorEnv", "EnvConfig", "register_envs"]
 
 
 def register_envs() -> None:
-    """Register ``plaid/Biped-<terrain>-v0`` for each of the paper's terrains."""
+    """Register ``plaid/Biped-<terrain>-v0`` for each of the paper's terrains, with the paper's
+    100 s episodes as ``max_episode_steps`` (Gymnasium's TimeLimit truncates them)."""
     import gymnasium as gym
 
+    from plaid.envs.single import MAX_EPISODE_STEPS
     from plaid.physics.terrain import PAPER_TERRAINS
 
     for terrain in PAPER_TERRAINS:
         env_id = f"plaid/Biped-{terrain}-v0"
         if env_id not in gym.registry:
             gym.register(env_id, entry_point="plaid.envs.single:BipedEnv",
-                         kwargs={"terrain": terrain}, max_episode_steps=None)
+                         kwargs={"terrain": terrain}, max_episode_steps=MAX_EPISODE_STEPS)
 
 
 register_envs()

@@ -3,6 +3,12 @@
 It is the vector env with one member: the same physics, observation, reward and terminations.
 Use :class:`plaid.envs.vector.BipedVectorEnv` for training; this is for tools that expect a
 ``gymnasium.Env`` (env checkers, wrappers, notebooks).
+
+The time limit is Gymnasium's: the registered spec has ``max_episode_steps`` (100 s at 30 Hz,
+3000 steps), and ``gym.make`` wraps the env in ``TimeLimit``, which truncates the episode;
+``gym.make(id, max_episode_steps=N)`` sets another. :class:`BipedEnv` made directly has no time
+limit, like any Gymnasium env, so ``EnvConfig.episode_seconds`` is not used here (passing it as a
+keyword is an error that says so). Running off the end of the terrain still truncates.
 """
 
 from __future__ import annotations
@@ -15,14 +21,26 @@ import numpy as np
 
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
 
+MAX_EPISODE_STEPS = EnvConfig().max_episode_steps
+"""The registered time limit: the paper's 100 s episodes, in control steps."""
+
+NO_TIME_LIMIT_SECONDS = 1e9
+"""The inner vector env's episode length. BipedVectorEnv always ends episodes at
+``episode_seconds``; here TimeLimit does, so the inner limit is set beyond any run (30 years)."""
+
 
 class BipedEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(self, terrain: str = "flat", config: EnvConfig | None = None,
                  render_mode: str | None = None, **overrides: Any):
+        if "episode_seconds" in overrides:
+            raise ValueError("episode_seconds: the single env's time limit is Gymnasium's "
+                             "TimeLimit; use gym.make(id, max_episode_steps=N), N = seconds x "
+                             f"control_hz (default {MAX_EPISODE_STEPS})")
         config = config or EnvConfig()
-        config = dataclasses.replace(config, terrain=terrain, **overrides)
+        config = dataclasses.replace(config, terrain=terrain,
+                                     episode_seconds=NO_TIME_LIMIT_SECONDS, **overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not one of "
                              f"{self.metadata['render_modes']}")
