@@ -483,3 +483,48 @@ def test_register_terrain_rejects_bad_names_and_configs():
         register_terrain("wave2", _wave, dict)
     assert "my terrain" not in TERRAINS and "wave2" not in TERRAINS
     assert set(PAPER_TERRAINS) <= set(T.TERRAINS)
+
+
+# --- difficulty levels ------------------------------------------------------------------------
+
+
+def test_levels_scale_each_terrains_ranges_by_hand():
+    half = {name: T.config_at_level(name, make_config(name), 0.5)
+            for name in ("incline", "steps", "slopes", "gaps")}
+    assert half["incline"].angle_deg == (10.0, 12.5)
+    assert half["steps"].step_height == pytest.approx((0.025, 0.075))
+    assert half["steps"].segment_length == (1.0, 1.5)  # only the difficulty scales
+    assert half["slopes"].slope_change_deg == (-10.0, 10.0)
+    assert half["slopes"].max_slope_deg == 10.0
+    assert half["gaps"].gap_width == pytest.approx((0.125, 0.15))
+    assert T.config_at_level("incline", make_config("incline"), 0.0).angle_deg == (0.0, 0.0)
+    # a user's terrain_params are the full range the levels scale
+    steep = make_config("incline", {"angle_deg": [30, 40]})
+    assert T.config_at_level("incline", steep, 0.25).angle_deg == (7.5, 10.0)
+
+
+def test_level_one_and_terrains_without_levels_are_unchanged():
+    for name in ("flat", "incline", "steps", "slopes", "gaps", "mixed"):
+        cfg = make_config(name)
+        assert T.config_at_level(name, cfg, 1.0) is cfg
+    assert T.config_at_level("mixed", make_config("mixed"), 0.3) == make_config("mixed")
+    assert not T.has_levels("flat") and not T.has_levels("mixed") and T.has_levels("gaps")
+    with pytest.raises(ValueError, match="level"):
+        T.config_at_level("incline", make_config("incline"), 1.5)
+
+
+def test_a_registered_terrain_can_declare_its_levels():
+    def at_level(cfg: _WaveConfig, level: float) -> _WaveConfig:
+        return dataclasses.replace(cfg, amplitude=cfg.amplitude * level)
+
+    try:
+        register_terrain("wave", _wave, _WaveConfig, at_level)
+        assert T.has_levels("wave")
+        low = T.config_at_level("wave", _WaveConfig(amplitude=0.4), 0.25)
+        assert low == _WaveConfig(amplitude=0.1)
+        p = generate("wave", np.random.default_rng(5), GRID, low)
+        assert np.abs(p.heights).max() <= 0.2 + 1e-9
+        with pytest.raises(TypeError, match="at_level"):
+            register_terrain("wave", _wave, _WaveConfig, at_level=3)
+    finally:
+        TERRAINS.pop("wave", None)

@@ -17,6 +17,7 @@ untouched.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -32,6 +33,7 @@ from plaid.physics import terrain as terrains
 from plaid.physics.biped import NUM_JOINTS, TORQUE_LIMITS, BipedIndex, build_model, write_terrain
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
 from plaid.task import observations as obs_layout
+from plaid.task.curriculum import CurriculumConfig, next_levels, stalled
 from plaid.task.reward import RewardConfig, reward_terms, total_reward
 
 ACTION_MODES = ("absolute", "residual")
@@ -64,6 +66,14 @@ class EnvConfig:
     gait: GaitConfig = GaitConfig()
     max_joint_speed: float = 200.0
     """A joint or root velocity above this (rad/s or m/s) counts as a physics failure."""
+    stall_seconds: float = 0.0
+    """Stall termination: every this many seconds of an episode the root must have advanced
+    ``stall_distance`` since the last check, or the episode ends as a fall; 0: off. Evaluation
+    never uses it."""
+    stall_distance: float = 0.5
+    """Metres the root must advance in each ``stall_seconds`` window."""
+    curriculum: CurriculumConfig = CurriculumConfig()
+    """The terrain difficulty curriculum (``plaid.task.curriculum``); evaluation never uses it."""
 
     def __post_init__(self) -> None:
         terrains.terrain_spec(self.terrain)  # raises on an unknown terrain, naming the known ones
@@ -78,6 +88,13 @@ class EnvConfig:
             raise ValueError(f"episode_seconds must be > 0, got {self.episode_seconds}")
         if self.residual_scale <= 0:
             raise ValueError(f"residual_scale must be > 0, got {self.residual_scale}")
+        if not self.stall_seconds >= 0:
+            raise ValueError(f"stall_seconds must be >= 0, got {self.stall_seconds}")
+        if self.stall_seconds and round(self.stall_seconds * self.control_hz) < 1:
+            raise ValueError(f"stall_seconds must be 0 or at least one control step "
+                             f"(1/{self.control_hz:g} s), got {self.stall_seconds}")
+        if not self.stall_distance >= 0:
+            raise ValueError(f"stall_distance must be >= 0, got {self.stall_distance}")
 
     @property
     def control_dt(self) -> float:
@@ -90,6 +107,15 @@ class EnvConfig:
     @property
     def max_episode_steps(self) -> int:
         return int(round(self.episode_seconds * self.control_hz))
+
+    @property
+    def stall_steps(self) -> int:
+        """Control steps of a stall window (0: no stall termination)."""
+        return int(round(self.stall_seconds * self.control_hz))
+
+    def for_evaluation(self) -> "EnvConfig":
+        """This task as it is measured: no stall termination, no curriculum (full ranges)."""
+        return dataclasses.replace(self, stall_seconds=0.0, curriculum=CurriculumConfig())
 
 
 @functools.lru_cache(maxsize=8)
@@ -170,6 +196,11 @@ class BipedVectorEnv(VectorEnv):
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._phase0 = np.zeros(self.num_envs)
         self._returns = np.zeros(self.num_envs)
+        self._stall_x = np.zeros(self.num_envs)
+        self.levels = np.full(self.num_envs, config.curriculum.start)
+        """Each env's terrain difficulty in [0, 1] (1 when the curriculum is off)."""
+        if not config.curriculum.enabled:
+            self.levels[:] = 1.0
         self._warnings = np.zeros(self.num_envs, dtype=np.int64)
         self._obs = np.zeros((self.num_envs, obs_layout.OBS_SIZE), dtype=np.float64)
         self.physics_errors = 0
@@ -197,7 +228,9 @@ class BipedVectorEnv(VectorEnv):
         for i in ids:
             kind = self.terrains[i]
             if kind != "flat" or self.profiles[i].kind != "flat":
-                profile = terrains.generate(kind, self._rngs[i], grid, self._terrain_configs[kind])
+                cfg = terrains.config_at_level(kind, self._terrain_configs[kind],
+                                               float(self.levels[i]))
+                profile = terrains.generate(kind, self._rngs[i], grid, cfg)
                 write_terrain(self.models[i], profile)
                 self.profiles[i] = profile
                 self._heights[i] = profile.heights
@@ -211,6 +244,7 @@ class BipedVectorEnv(VectorEnv):
         self._phase0[ids] = rng_phase
         self._steps[ids] = 0
         self._returns[ids] = 0.0
+        self._stall_x[ids] = 0.0
         # reference state initialisation: the clip's pose and velocity at the start phase
         self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         angles, velocities, height = self._gait_table.lookup(rng_phase)
@@ -338,7 +372,13 @@ class BipedVectorEnv(VectorEnv):
             ref_root_height=ref_height,
             torque_fraction=self._force / TORQUE_LIMITS,
         )
-        terminated = fallen | failed
+        x = qpos[:, 0]
+        stall = stalled(x, self._stall_x, self._steps, self.config.stall_steps,
+                        self.config.stall_distance) & ~fallen & ~failed
+        if self.config.stall_steps:
+            window_end = self._steps % self.config.stall_steps == 0
+            self._stall_x[window_end] = x[window_end]
+        terminated = fallen | failed | stall
         reward = np.where(terminated, 0.0, total_reward(self.config.reward, terms))
         self._returns += reward
         end_of_terrain = qpos[:, 0] > self.config.grid.length - obs_layout.TERRAIN_AHEAD - 1.0
@@ -350,6 +390,7 @@ class BipedVectorEnv(VectorEnv):
         info: dict[str, Any] = {name: value for name, value in terms.items()}
         info["fallen"] = fallen & ~failed
         info["physics_error"] = failed
+        info["stalled"] = stall
         info["physics_errors"] = self.physics_errors
         info["x"] = qpos[:, 0].copy()  # root x at the end of the step, before any reset
         out_obs = obs.astype(np.float32)
@@ -363,8 +404,13 @@ class BipedVectorEnv(VectorEnv):
                 "l": np.where(done, self._steps, 0),
                 "_r": done,
             }
+            if self.config.curriculum.enabled:
+                self.levels[ids] = next_levels(
+                    self.config.curriculum, self.levels[ids], terminated[ids], x[ids],
+                    self._steps[ids] * self.config.control_dt, self.config.reward.target_speed)
             self._reset_envs(ids)
             out_obs[ids] = self._obs[ids]
+        info["level"] = self.levels.copy()
         return out_obs, reward, terminated, truncated, info
 
     def _clip_lookup(self, phase: np.ndarray) -> np.ndarray:
@@ -390,6 +436,8 @@ class BipedVectorEnv(VectorEnv):
             "phase0": torch.from_numpy(self._phase0.copy()),
             "steps": torch.from_numpy(self._steps.copy()),
             "returns": torch.from_numpy(self._returns.copy()),
+            "stall_x": torch.from_numpy(self._stall_x.copy()),
+            "levels": torch.from_numpy(self.levels.copy()),
             "heights": torch.from_numpy(self._heights.copy()),
             "kinds": [p.kind for p in self.profiles],
             "rngs": [r.bit_generator.state for r in self._rngs],
@@ -417,6 +465,8 @@ class BipedVectorEnv(VectorEnv):
         self._phase0[:] = state["phase0"].numpy()
         self._steps[:] = state["steps"].numpy()
         self._returns[:] = state["returns"].numpy()
+        self._stall_x[:] = state["stall_x"].numpy()
+        self.levels[:] = state["levels"].numpy()
         for rng, rng_state in zip(self._rngs, state["rngs"]):
             rng.bit_generator.state = rng_state
         self.physics_errors = int(state["physics_errors"])

@@ -267,44 +267,80 @@ def _default_config(config: type) -> object:
     return config()
 
 
+# --- difficulty levels (the terrain curriculum) ----------------------------------------------
+
+
+def _scaled(r: Range, level: float) -> Range:
+    return (r[0] * level, r[1] * level)
+
+
+def _incline_at(cfg: InclineConfig, level: float) -> InclineConfig:
+    return dataclasses.replace(cfg, angle_deg=_scaled(cfg.angle_deg, level))
+
+
+def _steps_at(cfg: StepsConfig, level: float) -> StepsConfig:
+    return dataclasses.replace(cfg, step_height=_scaled(cfg.step_height, level))
+
+
+def _slopes_at(cfg: SlopesConfig, level: float) -> SlopesConfig:
+    return dataclasses.replace(cfg, slope_change_deg=_scaled(cfg.slope_change_deg, level),
+                               max_slope_deg=cfg.max_slope_deg * level)
+
+
+def _gaps_at(cfg: GapsConfig, level: float) -> GapsConfig:
+    return dataclasses.replace(cfg, gap_width=_scaled(cfg.gap_width, level))
+
+
 class Generator(Protocol):
     def __call__(self, rng: np.random.Generator, x: np.ndarray, config: object) -> np.ndarray: ...
 
 
+class LevelScale(Protocol):
+    def __call__(self, config: object, level: float) -> object: ...
+
+
 @dataclass(frozen=True)
 class TerrainSpec:
-    """A registered terrain: its generator and its config dataclass."""
+    """A registered terrain: its generator, its config dataclass, and how the config scales
+    with a difficulty level in [0, 1] (``None``: the terrain has no levels)."""
 
     name: str
     generate: Generator
     config: type = field(default=FlatConfig)
+    at_level: LevelScale | None = None
 
 
 TERRAINS: dict[str, TerrainSpec] = {}
 
 
-def register_terrain(name: str, generate: Generator, config: type) -> None:
+def register_terrain(name: str, generate: Generator, config: type,
+                     at_level: LevelScale | None = None) -> None:
     """Add a terrain to plaid: ``generate(rng, x, config) -> z`` with ``z[0] == 0``.
 
     ``x`` are the sample positions past the flat start; ``config`` is an instance of the frozen
-    dataclass ``config`` (its defaults are the terrain's defaults).
+    dataclass ``config`` (its defaults are the terrain's defaults). ``at_level(config, level)``,
+    if given, returns the config of difficulty ``level`` in [0, 1]: level 1 is ``config`` itself
+    (the full ranges, used for evaluation), level 0 the gentlest version the terrain curriculum
+    starts from (``EnvConfig.curriculum``).
     """
     if not name or not name.replace("_", "").isalnum():
         raise ValueError(f"terrain name must be alphanumeric (underscores allowed), got {name!r}")
     if not dataclasses.is_dataclass(config):
         raise TypeError(f"config for terrain {name!r} must be a dataclass, got {config!r}")
-    TERRAINS[name] = TerrainSpec(name, generate, config)
+    if at_level is not None and not callable(at_level):
+        raise TypeError(f"at_level for terrain {name!r} must be callable, got {at_level!r}")
+    TERRAINS[name] = TerrainSpec(name, generate, config, at_level)
 
 
-for _name, _gen, _cfg in (
-    ("flat", _flat, FlatConfig),
-    ("incline", _incline, InclineConfig),
-    ("steps", _steps, StepsConfig),
-    ("slopes", _slopes, SlopesConfig),
-    ("gaps", _gaps, GapsConfig),
-    ("mixed", _mixed, MixedConfig),
+for _name, _gen, _cfg, _at in (
+    ("flat", _flat, FlatConfig, None),
+    ("incline", _incline, InclineConfig, _incline_at),
+    ("steps", _steps, StepsConfig, _steps_at),
+    ("slopes", _slopes, SlopesConfig, _slopes_at),
+    ("gaps", _gaps, GapsConfig, _gaps_at),
+    ("mixed", _mixed, MixedConfig, None),
 ):
-    register_terrain(_name, _gen, _cfg)
+    register_terrain(_name, _gen, _cfg, _at)
 
 #: The paper's terrains, in the order PLAiD learns them, then the zero-shot one.
 PAPER_TERRAINS: tuple[str, ...] = ("flat", "incline", "steps", "slopes", "gaps", "mixed")
@@ -315,8 +351,8 @@ def _load_entry_points() -> None:
 
     for ep in entry_points(group="plaid.terrains"):
         if ep.name not in TERRAINS:
-            generate, config = ep.load()
-            register_terrain(ep.name, generate, config)
+            # (generator, config) or (generator, config, at_level)
+            register_terrain(ep.name, *ep.load())
 
 
 def terrain_names() -> tuple[str, ...]:
@@ -349,6 +385,22 @@ def make_config(name: str, overrides: dict | None = None) -> object:
         if isinstance(value, list):
             overrides[key] = tuple(value)
     return spec.config(**overrides)
+
+
+def config_at_level(name: str, config: object, level: float) -> object:
+    """``config`` of terrain ``name`` at difficulty ``level`` in [0, 1]; a terrain without
+    levels, or level 1, gives ``config`` unchanged."""
+    if not 0.0 <= level <= 1.0:
+        raise ValueError(f"level must be in [0, 1], got {level!r}")
+    spec = terrain_spec(name)
+    if spec.at_level is None or level == 1.0:
+        return config
+    return spec.at_level(config, level)
+
+
+def has_levels(name: str) -> bool:
+    """Whether terrain ``name`` declares how its config scales with a difficulty level."""
+    return terrain_spec(name).at_level is not None
 
 
 def generate(
