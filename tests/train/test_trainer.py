@@ -499,3 +499,32 @@ def test_evaluator_records_trajectories():
     result = Evaluator(EVAL_ENV, "flat", 2, 0.5, seed=5, num_threads=1)(zeros, record=True)
     assert result["trajectory"].shape == (2, 16, 14)
     assert len(result["profiles"]) == 2
+
+
+class _Scripted:
+    """An evaluator that returns the next of a list of (success, score) results."""
+
+    def __init__(self, results):
+        self.results = list(results)
+
+    def __call__(self, policy):
+        success, score = self.results.pop(0)
+        return {"task": "flat", "episodes": 2, "success": success, "score": score,
+                "fall_rate": 0.0, "distance": 1.0, "speed": 1.0, "seconds": 0.5,
+                "terms": {k: 0.5 for k in TERMS}}
+
+
+def test_best_is_chosen_by_success_with_the_score_breaking_ties(tmp_path):
+    config = dataclasses.replace(TINY, total_steps=STEPS_PER_UPDATE * 5, eval_every=STEPS_PER_UPDATE,
+                                 checkpoint_every=STEPS_PER_UPDATE * 100)
+    trainer = Trainer(config, tmp_path / "run")
+    # a high score earned without success, then success with a low score, then a tie on
+    # success with a higher score, then a tie with a lower score, then less success
+    trainer.evaluators = {"flat": _Scripted([(0.0, 0.82), (0.5, 0.30), (0.5, 0.40),
+                                              (0.5, 0.35), (0.4, 0.90)])}
+    trainer.run(progress=False)
+    best = load_checkpoint(tmp_path / "run" / "checkpoints" / "best.pt")["trainer"]
+    assert (best["best_success"], best["best_score"]) == (0.5, 0.40)
+    assert best["steps"] == 3 * STEPS_PER_UPDATE
+    evals = read_csv(tmp_path / "run" / "eval.csv")
+    assert [float(r["success"]) for r in evals] == [0.0, 0.5, 0.5, 0.5, 0.4]

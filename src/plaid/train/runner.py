@@ -37,7 +37,7 @@ from plaid.physics.terrain import terrain_spec
 from plaid.task.reward import TERMS
 from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
                                     save_checkpoint)
-from plaid.train.evaluate import Evaluator
+from plaid.train.evaluate import Evaluator, better
 from plaid.train.logger import RunLogger
 
 ALGOS = ("ppo", "ptd", "cacla", "distill")
@@ -78,6 +78,10 @@ class TrainConfig:
     """Length of an evaluation episode (s)."""
     eval_seed: int = 1000
     """Seed of the evaluation terrains and starts."""
+    success_fraction: float = 0.8
+    """An evaluation episode succeeds when it covers this fraction of target_speed x its
+    length without falling. The ``best`` checkpoint has the highest success, the paper's score
+    breaking ties."""
     checkpoint_every: int = 100_000
     """Env steps between checkpoints (written at the first update past each multiple)."""
     torch_threads: int = 2
@@ -111,6 +115,8 @@ class TrainConfig:
             if missing:
                 raise ValueError(f"algo distill needs an expert for every task; experts lacks "
                                  f"{', '.join(missing)}")
+        if not 0.0 <= self.success_fraction <= 1.0:
+            raise ValueError(f"success_fraction must be in [0, 1], got {self.success_fraction}")
         if not self.eval_seconds * self.env.control_hz >= 1:
             raise ValueError(f"eval_seconds must last at least one control step "
                              f"(1/{self.env.control_hz:g} s), got {self.eval_seconds}")
@@ -204,7 +210,7 @@ class Trainer:
         self.algo = make_algorithm(config, policy, value)
         self.evaluators = {
             task: Evaluator(env_cfg, task, config.eval_episodes, config.eval_seconds,
-                            config.eval_seed, config.physics_threads)
+                            config.eval_seed, config.physics_threads, config.success_fraction)
             for task in config.all_tasks
         }
         self.steps = 0
@@ -214,6 +220,7 @@ class Trainer:
         self.next_eval = config.eval_every if config.eval_every else None
         self.next_checkpoint = config.checkpoint_every
         self.best_score = -math.inf
+        self.best_success = -math.inf
         self.last_eval: dict | None = None
         self.episode_stats = _EpisodeStats()
         resume_step = None
@@ -232,6 +239,7 @@ class Trainer:
             self.next_eval = t["next_eval"]
             self.next_checkpoint = int(t["next_checkpoint"])
             self.best_score = float(t["best_score"])
+            self.best_success = float(t["best_success"])
             self.last_eval = t.get("last_eval")
             torch.set_rng_state(data["rng"]["torch"])
             resume_step = self.steps
@@ -285,6 +293,8 @@ class Trainer:
                     bar.update(self.steps - bar.n)
                     bar.set_postfix(sps=f"{row['steps_per_s']:.0f}",
                                     reward=f"{row.get('reward', 0):.3f}",
+                                    success="-" if self.last_eval is None
+                                    else f"{self.last_eval['success']:.2f}",
                                     score="-" if self.last_eval is None
                                     else f"{self.last_eval['score']:.3f}")
                 self.obs = obs
@@ -316,7 +326,7 @@ class Trainer:
             result = next(iter(results.values()))
         else:  # the mean over tasks, and each task's own numbers
             result = {"task": ",".join(results), "episodes": self.config.eval_episodes}
-            for key in ("score", "fall_rate", "distance", "speed", "seconds"):
+            for key in ("success", "score", "fall_rate", "distance", "speed", "seconds"):
                 result[key] = float(np.mean([r[key] for r in results.values()]))
                 for task, r in results.items():
                     result[f"{key}_{task}"] = r[key]
@@ -329,8 +339,8 @@ class Trainer:
         row = {k: v for k, v in result.items() if isinstance(v, (int, float))}
         row.update({f"term_{k}": v for k, v in result["terms"].items()})
         self.logger.log(row, kind="eval")
-        if result["score"] > self.best_score:
-            self.best_score = result["score"]
+        if better((result["success"], result["score"]), (self.best_success, self.best_score)):
+            self.best_success, self.best_score = result["success"], result["score"]
             self._save("best")
         return result
 
@@ -355,6 +365,7 @@ class Trainer:
                 "next_eval": self.next_eval,
                 "next_checkpoint": self.next_checkpoint,
                 "best_score": self.best_score,
+                "best_success": self.best_success,
                 "last_eval": None if self.last_eval is None else {
                     k: v for k, v in self.last_eval.items() if k not in ("trajectory", "profiles")},
             },
@@ -371,8 +382,11 @@ class Trainer:
             "minutes": round(self.train_seconds / 60.0, 3),
             "eval_minutes": round(self.eval_seconds / 60.0, 3),
             "steps_per_s": round(self.steps / max(self.train_seconds, 1e-9), 1),
-            "score": ev.get("score"),
+            "success": ev.get("success"),
+            "distance": ev.get("distance"),
             "fall_rate": ev.get("fall_rate"),
+            "score": ev.get("score"),
+            "best_success": self.best_success,
             "best_score": self.best_score,
             "run": str(self.out_dir),
         }
@@ -400,7 +414,9 @@ class _EpisodeStats:
         self.n = 0
         self.sums = {k: 0.0 for k in ("reward",) + TERMS}
         self.falls = 0
+        self.stalls = 0
         self.errors = 0
+        self.level = 0.0
         self.episodes = 0
         self.lengths = 0.0
         self.returns = 0.0
@@ -411,6 +427,8 @@ class _EpisodeStats:
         for k in TERMS:
             self.sums[k] += float(info[k].sum())
         self.falls += int(info["fallen"].sum())
+        self.stalls += int(info["stalled"].sum())
+        self.level += float(info["level"].sum())
         self.errors += int(info["physics_error"].sum())
         if "episode" in info:
             done = info["episode"]["_r"]
@@ -420,7 +438,8 @@ class _EpisodeStats:
 
     def pop(self) -> dict[str, float]:
         out = {k: v / max(self.n, 1) for k, v in self.sums.items()}
-        out.update(falls=self.falls, physics_errors=self.errors, episodes=self.episodes,
+        out.update(falls=self.falls, stalls=self.stalls, physics_errors=self.errors,
+                   level=self.level / max(self.n, 1), episodes=self.episodes,
                    episode_length=self.lengths / self.episodes if self.episodes else float("nan"),
                    episode_return=self.returns / self.episodes if self.episodes else float("nan"))
         self._reset()
