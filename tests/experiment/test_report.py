@@ -68,8 +68,10 @@ def _write_eval(run: Path, name: str, seed: int) -> None:
 
 def _write_result(run: Path, name: str, seed: int) -> None:
     kind, tasks, new_task = STAGES[name]
+    # success in the fixture: 1 where the score is at least 0.6, else 0.2
     scores = {t: {"score": s, "score_std": 0.01, "fall_rate": 0.0, "distance": 100 * s,
-                  "speed": s} for t, s in zip(EVAL_TASKS, SCORES[name][seed])}
+                  "speed": s, "success": 1.0 if s >= 0.6 else 0.2}
+              for t, s in zip(EVAL_TASKS, SCORES[name][seed])}
     own = float(np.mean([scores[t]["score"] for t in tasks]))
     result = {"stage": name, "kind": kind, "tasks": tasks, "new_task": new_task, "seed": seed,
               "summary": {"steps": 2000, "minutes": 2.0, "eval_minutes": 0.1, "score": own},
@@ -166,6 +168,13 @@ def test_summary_is_the_headline_numbers(out: Path) -> None:
     assert s["forgetting"] == pytest.approx({"flat": 0.1, "incline": 0.0, "average": 0.05},
                                             abs=1e-4)
     assert s["mixed"] == pytest.approx(0.45)
+    # success: distill_incline's flat 1, 1; incline 1, 0.2; mixed 0.2, 0.2
+    assert s["success"] == pytest.approx({"flat": 1.0, "incline": 0.6, "mixed": 0.2})
+    assert s["success_average"] == pytest.approx(0.8)
+    assert s["distance"] == pytest.approx({"flat": 93.5, "incline": 65.5, "mixed": 45.0})
+    assert s["fall_rate"] == pytest.approx({"flat": 0.0, "incline": 0.0, "mixed": 0.0})
+    # against the experts: rl_flat's flat 1, 1; tl_incline's incline 1, 1 -> 0 and -0.4
+    assert s["success_change"] == pytest.approx({"flat": 0.0, "incline": -0.4})
     one = summary(grid, "plaid", seed=1)
     assert one["seeds"] == 1 and one["average"] == pytest.approx(0.71)
     assert one["mixed"] == pytest.approx(0.40)
@@ -235,7 +244,8 @@ def test_write_report_writes_markdown_and_a_self_contained_html(out: Path, tmp_p
     text = re.sub(r'src="data:[^"]*"', "", page)
     assert "href=" not in text and "<script" not in text and "http" not in text
     tables = sum(line.startswith("|---") for line in md.splitlines())
-    assert page.count("<table>") == tables == 2 + 1 + 1 + len(CHAINS) and "<h2>Status</h2>" in page
+    # status, success, Tables 2 and 1, behaviour, and a success and a score matrix per method
+    assert page.count("<table>") == tables == 5 + 2 * len(CHAINS) and "<h2>Status</h2>" in page
     assert "<code>score_&lt;task&gt;</code>" in page
 
 
@@ -296,3 +306,19 @@ def test_the_report_says_how_far_each_final_policy_walked(out: Path) -> None:
     # distances are 100 x score in the fixture: plaid's final flat 0.99 and 0.88, mean 93.5 m
     assert "0% falls, 93.5 m" in plaid
     assert "—" in next(line for line in section.splitlines() if line.startswith("| parallel"))
+
+
+def test_the_report_has_a_success_table_for_every_method(out: Path) -> None:
+    text = write_report(out).read_text()
+    section = text.split("## Success")[1].split("## Table 2")[0]
+    plaid = next(line for line in section.splitlines() if line.startswith("| plaid"))
+    # flat 1.000 ± 0, incline 0.6 ± 0.566, average 0.8, mixed 0.2; changes +0.000 and -0.400
+    cells = [c.strip() for c in plaid.strip("|").split("|")]
+    assert cells[2].startswith("1.000") and cells[3].startswith("0.600 ± 0.566")
+    assert cells[4].startswith("0.800") and cells[5].startswith("0.200")
+    assert cells[6].startswith("+0.000") and cells[7].startswith("-0.400")
+    for method in CHAINS:
+        assert any(line.startswith(f"| {method}") for line in section.splitlines())
+    names, _, values = matrix(load_grid(out), "plaid", "success")
+    assert names == CHAINS["plaid"]
+    np.testing.assert_allclose(values[1], [0.6, 1.0, 0.2])  # tl_incline: flat 1 and 0.2

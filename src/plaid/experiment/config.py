@@ -52,6 +52,12 @@ class StageEval:
 
     episodes: int = 10
     """Episodes per task, each on its own terrain."""
+    final_episodes: int = 30
+    """Episodes per task for the last stage of every chain (the final policy, whose success and
+    fall rate get 95 % intervals): enough to tell a 10 % fall rate from a 30 % one."""
+    success_fraction: float = 0.8
+    """An episode succeeds when it covers this fraction of target_speed x ``seconds`` (80 m in
+    100 s at 1 m/s) without falling."""
     seconds: float = 100.0
     """Length of each episode (s), the paper's 100 s."""
     seed: int = 2000
@@ -61,9 +67,12 @@ class StageEval:
     """Which checkpoint of a stage is its policy (and the next stage's start): best or latest."""
 
     def __post_init__(self) -> None:
-        if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) \
-                or self.episodes < 1:
-            raise ValueError(f"episodes must be an integer >= 1, got {self.episodes!r}")
+        for name in ("episodes", "final_episodes"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if not 0.0 <= self.success_fraction <= 1.0:
+            raise ValueError(f"success_fraction must be in [0, 1], got {self.success_fraction!r}")
         if not self.seconds > 0:
             raise ValueError(f"seconds must be > 0, got {self.seconds!r}")
         if self.checkpoint not in ("best", "latest"):
@@ -138,6 +147,11 @@ class ExperimentConfig:
             raise ValueError("seeds must name at least one seed")
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {self.workers!r}")
+        if self.evaluation.seed == self.train.eval_seed or self.evaluation.seed in self.seeds:
+            raise ValueError(f"evaluation.seed {self.evaluation.seed} must differ from the "
+                             f"training evaluations' (train.eval_seed {self.train.eval_seed}) "
+                             f"and from the training seeds {list(self.seeds)}, so that stages "
+                             f"are scored on terrains they were not chosen or trained on")
         for stage, overrides in self.stages.items():
             if not isinstance(overrides, dict):
                 raise ValueError(f"stages.{stage}: expected a mapping of training fields, got "

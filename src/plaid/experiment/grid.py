@@ -33,7 +33,7 @@ import yaml
 from plaid.config import ConfigError, to_dict
 from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
 from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
-from plaid.experiment.stage import missing_scores, read_result, run_stage
+from plaid.experiment.stage import missing_scores, read_result, run_stage, scoring_episodes
 from plaid.train.checkpoint import atomic_write_text
 
 MANIFEST = "grid.json"
@@ -67,8 +67,9 @@ class Grid:
         unique: dict[Path, StageJob] = {}
         for seed in self.seeds:
             for method in self.methods:
-                for job in self.chains[method][seed]:
-                    unique.setdefault(job.dir, job)
+                for job in self.chains[method][seed]:  # final in one chain: final
+                    if job.final or job.dir not in unique:
+                        unique[job.dir] = job
         return list(unique.values())
 
 
@@ -307,7 +308,8 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
 
     for job in list(pending.values()):  # finished earlier: nothing to run
         result = read_result(job.dir)
-        if result is not None and not missing_scores(result, job.eval_tasks):
+        if result is not None and not missing_scores(result, job.eval_tasks,
+                                                     scoring_episodes(job, grid.config.evaluation)):
             pending.pop(job.dir)
             settle(job, result, None, False)
     try:

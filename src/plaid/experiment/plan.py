@@ -93,6 +93,8 @@ class StageJob:
     config: TrainConfig
     depends: tuple[Path, ...]
     eval_tasks: tuple[str, ...]
+    final: bool = False
+    """The last stage of a chain: its policy is scored on ``StageEval.final_episodes``."""
 
     @property
     def label(self) -> str:
@@ -174,6 +176,8 @@ def chain_jobs(method: str, seed: int, config: ExperimentConfig, out: Path,
         jobs[stage.name] = StageJob(stage, seed, key, out / "stages" / f"{stage.name}-s{seed}-{key}",
                                     train, tuple(dict.fromkeys(jobs[n].dir for n in used)),
                                     config.eval_tasks)
+    last = jobs[stage.name]
+    jobs[stage.name] = dataclasses.replace(last, final=True)
     return list(jobs.values())
 
 

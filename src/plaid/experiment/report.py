@@ -12,9 +12,13 @@ a partial report: what is missing is shown as "—" and left out of every mean.
 
 Definitions:
 
-- **score**: a policy's mean reward per control step over 100 s evaluation episodes, in [0, 1]
-  (0 after a fall), as in the paper (section 8.2); a stage's ``result.json`` scores its policy on
-  every evaluation task.
+- **success**: the fraction of a policy's 100 s evaluation episodes that covered at least 80 %
+  of the distance the target speed covers (80 m at 1 m/s) without falling; the measure of a
+  skill. A stage's ``result.json`` holds it for every evaluation task, with the fall rate, the
+  mean distance (m), the speed while upright and 95 % intervals.
+- **score** (the paper's measure): a policy's mean reward per control step over 100 s
+  evaluation episodes, in [0, 1] (0 after a fall), as in the paper (section 8.2). Imitating the
+  clip on the spot earns most of it, so it never stands alone.
 - **final policy** of a (method, seed): the last stage of its chain.
 - **expert** for a task, per (method, seed): the first stage in the chain whose ``new_task`` is
   that task (the policy that learned it).
@@ -25,8 +29,11 @@ Definitions:
   task's score, and its average over tasks; mean ± std over seeds. Negative means forgotten,
   0 no change, -1 forgotten completely, as in the paper's Table 1. A seed counts for a task once
   both its final policy and that task's expert have finished.
+- **success table**: the final policy's success per task (Table 2's twin), and the change of
+  success, final - expert (Table 1's twin, a difference of fractions).
 - **matrix**: per method, each stage of the chain (rows) scored on every evaluation task
-  (columns, including the zero-shot ``mixed``), mean over the seeds where the stage finished.
+  (columns, including the zero-shot ``mixed``), mean over the seeds where the stage finished;
+  one matrix of success and one of the score.
 - **Figure 2**: for each task after the first, the evaluation score on that task against env
   steps of the stage that learns it (``score`` of single-task stages, ``score_<task>`` of
   several-task ones) in each method, and, where the next stage distils it, that distillation
@@ -187,11 +194,15 @@ def load_grid(out: str | os.PathLike) -> Grid:
 
 # --- numbers -----------------------------------------------------------------------------------
 
-def _score(result: dict[str, Any] | None, task: str) -> float | None:
-    """A finished stage's score on a task, or None."""
+MEASURES = ("success", "score")
+"""What a table or matrix can show: the locomotion measure, and the paper's."""
+
+
+def _score(result: dict[str, Any] | None, task: str, measure: str = "score") -> float | None:
+    """A finished stage's ``measure`` (score, success, distance, fall_rate) on a task, or None."""
     if result is None:
         return None
-    value = result.get("scores", {}).get(task, {}).get("score")
+    value = result.get("scores", {}).get(task, {}).get(measure)
     return None if value is None else float(value)
 
 
@@ -200,19 +211,24 @@ def _expert(chain: list[Stage], task: str) -> Stage | None:
     return next((s for s in chain if s.new_task == task), None)
 
 
-def _final_by_seed(grid: Grid, method: str) -> dict[int, dict[str, float]]:
-    """seed -> the final policy's score on every task it was scored on (finished seeds only)."""
+def _final_by_seed(grid: Grid, method: str, measure: str = "score"
+                   ) -> dict[int, dict[str, float]]:
+    """seed -> the final policy's ``measure`` on every task it was scored on (finished seeds
+    only)."""
     by_seed = {}
     for seed in grid.seeds:
         result = grid.result(grid.chain(method, seed)[-1])
         if result is not None:
             by_seed[seed] = {t: s for t in result.get("scores", {})
-                             if (s := _score(result, t)) is not None}
+                             if (s := _score(result, t, measure)) is not None}
     return by_seed
 
 
-def _forgetting_by_seed(grid: Grid, method: str) -> dict[int, dict[str, float]]:
-    """seed -> task -> (final - expert) / expert, where both have finished (and expert > 0)."""
+def _forgetting_by_seed(grid: Grid, method: str, measure: str = "score"
+                        ) -> dict[int, dict[str, float]]:
+    """seed -> task -> the change of ``measure``, final against expert, where both have
+    finished: relative, (final - expert) / expert (expert > 0), for the score; a difference,
+    final - expert, for success."""
     by_seed = {}
     for seed in grid.seeds:
         chain = grid.chain(method, seed)
@@ -220,9 +236,13 @@ def _forgetting_by_seed(grid: Grid, method: str) -> dict[int, dict[str, float]]:
         changes = {}
         for task in grid.tasks:
             expert = _expert(chain, task)
-            new = _score(final, task)
-            old = _score(grid.result(expert), task) if expert is not None else None
-            if new is not None and old is not None and old > 0:
+            new = _score(final, task, measure)
+            old = _score(grid.result(expert), task, measure) if expert is not None else None
+            if new is None or old is None:
+                continue
+            if measure != "score":
+                changes[task] = new - old
+            elif old > 0:
                 changes[task] = (new - old) / old
         by_seed[seed] = changes
     return by_seed
@@ -250,16 +270,17 @@ def forgetting(grid: Grid, method: str) -> dict[str, list[float]]:
     return _columns(_forgetting_by_seed(grid, method), grid.tasks)
 
 
-def _matrix_values(grid: Grid, method: str) -> tuple[list[Stage], np.ndarray]:
-    """The longest of the method's chains and, per (seed, stage, eval task), the score (NaN
-    where the stage has not finished)."""
+def _matrix_values(grid: Grid, method: str, measure: str = "score"
+                   ) -> tuple[list[Stage], np.ndarray]:
+    """The longest of the method's chains and, per (seed, stage, eval task), the ``measure``
+    (NaN where the stage has not finished)."""
     chains = [grid.chain(method, seed) for seed in grid.seeds]
     rows = max(chains, key=len)
     values = np.full((len(chains), len(rows), len(grid.eval_tasks)), np.nan)
     for k, chain in enumerate(chains):
         for i, stage in enumerate(chain):
             for j, task in enumerate(grid.eval_tasks):
-                score = _score(grid.result(stage), task)
+                score = _score(grid.result(stage), task, measure)
                 values[k, i, j] = np.nan if score is None else score
     return rows, values
 
@@ -271,10 +292,11 @@ def _nanmean(values: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.where(count > 0, total / np.maximum(count, 1), np.nan)
 
 
-def matrix(grid: Grid, method: str) -> tuple[list[str], list[str], np.ndarray]:
+def matrix(grid: Grid, method: str, measure: str = "score"
+           ) -> tuple[list[str], list[str], np.ndarray]:
     """The task x stage matrix: (stage names, eval tasks, the mean over seeds of each stage's
-    policy's score on each eval task, NaN where no seed has finished the stage)."""
-    rows, values = _matrix_values(grid, method)
+    policy's ``measure`` on each eval task, NaN where no seed has finished the stage)."""
+    rows, values = _matrix_values(grid, method, measure)
     return [s.name for s in rows], list(grid.eval_tasks), _nanmean(values)
 
 
@@ -283,22 +305,45 @@ def _mean_or_none(values: Sequence[float]) -> float | None:
 
 
 def summary(grid: Grid, method: str = "plaid", seed: int | None = None) -> dict[str, Any]:
-    """The headline numbers of a method (over its finished seeds, or one ``seed``): the final
-    policy's mean score per task and ``average``, the mean relative change per task (with its
-    ``average``), and the final policy's mean score on ``mixed``. None where missing."""
+    """The headline numbers of a method (over its finished seeds, or one ``seed``), each per
+    evaluation task (the curriculum's and the zero-shot ``mixed``), means over seeds:
+
+    * ``success`` and ``success_average`` (over the curriculum's tasks), ``distance`` (m) and
+      ``fall_rate`` of the final policy; ``success_change``: final - expert per task;
+    * the paper's measure: ``scores`` and ``average``, ``forgetting`` (the relative change of
+      the score, final against expert, with its ``average``) and ``mixed`` (the score there).
+
+    None where missing."""
     if seed is not None and seed not in grid.seeds:
         raise ValueError(f"{grid.out}: no seed {seed} in the grid (it has {grid.seeds})")
     seeds = grid.seeds if seed is None else [seed]
-    finals = {s: v for s, v in _final_by_seed(grid, method).items() if s in seeds}
-    changes = {s: v for s, v in _forgetting_by_seed(grid, method).items() if s in seeds}
-    scores = _columns(finals, grid.tasks)
+
+    def finals(measure: str) -> dict[int, dict[str, float]]:
+        return {s: v for s, v in _final_by_seed(grid, method, measure).items() if s in seeds}
+
+    def changes(measure: str) -> dict[str, float | None]:
+        by_seed = {s: v for s, v in _forgetting_by_seed(grid, method, measure).items()
+                   if s in seeds}
+        return {t: _mean_or_none(v) for t, v in _columns(by_seed, grid.tasks).items()}
+
+    def per_task(measure: str) -> dict[str, float | None]:
+        by_seed = finals(measure)
+        return {t: _mean_or_none([v[t] for v in by_seed.values() if t in v])
+                for t in grid.eval_tasks}
+
+    scores, success = finals("score"), finals("success")
     return {
         "method": method,
-        "seeds": len(finals),
-        "scores": {t: _mean_or_none(scores[t]) for t in grid.tasks},
-        "average": _mean_or_none(scores[AVERAGE]),
-        "forgetting": {t: _mean_or_none(v) for t, v in _columns(changes, grid.tasks).items()},
-        "mixed": _mean_or_none([v["mixed"] for v in finals.values() if "mixed" in v]),
+        "seeds": len(scores),
+        "success": per_task("success"),
+        "success_average": _mean_or_none(_columns(success, grid.tasks)[AVERAGE]),
+        "distance": per_task("distance"),
+        "fall_rate": per_task("fall_rate"),
+        "success_change": {t: v for t, v in changes("success").items() if t != AVERAGE},
+        "scores": {t: _mean_or_none(_columns(scores, grid.tasks)[t]) for t in grid.tasks},
+        "average": _mean_or_none(_columns(scores, grid.tasks)[AVERAGE]),
+        "forgetting": changes("score"),
+        "mixed": _mean_or_none([v["mixed"] for v in scores.values() if "mixed" in v]),
     }
 
 
@@ -369,6 +414,25 @@ def _table1(grid: Grid) -> list[str]:
     return _table(["method", "seeds", *grid.tasks, AVERAGE], rows)
 
 
+def _success_table(grid: Grid) -> list[str]:
+    """Each method's final success per eval task and its average over the curriculum's tasks,
+    then, per task, the change against the task's expert (final - expert)."""
+    rows = []
+    for method in grid.methods:
+        finals = _final_by_seed(grid, method, "success")
+        columns = _columns(finals, grid.tasks)
+        cells = [_cell(columns[t], None, len(finals)) for t in [*grid.tasks, AVERAGE]]
+        cells += [_cell([v[t] for v in finals.values() if t in v], None, len(finals))
+                  for t in grid.eval_tasks if t not in grid.tasks]
+        changes = _columns(_forgetting_by_seed(grid, method, "success"), grid.tasks)
+        cells += [_cell(changes[t], None, len(finals), signed=True) for t in grid.tasks]
+        rows.append([_method_label(method), _seeds_cell(grid, len(finals)), *cells])
+    zero_shot = [t for t in grid.eval_tasks if t not in grid.tasks]
+    header = ["method", "seeds", *grid.tasks, AVERAGE, *(f"{t} (zero-shot)" for t in zero_shot),
+              *(f"change, {t}" for t in grid.tasks)]
+    return _table(header, rows)
+
+
 def _behaviour_table(grid: Grid) -> list[str]:
     """What each method's final policy does on each eval task: falls and distance walked in
     the evaluation episodes, mean over finished seeds. A score earned standing still (a high
@@ -385,14 +449,19 @@ def _behaviour_table(grid: Grid) -> list[str]:
                 continue
             falls = float(np.mean([f.get("fall_rate", math.nan) for f in found]))
             metres = float(np.mean([f.get("distance", math.nan) for f in found]))
-            cells.append(f"{100 * falls:.0f}% falls, {metres:.1f} m")
+            text = f"{100 * falls:.0f}% falls, {metres:.1f} m"
+            if len(found) == 1 and "success_ci" in found[0]:  # one seed: its 95 % intervals
+                (s0, s1), (f0, f1) = found[0]["success_ci"], found[0]["fall_rate_ci"]
+                text += (f", success {found[0]['success']:.2f} [{s0:.2f}, {s1:.2f}], falls "
+                         f"[{100 * f0:.0f}, {100 * f1:.0f}]% ({found[0]['episodes']} episodes)")
+            cells.append(text)
         rows.append([_method_label(method), *cells])
     return _table(["method", *grid.eval_tasks], rows)
 
 
-def _matrix_table(grid: Grid, method: str) -> list[str]:
-    """A method's matrix as a table, with the seeds each stage has finished."""
-    stages, values = _matrix_values(grid, method)
+def _matrix_table(grid: Grid, method: str, measure: str = "score") -> list[str]:
+    """A method's matrix of ``measure`` as a table, with the seeds each stage has finished."""
+    stages, values = _matrix_values(grid, method, measure)
     rows = []
     for i, stage in enumerate(stages):
         finished = int(np.any(~np.isnan(values[:, i, :]), axis=1).sum())
@@ -512,21 +581,25 @@ def _save(fig: plt.Figure, path: Path) -> Path:
 
 
 def _plot_matrix(grid: Grid, path: Path) -> Path:
-    """The task x stage matrix as one annotated heatmap per method."""
-    panels = [(method, *matrix(grid, method)) for method in grid.methods]
-    heights = [len(rows) + 1.5 for _, rows, _, _ in panels]
-    fig, axes = plt.subplots(len(panels), 1, squeeze=False,
-                             figsize=(1.1 * len(grid.eval_tasks) + 2.5, 0.4 * sum(heights) + 0.5),
+    """The task x stage matrices, success (left) and the paper's score (right), as annotated
+    heatmaps, a row per method."""
+    panels = [(method, measure, *matrix(grid, method, measure)) for method in grid.methods
+              for measure in MEASURES]
+    heights = [len(rows) + 1.5 for _, _, rows, _, _ in panels[::len(MEASURES)]]
+    fig, axes = plt.subplots(len(grid.methods), len(MEASURES), squeeze=False,
+                             figsize=(len(MEASURES) * (1.1 * len(grid.eval_tasks) + 2.5),
+                                      0.4 * sum(heights) + 0.5),
                              gridspec_kw={"height_ratios": heights})
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.9")
-    for ax, (method, rows, cols, values) in zip(axes[:, 0], panels):
+    for ax, (method, measure, rows, cols, values) in zip(axes.ravel(), panels):
         ax.imshow(values, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto")
         for (i, j), v in np.ndenumerate(values):
             ax.text(j, i, MISSING if np.isnan(v) else f"{v:.2f}", ha="center", va="center",
                     fontsize=8, color="black" if np.isnan(v) or v > 0.5 else "white")
         ax.set_xticks(range(len(cols)), cols, fontsize=8)
         ax.set_yticks(range(len(rows)), rows, fontsize=8)
-        ax.set_title(_method_label(method), fontsize=9)
+        label = "success" if measure == "success" else "score (the paper's measure)"
+        ax.set_title(f"{_method_label(method)}: {label}", fontsize=9)
     return _save(fig, path)
 
 
@@ -692,7 +765,11 @@ def _markdown(grid: Grid, report_dir: Path, figures: dict[str, Path | None],
         f"seeds than its row, and the paper's value in parentheses; {MISSING} is not finished.",
         "",
         "## Status", "", *_status(grid), "",
-        "## Table 2: the final policy's score", "", *_table2(grid), "",
+        "## Success: does the final policy cross each terrain?", "",
+        "The fraction of evaluation episodes that covered 80 % of the target distance without "
+        "falling, then the change against each task's expert (final - expert).", "",
+        *_success_table(grid), "",
+        "## Table 2: the final policy's score (the paper's measure)", "", *_table2(grid), "",
         "## Table 1: relative change of each task's score, final vs expert (forgetting)", "",
         *_table1(grid), "",
         "## What the final policy does", "",
@@ -700,11 +777,13 @@ def _markdown(grid: Grid, report_dir: Path, figures: dict[str, Path | None],
         "about 100 m in an episode), mean over seeds.", "",
         *_behaviour_table(grid), "",
         "## The task x stage matrix", "",
-        "Each stage's policy scored on every evaluation task, mean over the seeds where it "
-        "finished.", "",
+        "Each stage's policy on every evaluation task, mean over the seeds where it "
+        "finished: success, then the paper's score.", "",
     ]
     for method in grid.methods:
-        lines += [f"### {_method_label(method)}", "", *_matrix_table(grid, method), ""]
+        lines += [f"### {_method_label(method)}: success", "",
+                  *_matrix_table(grid, method, "success"), "",
+                  f"### {_method_label(method)}: score", "", *_matrix_table(grid, method), ""]
     lines += _image("The task x stage matrix", figures["matrix"], report_dir)
     lines += ["## Figure 2: learning each new task", ""]
     lines += _image("Figure 2: score on the new task vs env steps, mean ± std over seeds "

@@ -29,7 +29,9 @@ from plaid.train.evaluate import Evaluator
 from plaid.train.runner import Trainer, load_policy
 
 RESULT = "result.json"
-SCORE_KEYS = ("score", "score_std", "fall_rate", "distance", "speed", "seconds")
+SCORE_KEYS = ("success", "fall_rate", "distance", "speed", "score", "score_std", "seconds")
+"""The numbers kept per task (rounded); ``success_ci``, ``fall_rate_ci``, ``episodes`` and the
+per-episode ``scores``, ``successes`` and ``distances`` are kept too."""
 
 
 def read_result(stage_dir: Path) -> dict | None:
@@ -37,22 +39,33 @@ def read_result(stage_dir: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def missing_scores(result: dict, tasks) -> list[str]:
-    """The tasks a finished stage's result has not been scored on (yet)."""
-    return [t for t in tasks if t not in result["scores"]]
+def scoring_episodes(job: StageJob, evaluation: StageEval) -> int:
+    """Episodes per task a stage's policy is scored on: more for a chain's final policy."""
+    return evaluation.final_episodes if job.final else evaluation.episodes
 
 
-def score_policy(stage_dir: Path, tasks, evaluation: StageEval,
+def missing_scores(result: dict, tasks, episodes: int = 1) -> list[str]:
+    """The tasks a finished stage's result has not been scored on (yet), or on fewer than
+    ``episodes`` episodes, or without the locomotion measures (results of an older plaid)."""
+    have = result["scores"]
+    return [t for t in tasks if t not in have or "success" not in have[t]
+            or have[t].get("episodes", 0) < episodes]
+
+
+def score_policy(stage_dir: Path, tasks, evaluation: StageEval, episodes: int | None = None,
                  num_threads: int = 0) -> dict[str, dict[str, Any]]:
-    """The paper's score (and fall rate, distance, speed) of a stage's policy on each task."""
+    """Success, falls, distance, speed and the paper's score of a stage's policy on each task,
+    on ``episodes`` (default ``evaluation.episodes``) terrains from ``evaluation.seed``."""
     act, train = load_policy(stage_dir, evaluation.checkpoint)
     env_config = dataclasses.replace(train.env_config, terrain_params={})
+    episodes = episodes or evaluation.episodes
     scores = {}
     for task in tasks:
-        result = Evaluator(env_config, task, evaluation.episodes, evaluation.seconds,
-                           evaluation.seed, num_threads)(act)
+        result = Evaluator(env_config, task, episodes, evaluation.seconds, evaluation.seed,
+                           num_threads, evaluation.success_fraction)(act)
         scores[task] = {k: round(float(result[k]), 6) for k in SCORE_KEYS}
-        scores[task]["scores"] = result["scores"]
+        scores[task].update({k: result[k] for k in ("episodes", "success_ci", "fall_rate_ci",
+                                                     "scores", "successes", "distances")})
     return scores
 
 
@@ -60,10 +73,11 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
               torch_threads: int | None = None, physics_threads: int | None = None) -> dict:
     """Train ``job`` (or resume it), score it on ``job.eval_tasks`` and write its result."""
     done = read_result(job.dir)
+    episodes = scoring_episodes(job, evaluation)
     if done is not None:
-        missing = missing_scores(done, job.eval_tasks)
+        missing = missing_scores(done, job.eval_tasks, episodes)
         if missing:
-            done["scores"].update(score_policy(job.dir, missing, evaluation,
+            done["scores"].update(score_policy(job.dir, missing, evaluation, episodes,
                                                physics_threads or 0))
             _write_result(job.dir, done)
         return done
@@ -82,7 +96,7 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     summary = Trainer(config, job.dir, resume=resume).run(progress=progress,
                                                            stop_when=_fault_hook(job))
     train_done = time.perf_counter()
-    scores = score_policy(job.dir, job.eval_tasks, evaluation, config.physics_threads)
+    scores = score_policy(job.dir, job.eval_tasks, evaluation, episodes, config.physics_threads)
     stage = job.stage
     score_minutes = (time.perf_counter() - train_done) / 60.0
     result = {
