@@ -62,3 +62,18 @@ def test_weights_must_sum_to_one_and_be_non_negative():
         RewardScales(pose=-1.0)
     w = RewardWeights(pose=0.5, joint_velocity=0.0)
     assert abs(sum(w.__dict__.values()) - 1.0) < 1e-9
+
+
+def test_speed_gate_pays_for_progress_by_hand():
+    # perfect imitation (sum 1) at 0, 0.5, 1 and 2 m/s, and backwards
+    terms = {k: np.ones(5) for k in TERMS}
+    v = np.array([0.0, 0.5, 1.0, 2.0, -1.0])
+    np.testing.assert_allclose(total_reward(RewardConfig(), terms, v), 1.0)  # no gate
+    full = RewardConfig(speed_gate=1.0)
+    np.testing.assert_allclose(total_reward(full, terms, v), [0.0, 0.5, 1.0, 1.0, 0.0])
+    half = RewardConfig(speed_gate=0.5)
+    np.testing.assert_allclose(total_reward(half, terms, v), [0.5, 0.75, 1.0, 1.0, 0.5])
+    with pytest.raises(ValueError, match="velocity"):
+        total_reward(full, terms)
+    with pytest.raises(ValueError, match="speed_gate"):
+        RewardConfig(speed_gate=1.5)

@@ -359,13 +359,14 @@ class BipedVectorEnv(VectorEnv):
         frac_phase = np.mod(self.phase(), 1.0)
         ref_angles, ref_velocities, ref_height = self._gait_table.lookup(frac_phase)
         ee = self.index.end_effectors
+        com_forward = com_vel[..., 0] @ self._mass_frac
         terms = reward_terms(
             self.config.reward,
             joint_angles=qpos[:, self.index.joint_qpos],
             ref_angles=ref_angles,
             joint_velocities=qvel[:, self.index.joint_dof],
             ref_velocities=ref_velocities,
-            com_velocity=com_vel[..., 0] @ self._mass_frac,
+            com_velocity=com_forward,
             end_effectors=(pos[:, ee] - pos[:, :1]),
             ref_end_effectors=self._clip_lookup(frac_phase)[:, ee, :2],
             root_height=obs[:, 0],
@@ -379,7 +380,7 @@ class BipedVectorEnv(VectorEnv):
             window_end = self._steps % self.config.stall_steps == 0
             self._stall_x[window_end] = x[window_end]
         terminated = fallen | failed | stall
-        reward = np.where(terminated, 0.0, total_reward(self.config.reward, terms))
+        reward = np.where(terminated, 0.0, total_reward(self.config.reward, terms, com_forward))
         self._returns += reward
         end_of_terrain = qpos[:, 0] > self.config.grid.length - obs_layout.TERRAIN_AHEAD - 1.0
         truncated = ~terminated & (

@@ -82,6 +82,16 @@ class RewardConfig:
     scales: RewardScales = RewardScales()
     target_speed: float = 1.0
     """Forward speed the velocity term rewards (m/s)."""
+    speed_gate: float = 0.0
+    """Progress shaping: the weighted sum is multiplied by ``1 - g + g * clip(v / target, 0,
+    1)`` for the forward centre-of-mass speed v, so that with g = 1 standing pays nothing and
+    imitation pays in proportion to progress; 0 (the default, and the paper's): no gate."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.speed_gate <= 1.0:
+            raise ValueError(f"reward.speed_gate must be in [0, 1], got {self.speed_gate!r}")
+        if not self.target_speed > 0:
+            raise ValueError(f"reward.target_speed must be > 0, got {self.target_speed!r}")
 
 
 def reward_terms(
@@ -116,7 +126,15 @@ def reward_terms(
     }
 
 
-def total_reward(config: RewardConfig, terms: dict[str, np.ndarray]) -> np.ndarray:
-    """The weighted sum of the terms."""
+def total_reward(config: RewardConfig, terms: dict[str, np.ndarray],
+                 com_velocity: np.ndarray | None = None) -> np.ndarray:
+    """The weighted sum of the terms, times the speed gate (``RewardConfig.speed_gate``) of the
+    forward centre-of-mass velocity when the gate is on."""
     w = config.weights
-    return sum(getattr(w, name) * value for name, value in terms.items())
+    total = sum(getattr(w, name) * value for name, value in terms.items())
+    if config.speed_gate:
+        if com_velocity is None:
+            raise ValueError("reward.speed_gate needs the forward centre-of-mass velocity")
+        progress = np.clip(com_velocity / config.target_speed, 0.0, 1.0)
+        total = total * (1.0 - config.speed_gate + config.speed_gate * progress)
+    return total
