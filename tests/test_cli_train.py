@@ -78,7 +78,11 @@ def test_eval_without_json_also_prints_a_readable_line(run, capsys):
                  "--task", "steps"]) == 0
     captured = capsys.readouterr()
     assert "score" in captured.err and captured.err.startswith("steps")
-    assert json.loads(captured.out.strip().splitlines()[-1])["task"] == "steps"
+    assert "success" in captured.err and "falls" in captured.err
+    result = json.loads(captured.out.strip().splitlines()[-1])
+    assert result["task"] == "steps"
+    for key in ("success", "success_ci", "fall_rate", "fall_rate_ci", "distance", "speed"):
+        assert key in result
 
 
 def test_render_run_writes_animation_and_strip(run, tmp_path, capsys):

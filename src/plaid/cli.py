@@ -123,9 +123,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.set_defaults(handler=_train)
 
     evaluate = commands.add_parser(
-        "eval", help="score a trained policy on a task (the paper's measure)",
-        description="The paper's score: mean reward per step over episodes of --seconds "
-                    "(a fall scores 0 for the rest), with fall rate, distance and speed.",
+        "eval", help="does a trained policy cross a terrain? success, falls, distance, score",
+        description="Run the policy's mean action on --episodes terrains for --seconds each "
+                    "and report success (the fraction of episodes that covered 80 % of the "
+                    "target speed's distance without falling) and the fall rate, each with "
+                    "its 95 % interval, the mean distance and speed, and the paper's score "
+                    "(mean reward per step, a fall scoring 0 for the rest).",
     )
     evaluate.add_argument("source", metavar="RUN_OR_CHECKPOINT",
                           help="a training run directory or a checkpoint file")
@@ -316,9 +319,11 @@ def _eval(args: argparse.Namespace) -> int:
     result = evaluator(act)
     result["source"] = str(args.source)
     if not args.json:
-        print(f"{task}: score {result['score']:.3f} +- {result['score_std']:.3f}, "
-              f"fall rate {result['fall_rate']:.2f}, {result['distance']:.1f} m at "
-              f"{result['speed']:.2f} m/s", file=sys.stderr)
+        (s0, s1), (f0, f1) = result["success_ci"], result["fall_rate_ci"]
+        print(f"{task}, {result['episodes']} episodes: success {result['success']:.2f} "
+              f"[95 % {s0:.2f}-{s1:.2f}], falls {result['fall_rate']:.2f} [{f0:.2f}-{f1:.2f}], "
+              f"{result['distance']:.1f} m at {result['speed']:.2f} m/s; paper's score "
+              f"{result['score']:.3f} +- {result['score_std']:.3f}", file=sys.stderr)
     print(json.dumps(result), flush=True)
     return 0
 
