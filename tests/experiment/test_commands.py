@@ -60,6 +60,18 @@ def test_run_learns_the_curriculum_and_ends_with_a_json_summary(tmp_path, capsys
     final = read_result(out / manifest["chains"]["plaid"]["0"][-1]["dir"])
     assert summary["scores"]["flat"] == pytest.approx(final["scores"]["flat"]["score"], abs=1e-4)
     assert summary["mixed"] == pytest.approx(final["scores"]["mixed"]["score"], abs=1e-4)
+    # the locomotion measures beside the paper's, the final policy on final_episodes
+    assert set(summary) >= {"success", "distance", "success_average"}
+    assert set(summary["success"]) == set(summary["distance"]) == {"flat", "incline", "mixed"}
+    for task in ("flat", "incline", "mixed"):
+        got = final["scores"][task]
+        assert got["episodes"] == TINY["evaluation"]["final_episodes"]
+        assert summary["success"][task] == pytest.approx(got["success"], abs=1e-4)
+        assert summary["distance"][task] == pytest.approx(got["distance"], abs=1e-4)
+    assert summary["success_average"] == pytest.approx(
+        (summary["success"]["flat"] + summary["success"]["incline"]) / 2, abs=1e-4)
+    first = read_result(out / manifest["chains"]["plaid"]["0"][0]["dir"])
+    assert first["scores"]["flat"]["episodes"] == TINY["evaluation"]["episodes"]
     report = out / "report"
     assert summary["report"] == str(report / "report.md")
     for name in ("report.md", "report.html", "final_mixed.gif", "final_mixed_strip.png"):

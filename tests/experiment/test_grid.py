@@ -30,7 +30,7 @@ TINY = {
         "net": {"hidden": [32, 32]},
         "eval_every": 0, "eval_episodes": 2, "eval_seconds": 0.5,
     },
-    "evaluation": {"episodes": 2, "seconds": 0.5},
+    "evaluation": {"episodes": 2, "final_episodes": 3, "seconds": 0.5},
 }
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
