@@ -280,9 +280,10 @@ def _train_config(args: argparse.Namespace):
             + (["--set"] if args.overrides else []) \
             + [f"--{'steps' if k == 'total_steps' else k}" for k in flags]
         raise ConfigError(f"--resume continues {args.out} with its own config, and "
-                          f"{', '.join(given)} would change {', '.join(changed)}; drop them "
-                          f"(only {' and '.join(RUNTIME_FIELDS)} may change), or train a new "
-                          f"run into another --out")
+                          f"{', '.join(given)} would make it a different config "
+                          f"({', '.join(changed)} differ); drop them (only "
+                          f"{' and '.join(RUNTIME_FIELDS)} may change), or train a new run "
+                          f"into another --out")
     return config
 
 
