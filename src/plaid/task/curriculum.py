@@ -34,10 +34,11 @@ class CurriculumConfig:
     """Level every env starts at, in [0, 1]."""
     step: float = 0.1
     """Change of the level after an episode that crossed (up) or failed (down)."""
-    up_fraction: float = 0.8
+    up_fraction: float = 0.5
     """An episode crossed its terrain when it did not fall and covered at least this fraction of
-    target_speed x its duration."""
-    down_fraction: float = 0.4
+    target_speed x its duration. At 0.8 the incline's levels stopped at 0.75 (15-19 degrees):
+    the biped climbs slower than 0.8 m/s there (docs/DECISIONS.md)."""
+    down_fraction: float = 0.25
     """An episode failed when it fell or stalled, or covered less than this fraction."""
 
     def __post_init__(self) -> None:
