@@ -14,4 +14,4 @@ train:
   eval_every: 204800
   eval_episodes: 5
   distill: {anneal_updates: 8}
-evaluation: {episodes: 5, seconds: 100.0, seed: 2000}
+evaluation: {episodes: 5, final_episodes: 10, seconds: 100.0, seed: 2000}

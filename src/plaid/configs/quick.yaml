@@ -12,4 +12,4 @@ train:
   eval_episodes: 4
   eval_seconds: 20.0
   distill: {anneal_updates: 3}
-evaluation: {episodes: 4, seconds: 20.0}
+evaluation: {episodes: 4, final_episodes: 8, seconds: 20.0}
