@@ -84,9 +84,7 @@ class PPO(Algorithm):
         )
         self.updates = 0
         t, n = config.num_steps, num_envs
-        obs_dim = policy.normalizer.mean.shape[0] if hasattr(policy, "normalizer") else None
         self._obs: np.ndarray | None = None  # (T + 1, N, obs) allocated on first act
-        self._obs_dim = obs_dim
         self._actions: np.ndarray | None = None
         self._rewards = np.zeros((t, n), dtype=np.float32)
         self._terminated = np.zeros((t, n), dtype=bool)

@@ -157,10 +157,9 @@ def stage_key(config: TrainConfig, stage: Stage, upstream: dict[str, str]) -> st
     return hashlib.sha256(blob.encode()).hexdigest()[:10]
 
 
-def chain_jobs(method: str, seed: int, config: ExperimentConfig, out: Path,
-               checkpoint: str | None = None) -> list[StageJob]:
+def chain_jobs(method: str, seed: int, config: ExperimentConfig, out: Path) -> list[StageJob]:
     """The jobs of one (method, seed) chain, with their directories under ``out/stages``."""
-    checkpoint = checkpoint or config.evaluation.checkpoint
+    checkpoint = config.evaluation.checkpoint
     jobs: dict[str, StageJob] = {}
     keys: dict[str, str] = {}
     for stage in plan(method, config):

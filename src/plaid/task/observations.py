@@ -44,22 +44,6 @@ CHARACTER_SIZE = CHARACTER.stop
 TERRAIN_OFFSETS = np.linspace(-TERRAIN_BEHIND, TERRAIN_AHEAD, TERRAIN_SAMPLES)
 
 
-class ObservationLayout:
-    """The slices above, by name, for code that splits observations."""
-
-    root_height: slice = ROOT_HEIGHT
-    body_positions: slice = BODY_POSITIONS
-    body_velocities: slice = BODY_VELOCITIES
-    phase: slice = PHASE
-    phase_one_hot: slice = PHASE_ONE_HOT
-    character: slice = CHARACTER
-    terrain: slice = TERRAIN
-    size: int = OBS_SIZE
-
-
-LAYOUT = ObservationLayout()
-
-
 def sample_heights(heights: np.ndarray, rows: np.ndarray | slice, x_min: float, dx: float,
                    x: np.ndarray) -> np.ndarray:
     """Linearly interpolated terrain heights of ``heights[rows]`` at ``x`` ``(n, k)``.

@@ -451,7 +451,3 @@ def _progress_bar(total: int, initial: int):
 
     return tqdm(total=total, initial=initial, unit="step", unit_scale=True, dynamic_ncols=True,
                 disable=os.environ.get("PLAID_NO_PROGRESS") == "1")
-
-
-def summary_line(summary: dict) -> str:
-    return json.dumps(summary)
