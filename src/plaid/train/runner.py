@@ -14,9 +14,7 @@ result is the same as if it had never stopped.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -449,5 +447,4 @@ class _EpisodeStats:
 def _progress_bar(total: int, initial: int):
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=initial, unit="step", unit_scale=True, dynamic_ncols=True,
-                disable=os.environ.get("PLAID_NO_PROGRESS") == "1")
+    return tqdm(total=total, initial=initial, unit="step", unit_scale=True, dynamic_ncols=True)
