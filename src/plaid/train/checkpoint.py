@@ -3,19 +3,21 @@
 A checkpoint is one ``torch.save`` file of plain data (tensors, numbers, strings, lists, dicts):
 the networks' architectures as dicts and their weights, the optimiser, the observation
 normalisers (inside the networks' weights), counters and random-generator states. It is written
-to a temporary file beside its target and renamed over it, so a crash never leaves a half-written
-checkpoint; it is read with ``torch.load(weights_only=True)``, so loading never runs code.
+atomically (:mod:`plaid.io`: a temporary file beside its target, renamed over it), so a crash
+never leaves a half-written checkpoint; it is read with ``torch.load(weights_only=True)``, so
+loading never runs code.
 """
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 from pathlib import Path
-from typing import Any, BinaryIO, Callable
+from typing import Any
 
 import torch
+
+from plaid.io import atomic_write
+from plaid.io import atomic_write_text  # noqa: F401  # stage.py and grid.py import it from here
 
 FORMAT = "plaid-checkpoint"
 VERSION = 1
@@ -23,36 +25,6 @@ VERSION = 1
 
 class CheckpointError(RuntimeError):
     """A checkpoint that is missing, unreadable, or not what the caller needs."""
-
-
-def atomic_write(path: str | Path, write: Callable[[BinaryIO], None]) -> Path:
-    """Write a file through ``write(f)`` into a temporary file beside it, then rename it into
-    place: readers see the old file or the whole new one, never a part."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; give it a file's usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    return atomic_write(path, lambda f: f.write(text.encode()))
 
 
 def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> Path:

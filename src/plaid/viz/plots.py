@@ -12,6 +12,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from plaid.io import atomic_path  # noqa: E402
+
 
 def read_csv(path: str | os.PathLike) -> dict[str, list[float]]:
     """A CSV of numbers as columns; blank or non-numeric cells become NaN."""
@@ -57,9 +59,9 @@ def learning_curves(runs: Sequence[str | os.PathLike], path: str | os.PathLike,
         fig.suptitle(title)
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png")
+    finally:
+        plt.close(fig)
     return path

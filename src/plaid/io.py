@@ -1,0 +1,74 @@
+"""Atomic file writes: a reader sees the old file or the whole new one, never a part.
+
+    atomic_write_text(path, "...")                    # text, UTF-8
+    atomic_write_bytes(path, b"...")
+    atomic_write(path, lambda f: torch.save(data, f))  # a writer of a binary file object
+    with atomic_path(path) as tmp:                     # a library that writes to a path
+        fig.savefig(tmp, format="png")
+
+Every write goes to a temporary file beside the target (the same directory, so that the rename
+is atomic), which is synced to disk and renamed over the target once it is complete; on any
+error (a failed write, Ctrl-C) the temporary file is removed and the old file stays. The parent
+directory is made if needed. The new file has a file's usual permissions (``0o666`` less the
+umask), not the private ``0o600`` of :func:`tempfile.mkstemp`.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import BinaryIO
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write to, moved into place when the block ends
+    without an error. It ends in ``path``'s suffix (``.tmp.png`` for ``x.png``), for writers
+    that tell the format from it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
+                                dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        _fsync(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], None]) -> Path:
+    """Write ``path`` through ``write(f)``, ``f`` a binary file open for writing; returns the
+    path."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        write(f)
+    return Path(path)
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    return atomic_write(path, lambda f: f.write(data))
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    return atomic_write_bytes(path, text.encode())
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
