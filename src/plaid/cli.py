@@ -329,39 +329,9 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def render_policy(source, task: str | None, out: Path, seconds: float = 4.0, fmt: str = "gif",
-                  seed: int = 0, width: int = 480, stem: str | None = None) -> dict:
-    """Render a run's (or checkpoint's) policy on one terrain: an animation and a gait strip
-    (``<stem>.<fmt>`` and ``<stem>_strip.png``, stem ``policy_<task>`` by default). Returns
-    the paths written and the episode's score and fall."""
-    import numpy as np
-
-    from plaid.train.evaluate import Evaluator
-    from plaid.train.runner import load_policy
-    from plaid.viz.render import SideView, gait_strip, save_animation
-
-    act, config = load_policy(source)
-    task = task or config.task
-    stem = stem or f"policy_{task}"
-    evaluator = Evaluator(config.env_config, task, episodes=1, seconds=seconds, seed=seed)
-    result = evaluator(act, record=True)
-    qpos, profile = result["trajectory"][0], result["profiles"][0]
-    model = evaluator.env.models[0]
-    view = SideView(model, width=width, height=width * 9 // 16)
-    if fmt == "gif":  # GIF delays are whole centiseconds: resample 30 Hz to 25 fps
-        qpos = qpos[np.round(np.arange(0, len(qpos), 30 / 25)).astype(int).clip(0, len(qpos) - 1)]
-    frames = view.frames(qpos, profile)
-    out.mkdir(parents=True, exist_ok=True)
-    written = {
-        "animation": save_animation(frames, out / f"{stem}.{fmt}", fps=25 if fmt == "gif" else 30),
-        "strip": gait_strip(qpos, profile, model, out / f"{stem}_strip.png"),
-    }
-    return {"task": task, "written": written, "score": result["score"],
-            "fell": bool(result["fall_rate"])}
-
-
 def _render_policy(args: argparse.Namespace) -> int:
     from plaid.train.checkpoint import CheckpointError
+    from plaid.viz.policy import render_policy
 
     start = time.perf_counter()
     try:
@@ -379,7 +349,7 @@ def _render_policy(args: argparse.Namespace) -> int:
 def _render(args: argparse.Namespace) -> int:
     if args.source is not None:
         return _render_policy(args)
-    from plaid.viz.render import render_reference, terrain_gallery
+    from plaid.viz.files import render_reference, terrain_gallery
 
     start = time.perf_counter()
     written = render_reference(args.task or "flat", args.out, seconds=args.seconds, fmt=args.fmt,
@@ -413,6 +383,7 @@ def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str,
     import dataclasses
 
     from plaid.train.runner import TrainConfig, Trainer
+    from plaid.viz.policy import render_policy
 
     run_dir = out / "flat_run"
     config = dataclasses.replace(TrainConfig(), seed=seed, total_steps=steps, eval_every=0,
@@ -428,7 +399,7 @@ def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str,
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from plaid.viz.render import render_reference, terrain_gallery
+    from plaid.viz.files import render_reference, terrain_gallery
 
     start = time.perf_counter()
     out: Path = args.out

@@ -158,7 +158,7 @@ def _final_stage(out: Path, method: str, seed: int, manifest: dict | None = None
 
 def _render_final(out: Path, seed: int) -> None:
     """The final PLAiD policy crossing mixed terrain (the paper's Figure 7)."""
-    from plaid.cli import render_policy
+    from plaid.viz.policy import render_policy
 
     render_policy(_final_stage(out, "plaid", seed), "mixed", out / "report", seconds=12.0,
                   seed=seed, width=560, stem=FINAL_MIXED)

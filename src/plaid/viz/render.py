@@ -1,4 +1,4 @@
-"""Headless side-view rendering of the pd-biped: frames, animations, gait strips, terrain gallery.
+"""Headless side-view rendering of the pd-biped: the frames, and the reference walk to render.
 
 Everything is drawn with matplotlib's Agg canvas (no display, no OpenGL): the terrain profile as
 a filled polygon and every body geom of the biped projected onto the x-z plane (boxes as rotated
@@ -8,18 +8,16 @@ rectangles, capsules as rounded bars, spheres as circles). Far-side limbs (``lef
 * :class:`SideView` renders one frame from ``qpos`` and a terrain profile, reusing its figure and
   artists between frames (about 3 ms a frame at 480x270, 15 ms at 1280x720, on one core).
 * :func:`reference_qpos` plays the reference walk kinematically over a terrain.
-* :func:`save_animation`, :func:`gait_strip`, :func:`terrain_gallery` and
-  :func:`render_reference` write files, atomically, and return their paths.
+* The geometry helpers (:func:`body_parts`, :func:`outline`, :func:`terrain_polygon` ...) are
+  shared with :mod:`plaid.viz.files`, which writes animations, gait strips and the terrain
+  gallery.
 """
 
 from __future__ import annotations
 
 import functools
-import os
-import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -29,8 +27,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from plaid.motion.reference import ReferenceGait
-from plaid.physics import terrain as terrains
-from plaid.physics.terrain import TerrainGrid, TerrainProfile
+from plaid.physics.terrain import TerrainProfile
 
 # --- colours (RGB in [0, 1]); the tests look for GROUND_COLOR and BODY_COLOR in frames ---------
 
@@ -45,10 +42,6 @@ FAR_COLOR = (0.50, 0.32, 0.20)
 """Far-side (``left_*``) limbs."""
 EDGE_COLOR = (0.20, 0.12, 0.08)
 
-GIF_FPS = 25
-"""GIF frame delays are whole centiseconds: 25 fps (4 cs) plays at exactly the right speed."""
-MP4_FPS = 30
-
 _CAPSULE_SEGMENTS = 10  # points per rounded end of a capsule
 _MIN_SPHERE_RADIUS = 0.035  # smaller spheres (the heel and toe contact points) are not drawn
 _PIT_BRIDGE = 0.4  # m: pits narrower than this are bridged for the root height and the camera
@@ -58,7 +51,7 @@ def _rgb(color: Sequence[float]) -> np.ndarray:
     return np.asarray(color, dtype=np.float64)
 
 
-def _lighten(color: Sequence[float], amount: float) -> tuple[float, float, float]:
+def lighten(color: Sequence[float], amount: float) -> tuple[float, float, float]:
     """Blend ``color`` towards white by ``amount`` in [0, 1]."""
     c = _rgb(color)
     return tuple(c + (1.0 - c) * amount)
@@ -97,13 +90,15 @@ def support_heights(profile: TerrainProfile, bridge: float = _PIT_BRIDGE) -> np.
 
 
 @dataclass(frozen=True)
-class _Part:
+class Part:
+    """A drawable body geom of the biped."""
+
     geom: int
     kind: str  # "box", "capsule" or "sphere"
     layer: int  # 0 far side, 1 trunk, 2 near side
 
 
-def _parts(model: mujoco.MjModel) -> list[_Part]:
+def body_parts(model: mujoco.MjModel) -> list[Part]:
     """The drawable body geoms, ordered back to front."""
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
@@ -122,14 +117,14 @@ def _parts(model: mujoco.MjModel) -> list[_Part]:
             continue
         y = data.xpos[body][1]
         layer = 0 if y > 1e-6 else (2 if y < -1e-6 else 1)
-        parts.append(_Part(g, kind, layer))
+        parts.append(Part(g, kind, layer))
     return sorted(parts, key=lambda p: p.layer)  # stable: tree order within a layer
 
 
 _ARC = np.linspace(-0.5 * np.pi, 0.5 * np.pi, _CAPSULE_SEGMENTS)
 
 
-def _outline(model: mujoco.MjModel, data: mujoco.MjData, part: _Part) -> np.ndarray:
+def outline(model: mujoco.MjModel, data: mujoco.MjData, part: Part) -> np.ndarray:
     """The part's outline in x-z, ``(k, 2)``; for a sphere, ``[[cx, cz], [r, r]]``."""
     g = part.geom
     pos = data.geom_xpos[g][[0, 2]]
@@ -153,11 +148,11 @@ def _outline(model: mujoco.MjModel, data: mujoco.MjData, part: _Part) -> np.ndar
     return np.concatenate([end_b, end_a])
 
 
-def _color_of(part: _Part) -> tuple[float, float, float]:
+def part_color(part: Part) -> tuple[float, float, float]:
     return (FAR_COLOR, TRUNK_COLOR, BODY_COLOR)[part.layer]
 
 
-def _set_pose(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray) -> None:
+def set_pose(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray) -> None:
     qpos = np.asarray(qpos, dtype=np.float64)
     if qpos.shape != (model.nq,):
         raise ValueError(f"qpos must have shape ({model.nq},), got {qpos.shape}")
@@ -165,7 +160,7 @@ def _set_pose(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray) -> N
     mujoco.mj_kinematics(model, data)
 
 
-def _terrain_polygon(profile: TerrainProfile, x0: float, x1: float, bottom: float) -> np.ndarray:
+def terrain_polygon(profile: TerrainProfile, x0: float, x1: float, bottom: float) -> np.ndarray:
     """The ground below the profile between x0 and x1, closed at height ``bottom``."""
     x = profile.grid.x
     i0 = max(0, int(np.searchsorted(x, x0)) - 1)
@@ -180,7 +175,7 @@ def _terrain_polygon(profile: TerrainProfile, x0: float, x1: float, bottom: floa
     return pts
 
 
-def _distance_ticks(profile: TerrainProfile, x0: float, x1: float, length: float = 0.08
+def distance_ticks(profile: TerrainProfile, x0: float, x1: float, length: float = 0.08
                     ) -> list[np.ndarray]:
     """Short marks below the surface every metre, so that motion reads against the ground."""
     xs = np.arange(np.ceil(x0), np.floor(x1) + 1.0)
@@ -212,7 +207,7 @@ class SideView:
         self.window_height = self.window * self.height / self.width
         self.x_center = x_center
         self._root_body = int(model.jnt_bodyid[0])
-        self._parts = _parts(model)
+        self._parts = body_parts(model)
         self._profile: TerrainProfile | None = None
         self._support: np.ndarray | None = None
 
@@ -236,7 +231,7 @@ class SideView:
         edge = max(0.3, 0.008 * self._pt_per_m)
         self._artists = []
         for i, part in enumerate(self._parts):
-            style = dict(facecolor=_color_of(part), edgecolor=EDGE_COLOR, linewidth=edge,
+            style = dict(facecolor=part_color(part), edgecolor=EDGE_COLOR, linewidth=edge,
                          zorder=2 + i)
             if part.kind == "sphere":
                 artist = Circle((0.0, 0.0), 0.1, **style)
@@ -271,13 +266,13 @@ class SideView:
     def frame(self, qpos: np.ndarray, profile: TerrainProfile) -> np.ndarray:
         """The side view of the biped at ``qpos`` (MuJoCo's, ``(nq,)``) on ``profile``:
         ``(height, width, 3)`` uint8."""
-        _set_pose(self.model, self.data, qpos)
+        set_pose(self.model, self.data, qpos)
         root = self.data.xpos[self._root_body]
         x0, x1, z0, z1 = self.camera(float(root[0]), float(root[2]), profile)
-        self._ground.set_xy(_terrain_polygon(profile, x0 - 0.1, x1 + 0.1, z0 - 1.0))
-        self._ticks.set_segments(_distance_ticks(profile, x0, x1))
+        self._ground.set_xy(terrain_polygon(profile, x0 - 0.1, x1 + 0.1, z0 - 1.0))
+        self._ticks.set_segments(distance_ticks(profile, x0, x1))
         for part, artist in zip(self._parts, self._artists):
-            shape = _outline(self.model, self.data, part)
+            shape = outline(self.model, self.data, part)
             if part.kind == "sphere":
                 artist.set_center(shape[0])
                 artist.set_radius(shape[1, 0])
@@ -318,263 +313,3 @@ def reference_qpos(gait: ReferenceGait, profile: TerrainProfile, seconds: float,
     qpos = gait.qpos(t / gait.period, x0=x, ground=ground)
     qpos[:, 1] -= rest_height
     return qpos
-
-
-# --- files -----------------------------------------------------------------------------------
-
-
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then move it into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
-                               dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it 0600; give it a normal file's mode
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def _even(frames: Sequence[np.ndarray]) -> list[np.ndarray]:
-    """Pad frames to even sizes (H.264 in yuv420p needs them)."""
-    out = []
-    for f in frames:
-        h, w = f.shape[:2]
-        if h % 2 or w % 2:
-            f = np.pad(f, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
-        out.append(f)
-    return out
-
-
-def save_animation(frames: Sequence[np.ndarray], path: str | os.PathLike,
-                   fps: float | None = None) -> Path:
-    """Write ``frames`` (``(H, W, 3)`` uint8) as a looping GIF (``.gif``) or an H.264 MP4
-    (``.mp4``), atomically. ``fps`` defaults to 25 for GIFs and 30 for MP4s."""
-    import imageio.v2 as imageio
-
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".gif", ".mp4"):
-        raise ValueError(f"unknown animation format {path.suffix!r}; use .gif or .mp4")
-    frames = [np.asarray(f, dtype=np.uint8) for f in frames]
-    if not frames:
-        raise ValueError("no frames to save")
-    shapes = {f.shape for f in frames}
-    if len(shapes) != 1 or frames[0].ndim != 3 or frames[0].shape[2] != 3:
-        raise ValueError(f"frames must all be (H, W, 3) uint8 of one size, got {sorted(shapes)}")
-
-    if suffix == ".gif":
-        fps = GIF_FPS if fps is None else fps
-
-        def write(tmp: Path) -> None:
-            imageio.mimwrite(tmp, frames, format="GIF", duration=1000.0 / fps, loop=0)
-    else:
-        fps = MP4_FPS if fps is None else fps
-
-        def write(tmp: Path) -> None:
-            with imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
-                                    pixelformat="yuv420p", macro_block_size=1,
-                                    ffmpeg_log_level="error") as writer:
-                for f in _even(frames):
-                    writer.append_data(f)
-
-    return _atomic_write(path, write)
-
-
-def _save_figure(fig: Figure, path: str | os.PathLike) -> Path:
-    FigureCanvasAgg(fig)
-    return _atomic_write(Path(path), lambda tmp: fig.savefig(tmp, format="png",
-                                                             facecolor=fig.get_facecolor()))
-
-
-def _draw_terrain(ax, profile: TerrainProfile, x0: float, x1: float, bottom: float) -> None:
-    ax.add_patch(Polygon(_terrain_polygon(profile, x0, x1, bottom), closed=True,
-                         facecolor=GROUND_COLOR, edgecolor=SURFACE_COLOR, linewidth=1.0,
-                         joinstyle="round", zorder=1))
-    ax.add_collection(LineCollection(_distance_ticks(profile, x0, x1, 0.1),
-                                     colors=[SURFACE_COLOR], linewidths=1.0, zorder=1.5))
-
-
-def _draw_biped(ax, model: mujoco.MjModel, data: mujoco.MjData, parts: list[_Part],
-                lighten: float = 0.0, zorder: float = 2.0, linewidth: float = 0.5) -> None:
-    for i, part in enumerate(parts):
-        shape = _outline(model, data, part)
-        style = dict(facecolor=_lighten(_color_of(part), lighten),
-                     edgecolor=_lighten(EDGE_COLOR, lighten), linewidth=linewidth,
-                     zorder=zorder + i * 1e-3)
-        if part.kind == "sphere":
-            ax.add_patch(Circle(tuple(shape[0]), shape[1, 0], **style))
-        else:
-            ax.add_patch(Polygon(shape, closed=True, joinstyle="round", **style))
-
-
-def _body_extent(model: mujoco.MjModel, data: mujoco.MjData, parts: list[_Part]) -> np.ndarray:
-    """``(x_min, x_max, z_min, z_max)`` of the posed biped."""
-    pts = []
-    for part in parts:
-        shape = _outline(model, data, part)
-        if part.kind == "sphere":
-            c, r = shape[0], shape[1, 0]
-            shape = np.array([c - r, c + r])
-        pts.append(shape)
-    pts = np.concatenate(pts)
-    return np.array([pts[:, 0].min(), pts[:, 0].max(), pts[:, 1].min(), pts[:, 1].max()])
-
-
-def gait_strip(qpos_seq: np.ndarray, profile: TerrainProfile, model: mujoco.MjModel,
-               path: str | os.PathLike, n: int = 8, every: int | None = None,
-               px_per_m: float = 150.0) -> Path:
-    """A still of ``n`` poses from ``qpos_seq`` overlaid along the terrain (earlier poses
-    lighter), like the paper's figure 7; saved as PNG.
-
-    The poses are every ``every``-th frame from the first, or (by default) spread evenly over
-    the whole sequence. Pick ``every`` so that the poses sample different phases of the gait:
-    poses half a cycle apart look alike.
-    """
-    qpos_seq = np.atleast_2d(np.asarray(qpos_seq, dtype=np.float64))
-    if len(qpos_seq) == 0 or n < 1:
-        raise ValueError("gait_strip needs at least one pose and n >= 1")
-    if every is not None and every >= 1 and (n - 1) * every < len(qpos_seq):
-        picks = np.arange(n) * int(every)
-    else:
-        picks = np.unique(np.round(np.linspace(0, len(qpos_seq) - 1, n)).astype(int))
-    data = mujoco.MjData(model)
-    parts = _parts(model)
-    extents = []
-    for k in picks:
-        _set_pose(model, data, qpos_seq[k])
-        extents.append(_body_extent(model, data, parts))
-    ext = np.array(extents)
-    x0, x1 = ext[:, 0].min() - 0.5, ext[:, 1].max() + 0.5
-    xs = np.linspace(x0, x1, 200)
-    ground = profile.height_at(xs)
-    z0 = min(ext[:, 2].min(), ground.min()) - 0.3
-    z1 = ext[:, 3].max() + 0.2
-    width_in = min(24.0, (x1 - x0) * px_per_m / 100.0)
-    height_in = width_in * (z1 - z0) / (x1 - x0)
-    fig = Figure(figsize=(width_in, height_in), dpi=100)
-    fig.patch.set_facecolor(SKY_COLOR)
-    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
-    ax.set_axis_off()
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(z0, z1)
-    ax.set_aspect("equal")
-    _draw_terrain(ax, profile, x0, x1, z0 - 1.0)
-    for j, k in enumerate(picks):
-        _set_pose(model, data, qpos_seq[k])
-        fade = 0.0 if len(picks) == 1 else 0.7 * (1.0 - j / (len(picks) - 1))
-        _draw_biped(ax, model, data, parts, lighten=fade, zorder=2.0 + j)
-    return _save_figure(fig, path)
-
-
-@functools.cache
-def _pose_model() -> mujoco.MjModel:
-    """A biped model for kinematics only (its height field is small and unused)."""
-    from plaid.physics.biped import build_model
-
-    return build_model(TerrainGrid(behind=1.0, length=4.0, flat_start=1.0), substeps=1)
-
-
-def terrain_gallery(path: str | os.PathLike, seed: int = 0, length: float = 12.0,
-                    kinds: Sequence[str] = terrains.PAPER_TERRAINS) -> Path:
-    """One PNG with a panel per terrain (the paper's six by default): the first ``length``
-    metres of ``terrain.generate(kind, default_rng(seed), TerrainGrid())`` with the biped
-    standing at x = 0 in the reference pose at phase 0; equal aspect, labelled."""
-    grid = TerrainGrid()
-    model = _pose_model()
-    data = mujoco.MjData(model)
-    parts = _parts(model)
-    gait = ReferenceGait()
-    x0, x1 = -1.0, float(length)
-    panels = []
-    for kind in kinds:
-        profile = terrains.generate(kind, np.random.default_rng(seed), grid)
-        qpos = gait.qpos(0.0, x0=0.0, ground=float(profile.height_at(0.0)))[0]
-        qpos[1] -= rest_height(model)
-        xs = np.linspace(x0, x1, 400)
-        z = profile.height_at(xs)
-        z0, z1 = min(z.min(), 0.0) - 0.4, max(z.max(), qpos[1] + rest_height(model) + 0.9) + 0.4
-        panels.append((kind, profile, qpos, z0, z1))
-
-    cols = 2 if len(panels) > 1 else 1
-    rows = -(-len(panels) // cols)
-    row_height = [max(p[4] - p[3] for p in panels[r * cols:(r + 1) * cols]) for r in range(rows)]
-    width_in = 14.0
-    panel_w = width_in / cols
-    label_h = 0.35  # inches of title per row
-    scale = panel_w * 0.96 / (x1 - x0)  # inches per metre
-    height_in = sum(h * scale + label_h for h in row_height) + 0.1
-    fig = Figure(figsize=(width_in, height_in), dpi=100)
-    fig.patch.set_facecolor("white")
-    top = height_in
-    for r in range(rows):
-        h_in = row_height[r] * scale
-        top -= label_h
-        for c in range(cols):
-            i = r * cols + c
-            if i >= len(panels):
-                break
-            kind, profile, qpos, z0, z1 = panels[i]
-            left = (c * panel_w + 0.02 * panel_w) / width_in
-            ax = fig.add_axes((left, (top - h_in) / height_in, 0.96 * panel_w / width_in,
-                               h_in / height_in))
-            # centre the panel's own height range in the row's height
-            pad = 0.5 * (row_height[r] - (z1 - z0))
-            ax.set_xlim(x0, x1)
-            ax.set_ylim(z0 - pad, z1 + pad)
-            ax.set_aspect("equal")
-            ax.set_facecolor(SKY_COLOR)
-            ax.set_xticks([])
-            ax.set_yticks([])
-            for spine in ax.spines.values():
-                spine.set_color((0.7, 0.7, 0.7))
-            _draw_terrain(ax, profile, x0, x1, z0 - pad - 1.0)
-            _set_pose(model, data, qpos)
-            _draw_biped(ax, model, data, parts, linewidth=0.4)
-            ax.set_title(f"{kind}", loc="left", fontsize=12, pad=4)
-        top -= h_in
-    return _save_figure(fig, path)
-
-
-def render_reference(task: str, out_dir: str | os.PathLike, seconds: float = 4.0,
-                     fmt: str = "gif", seed: int = 0, width: int = 480, height: int | None = None,
-                     strip_poses: int = 8) -> dict[str, Path]:
-    """Play the reference walk on a terrain of kind ``task`` (generated from ``seed``) and write
-    ``<out_dir>/reference_<task>.<fmt>`` and the strip ``<out_dir>/reference_<task>_strip.png``.
-
-    Returns ``{"animation": path, "strip": path}``. ``height`` defaults to 9/16 of ``width``.
-    """
-    from plaid.physics.biped import build_model
-
-    fmt = fmt.lower().lstrip(".")
-    if fmt not in ("gif", "mp4"):
-        raise ValueError(f"unknown format {fmt!r}; use gif or mp4")
-    height = int(round(width * 9 / 16)) if height is None else height
-    grid = TerrainGrid()
-    profile = terrains.generate(task, np.random.default_rng(seed), grid)
-    model = build_model(grid, substeps=16)
-    fps = GIF_FPS if fmt == "gif" else MP4_FPS
-    gait = ReferenceGait()
-    qpos = reference_qpos(gait, profile, seconds, fps, rest_height(model))
-    view = SideView(model, width=width, height=height)
-    frames = view.frames(qpos, profile)
-    # strip poses 0.36 cycles apart cover the cycle (half a cycle apart they would look alike)
-    gait_every = max(1, int(round(0.36 * gait.period * fps)))
-    out_dir = Path(out_dir)
-    return {
-        "animation": save_animation(frames, out_dir / f"reference_{task}.{fmt}", fps=fps),
-        "strip": gait_strip(qpos, profile, model, out_dir / f"reference_{task}_strip.png",
-                            n=strip_poses, every=gait_every),
-    }

@@ -1,0 +1,62 @@
+"""The import graph of the plaid package has no cycle, counting the imports inside functions."""
+
+import ast
+from pathlib import Path
+
+import plaid
+
+SOURCE = Path(plaid.__file__).parent
+
+
+def _module(path: Path) -> str:
+    parts = ("plaid",) + path.relative_to(SOURCE).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _graph() -> dict[str, set[str]]:
+    """module -> the plaid modules it imports anywhere in its file."""
+    files = {_module(p): p for p in SOURCE.rglob("*.py")}
+    graph = {}
+    for module, path in files.items():
+        imported = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                imported |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                imported |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+        graph[module] = {m for m in imported if m in files and m != module}
+    return graph
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of the graph (its modules, the first repeated at the end), or None."""
+    state: dict[str, str] = {}
+    path: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = "open"
+        path.append(node)
+        for child in sorted(graph[node]):
+            if state.get(child) == "open":
+                return path[path.index(child):] + [child]
+            if child not in state and (found := visit(child)):
+                return found
+        state[node] = "done"
+        path.pop()
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return None
+
+
+def test_the_cycle_finder_finds_one():
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": set()}) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_the_import_graph_has_no_cycle():
+    graph = _graph()
+    assert graph["plaid.cli"] >= {"plaid.experiment.commands", "plaid.viz.policy"}
+    assert _cycle(graph) is None, " -> ".join(_cycle(graph))
