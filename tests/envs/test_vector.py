@@ -122,7 +122,7 @@ def test_same_seed_same_trajectories_and_other_seeds_differ():
 def test_fall_terminates_with_zero_reward_and_resets():
     env = BipedVectorEnv(2, seed=0)
     env.reset(seed=0)
-    qpos = env._qpos
+    qpos = env.physics.qpos
     qpos[0, 1] = -0.6  # drop the root of env 0 near the ground...
     qpos[0, 2] = 1.5  # ...lying on its back
     env.batch.forward([0])
@@ -154,7 +154,7 @@ def test_physics_failure_is_contained():
         env = BipedVectorEnv(3, seed=5)
         env.reset(seed=5)
         if inject:
-            env._qvel[1, 4] = np.nan
+            env.physics.qvel[1, 4] = np.nan
         infos, obs_all = [], []
         for _ in range(4):
             obs, reward, terminated, truncated, info = env.step(tracking_actions(env))
@@ -177,7 +177,7 @@ def test_physics_failure_is_contained():
 def test_large_velocity_counts_as_physics_failure():
     env = BipedVectorEnv(2, seed=0)
     env.reset(seed=0)
-    env._qvel[0, 6] = 1e6
+    env.physics.qvel[0, 6] = 1e6
     _, _, terminated, _, info = env.step(tracking_actions(env))
     assert info["physics_error"][0] and terminated[0] and not info["physics_error"][1]
 
@@ -200,7 +200,7 @@ def test_actions_are_clipped_to_the_unit_box():
     env = BipedVectorEnv(1, seed=0)
     env.reset(seed=0)
     env.step(5 * np.ones((1, 11)))
-    np.testing.assert_allclose(env._ctrl[0], env.index.joint_range[:, 1])
+    np.testing.assert_allclose(env.physics.ctrl[0], env.index.joint_range[:, 1])
 
 
 def test_each_env_has_its_own_terrain_and_a_new_one_every_episode():
@@ -224,7 +224,7 @@ def test_terrain_observation_samples_the_ground_ahead():
     env = BipedVectorEnv(1, EnvConfig(terrain="incline"), seed=0)
     obs, _ = env.reset(seed=0)
     prof = env.profiles[0]
-    x_root = env._xpos[0, env.index.body_ids[0], 0]
+    x_root = env.physics.body_kinematics()[0][0, 0, 0]
     expected = prof.height_at(x_root + O.TERRAIN_OFFSETS) - prof.height_at(x_root)
     np.testing.assert_allclose(obs[0, O.TERRAIN], expected, atol=1e-5)
     assert obs[0, O.TERRAIN][-1] > 0.1  # the incline rises ahead (it starts 2 m out)

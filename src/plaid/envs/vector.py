@@ -16,7 +16,6 @@ untouched.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import functools
 from dataclasses import dataclass, field
@@ -30,11 +29,12 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_kinematics
 from plaid.physics import terrain as terrains
-from plaid.physics.biped import NUM_JOINTS, TORQUE_LIMITS, BipedIndex, build_model, write_terrain
+from plaid.physics.batch import BatchPhysics
+from plaid.physics.biped import NUM_JOINTS, build_model, write_terrain
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
 from plaid.task import observations as obs_layout
 from plaid.task.curriculum import CurriculumConfig, next_levels, stalled
-from plaid.task.reward import RewardConfig, reward_terms, total_reward
+from plaid.task.reward import RewardConfig, imitation_terms, total_reward
 
 ACTION_MODES = ("absolute", "residual")
 
@@ -139,10 +139,16 @@ class BipedVectorEnv(VectorEnv):
         terrains_per_env: Sequence[str] | None = None,
         num_threads: int = 0,
         seed: int | None = None,
+        seed_keys: Sequence[int] | None = None,
     ):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         self.num_envs = int(num_envs)
+        if seed_keys is not None and len(seed_keys) != self.num_envs:
+            raise ValueError(f"seed_keys has {len(seed_keys)} entries for {num_envs} envs")
+        self._seed_keys = tuple(range(self.num_envs)) if seed_keys is None else tuple(seed_keys)
+        """Env i draws from ``SeedSequence(seed).spawn(...)``'s child ``seed_keys[i]`` (default
+        i): envs with the same key and seed get the same terrains and starts in any batch."""
         self.config = config
         kinds = list(terrains_per_env) if terrains_per_env is not None else [config.terrain]
         if terrains_per_env is not None and len(kinds) != num_envs:
@@ -166,32 +172,19 @@ class BipedVectorEnv(VectorEnv):
 
         grid = config.grid
         template = build_model(grid, config.substeps, config.control_hz)
-        self.models = [copy.copy(template) for _ in range(self.num_envs)]
-        self.index = BipedIndex.of(template)
+        self.physics = BatchPhysics(template, self.num_envs, num_threads,
+                                    config.max_joint_speed)
+        self.index = self.physics.index
         self.gait = ReferenceGait(config.gait)
         self._gait_table = GaitTable(self.gait)
         # the clip's body positions (end-effector reward) and velocities (first observations)
         self._clip_bodies = _clip_table(config.gait)
-        self._rest_height = float(template.body_pos[self.index.body_ids[0]][2])
-        self.batch = mujoco.batch.Batch(template, self.num_envs, num_threads, persistent=True)
-        self.batch.set_models(self.models)
-        b = self.batch
-        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
-        self._xpos, self._xipos = b.bind("xpos"), b.bind("xipos")
-        self._cvel, self._com = b.bind("cvel"), b.bind("subtree_com")
-        self._sensordata, self._force = b.bind("sensordata"), b.bind("actuator_force")
         self._heights = np.zeros((self.num_envs, grid.num_points))
         self.profiles: list[TerrainProfile] = [TerrainProfile.flat(grid)] * self.num_envs
 
         low, high = self.index.joint_range[:, 0], self.index.joint_range[:, 1]
         self._ctrl_mid, self._ctrl_half = 0.5 * (low + high), 0.5 * (high - low)
         self._ctrl_low, self._ctrl_high = low, high
-        self._mass_frac = self.index.body_mass / self.index.total_mass
-        ids = self.index.body_ids
-        if not (np.diff(ids) == 1).all():
-            raise ValueError("the biped's bodies must be MuJoCo bodies 1..12 in BODIES order")
-        self._bodies = slice(int(ids[0]), int(ids[-1]) + 1)  # a view, never a copy
-        self._root_body = self.index.body_ids[0]
 
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._phase0 = np.zeros(self.num_envs)
@@ -201,17 +194,27 @@ class BipedVectorEnv(VectorEnv):
         """Each env's terrain difficulty in [0, 1] (1 when the curriculum is off)."""
         if not config.curriculum.enabled:
             self.levels[:] = 1.0
-        self._warnings = np.zeros(self.num_envs, dtype=np.int64)
         self._obs = np.zeros((self.num_envs, obs_layout.OBS_SIZE), dtype=np.float64)
         self.physics_errors = 0
         self._rngs: list[np.random.Generator] = []
         self._seed(seed)
 
+    @property
+    def batch(self) -> mujoco.batch.Batch:
+        """The ``mujoco.batch.Batch`` that steps the bipeds (``physics.batch``)."""
+        return self.physics.batch
+
+    @property
+    def models(self) -> list[mujoco.MjModel]:
+        """Each env's own ``MjModel`` (``physics.models``)."""
+        return self.physics.models
+
     # --- seeding and resets --------------------------------------------------------------------
 
     def _seed(self, seed: int | None) -> None:
-        children = np.random.SeedSequence(seed).spawn(self.num_envs)
-        self._rngs = [np.random.default_rng(s) for s in children]
+        root = np.random.SeedSequence(seed)  # its spawn(n)[k] is the child of spawn key (k,)
+        self._rngs = [np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=(k,)))
+                      for k in self._seed_keys]
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -224,6 +227,7 @@ class BipedVectorEnv(VectorEnv):
 
     def _reset_envs(self, ids: np.ndarray) -> None:
         grid = self.config.grid
+        physics = self.physics
         changed = False
         for i in ids:
             kind = self.terrains[i]
@@ -231,12 +235,12 @@ class BipedVectorEnv(VectorEnv):
                 cfg = terrains.config_at_level(kind, self._terrain_configs[kind],
                                                float(self.levels[i]))
                 profile = terrains.generate(kind, self._rngs[i], grid, cfg)
-                write_terrain(self.models[i], profile)
+                write_terrain(physics.models[i], profile)
                 self.profiles[i] = profile
                 self._heights[i] = profile.heights
                 changed = True
         if changed:
-            self.batch.set_models(self.models)
+            physics.update_models()
         rng_phase = np.array(
             [r.uniform() if self.config.random_start_phase else 0.0 for r in
              (self._rngs[i] for i in ids)]
@@ -246,32 +250,26 @@ class BipedVectorEnv(VectorEnv):
         self._returns[ids] = 0.0
         self._stall_x[ids] = 0.0
         # reference state initialisation: the clip's pose and velocity at the start phase
-        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        physics.reset(ids)
         angles, velocities, height = self._gait_table.lookup(rng_phase)
         ground = self._ground(ids, np.zeros(len(ids)))
-        qpos = self._qpos
+        qpos, qvel = physics.qpos, physics.qvel
         qpos[ids, 0] = 0.0
-        qpos[ids, 1] = height + ground - self._rest_height
+        qpos[ids, 1] = height + ground - physics.rest_height
         qpos[ids, 2] = self.gait.config.lean
         qpos[ids, 3:] = angles
-        qvel = self._qvel
         qvel[ids, 0] = self.gait.config.speed
         qvel[ids, 1] = self.gait.root_vertical_velocity(rng_phase)
         qvel[ids, 2] = 0.0
         qvel[ids, 3:] = velocities
-        self._ctrl[ids] = np.clip(angles, self._ctrl_low, self._ctrl_high)
+        physics.ctrl[ids] = np.clip(angles, self._ctrl_low, self._ctrl_high)
         # The batch computes this state's kinematics at the next step (a reset leaves nothing to
         # continue from), so the first observation is the clip's, from its table: the same
         # numbers up to the table's interpolation, without a Batch.forward per reset.
-        self._warnings[ids] = self._warning_counts()[ids]
+        physics.start_warning_counts(ids)
         clip = self._clip_lookup(rng_phase)
-        root = np.stack([np.zeros(len(ids)), qpos[ids, 1] + self._rest_height], axis=-1)
+        root = np.stack([np.zeros(len(ids)), qpos[ids, 1] + physics.rest_height], axis=-1)
         self._observe(ids, root[:, None, :] + clip[..., :2], clip[..., 2:])
-
-    def _warning_counts(self) -> np.ndarray:
-        """Total MuJoCo warnings each env has raised since its reset; ``warning`` is
-        ``(n, mjNWARNING, 2)`` holding (lastinfo, number)."""
-        return self.batch.warning[..., 1].sum(axis=-1)
 
     # --- state -------------------------------------------------------------------------------
 
@@ -284,25 +282,7 @@ class BipedVectorEnv(VectorEnv):
         """Clip phase of each env, in cycles (unwrapped)."""
         return self._phase0[ids] + self._steps[ids] * self.config.control_dt / self.gait.period
 
-    def _kinematics(self, ids) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per body: position (x, z), linear velocity of its origin and of its centre of mass.
-
-        MuJoCo's ``cvel`` is each body's spatial velocity (rotation, translation) at the root's
-        subtree centre of mass c; a point p of the body moves at ``lin + w x (p - c)``, and in the
-        x-z plane ``w = (0, wy, 0)`` gives ``(lin_x + wy r_z, lin_z - wy r_x)``.
-        """
-        xpos = self._xpos[ids, self._bodies]
-        cvel = self._cvel[ids, self._bodies]
-        com = self._com[ids, self._root_body][:, None, :]
-        wy, lin = cvel[..., 1], cvel[..., 3:]
-
-        def at(points: np.ndarray) -> np.ndarray:
-            r = points - com
-            return np.stack([lin[..., 0] + wy * r[..., 2], lin[..., 2] - wy * r[..., 0]], -1)
-
-        return xpos[..., ::2], at(xpos), at(self._xipos[ids, self._bodies])
-
-    def _observe(self, ids, pos: np.ndarray, body_vel: np.ndarray, *_) -> None:
+    def _observe(self, ids, pos: np.ndarray, body_vel: np.ndarray) -> None:
         grid = self.config.grid
         root = pos[:, 0]
         samples = obs_layout.sample_heights(
@@ -333,47 +313,21 @@ class BipedVectorEnv(VectorEnv):
             )
         if not np.isfinite(actions).all():
             raise ValueError("actions must be finite; got NaN or inf")
-        self._ctrl[:] = self._targets(np.clip(actions, -1.0, 1.0))
-
-        failed = np.zeros(self.num_envs, dtype=bool)
-        try:
-            self.batch.step(nstep=self.config.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
-        except mujoco.batch.SimulationError as err:
-            failed[err.ids] = True
+        physics = self.physics
+        physics.ctrl[:] = self._targets(np.clip(actions, -1.0, 1.0))
+        failed = physics.step(self.config.substeps)
         self._steps += 1
+        fallen = physics.fallen()
 
-        qpos, qvel = self._qpos, self._qvel
-        warnings = self._warning_counts()
-        failed |= warnings > self._warnings
-        failed |= ~np.isfinite(qpos).all(axis=1) | ~np.isfinite(qvel).all(axis=1)
-        failed |= np.abs(qvel).max(axis=1) > self.config.max_joint_speed
-        if failed.any():
-            # keep the batch's numbers finite for the work below; these envs are reset
-            qpos[failed] = np.nan_to_num(qpos[failed], posinf=0.0, neginf=0.0)
-            qvel[failed] = 0.0
-        fallen = self._sensordata[:, self.index.fall_sensor].max(axis=1) > 0
-
-        pos, body_vel, com_vel = self._kinematics(slice(None))
+        pos, body_vel, com_vel = physics.body_kinematics()
         self._observe(slice(None), pos, body_vel)
         obs = self._obs
         frac_phase = np.mod(self.phase(), 1.0)
-        ref_angles, ref_velocities, ref_height = self._gait_table.lookup(frac_phase)
-        ee = self.index.end_effectors
-        com_forward = com_vel[..., 0] @ self._mass_frac
-        terms = reward_terms(
-            self.config.reward,
-            joint_angles=qpos[:, self.index.joint_qpos],
-            ref_angles=ref_angles,
-            joint_velocities=qvel[:, self.index.joint_dof],
-            ref_velocities=ref_velocities,
-            com_velocity=com_forward,
-            end_effectors=(pos[:, ee] - pos[:, :1]),
-            ref_end_effectors=self._clip_lookup(frac_phase)[:, ee, :2],
-            root_height=obs[:, 0],
-            ref_root_height=ref_height,
-            torque_fraction=self._force / TORQUE_LIMITS,
-        )
-        x = qpos[:, 0]
+        com_forward = physics.com_forward_velocity(com_vel)
+        terms = imitation_terms(self.config.reward, physics, self._gait_table.lookup(frac_phase),
+                                self._clip_lookup(frac_phase), pos, com_forward,
+                                root_height=obs[:, 0])
+        x = physics.root_x()
         stall = stalled(x, self._stall_x, self._steps, self.config.stall_steps,
                         self.config.stall_distance) & ~fallen & ~failed
         if self.config.stall_steps:
@@ -382,7 +336,7 @@ class BipedVectorEnv(VectorEnv):
         terminated = fallen | failed | stall
         reward = np.where(terminated, 0.0, total_reward(self.config.reward, terms, com_forward))
         self._returns += reward
-        end_of_terrain = qpos[:, 0] > self.config.grid.length - obs_layout.TERRAIN_AHEAD - 1.0
+        end_of_terrain = x > self.config.grid.length - obs_layout.TERRAIN_AHEAD - 1.0
         truncated = ~terminated & (
             (self._steps >= self.config.max_episode_steps) | end_of_terrain
         )
@@ -393,9 +347,8 @@ class BipedVectorEnv(VectorEnv):
         info["physics_error"] = failed
         info["stalled"] = stall
         info["physics_errors"] = self.physics_errors
-        info["x"] = qpos[:, 0].copy()  # root x at the end of the step, before any reset
+        info["x"] = x.copy()  # root x at the end of the step, before any reset
         out_obs = obs.astype(np.float32)
-        self._warnings = warnings  # a reset below sets its envs' own baseline
         if done.any():
             ids = np.flatnonzero(done)
             info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
@@ -433,7 +386,7 @@ class BipedVectorEnv(VectorEnv):
         return {
             "num_envs": self.num_envs,
             "terrains": list(self.terrains),
-            "physics": torch.from_numpy(np.array(self.batch.state)),
+            "physics": torch.from_numpy(np.array(self.physics.state)),
             "phase0": torch.from_numpy(self._phase0.copy()),
             "steps": torch.from_numpy(self._steps.copy()),
             "returns": torch.from_numpy(self._returns.copy()),
@@ -460,9 +413,9 @@ class BipedVectorEnv(VectorEnv):
         self._heights[:] = heights
         for i, kind in enumerate(state["kinds"]):
             self.profiles[i] = TerrainProfile(grid, self._heights[i].copy(), kind)
-            write_terrain(self.models[i], self.profiles[i])
-        self.batch.set_models(self.models)
-        self.batch.state[:] = state["physics"].numpy()
+            write_terrain(self.physics.models[i], self.profiles[i])
+        self.physics.update_models()
+        self.physics.state[:] = state["physics"].numpy()
         self._phase0[:] = state["phase0"].numpy()
         self._steps[:] = state["steps"].numpy()
         self._returns[:] = state["returns"].numpy()
@@ -471,16 +424,16 @@ class BipedVectorEnv(VectorEnv):
         for rng, rng_state in zip(self._rngs, state["rngs"]):
             rng.bit_generator.state = rng_state
         self.physics_errors = int(state["physics_errors"])
-        self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
-        self._warnings = self._warning_counts()
-        self._observe(slice(None), *self._kinematics(slice(None)))
+        self.physics.forward()
+        self.physics.start_warning_counts()
+        self._observe(slice(None), *self.physics.body_kinematics()[:2])
         return self._obs.astype(np.float32)
 
     def close(self, **kwargs) -> None:
-        self.batch = None  # type: ignore[assignment]
+        self.physics = None  # type: ignore[assignment]
 
     # --- for rendering and tests ---------------------------------------------------------------
 
     def qpos(self) -> np.ndarray:
         """A copy of every env's coordinates ``(n, 14)`` (root x, root z offset, pitch, joints)."""
-        return self._qpos.copy()
+        return self.physics.qpos.copy()

@@ -113,8 +113,9 @@ def reward_terms(
     to the root; heights ``(n,)``; ``torque_fraction`` ``(n, 11)``, torque over its limit.
     """
     s = config.scales
-    pose_err = ((joint_angles - ref_angles) ** 2) @ JOINT_WEIGHTS
-    vel_err = ((joint_velocities - ref_velocities) ** 2) @ JOINT_WEIGHTS
+    # sums along each row, not matmuls: a row's numbers do not depend on the batch it is in
+    pose_err = (((joint_angles - ref_angles) ** 2) * JOINT_WEIGHTS).sum(axis=-1)
+    vel_err = (((joint_velocities - ref_velocities) ** 2) * JOINT_WEIGHTS).sum(axis=-1)
     ee_err = ((end_effectors - ref_end_effectors) ** 2).sum(axis=(1, 2))
     return {
         "pose": np.exp(-s.pose * pose_err),
@@ -124,6 +125,31 @@ def reward_terms(
         "root_height": np.exp(-s.root_height * (root_height - ref_root_height) ** 2),
         "torque": np.exp(-s.torque * (torque_fraction**2).mean(axis=1)),
     }
+
+
+def imitation_terms(config: RewardConfig, physics, reference: tuple, clip_bodies: np.ndarray,
+                    body_positions: np.ndarray, com_velocity: np.ndarray,
+                    root_height: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`reward_terms` of the bipeds of ``physics`` (a ``plaid.physics.batch.BatchPhysics``)
+    against the clip: ``reference`` is the clip's (angles, angular velocities, root height) at
+    each env's phase and ``clip_bodies`` its bodies there, ``(n, 12, 4)`` ((x, z) relative to
+    the root, then velocity); ``body_positions`` ``(n, 12, 2)`` and ``com_velocity`` (forward)
+    come from the physics' kinematics, ``root_height`` from the observation."""
+    ref_angles, ref_velocities, ref_height = reference
+    ee = physics.index.end_effectors
+    return reward_terms(
+        config,
+        joint_angles=physics.joint_angles(),
+        ref_angles=ref_angles,
+        joint_velocities=physics.joint_velocities(),
+        ref_velocities=ref_velocities,
+        com_velocity=com_velocity,
+        end_effectors=body_positions[:, ee] - body_positions[:, :1],
+        ref_end_effectors=clip_bodies[:, ee, :2],
+        root_height=root_height,
+        ref_root_height=ref_height,
+        torque_fraction=physics.torque_fraction(),
+    )
 
 
 def total_reward(config: RewardConfig, terms: dict[str, np.ndarray],
