@@ -111,3 +111,50 @@ def test_add_skill_extends_a_finished_plaid_run_with_a_registered_terrain(tmp_pa
 def test_add_skill_needs_an_experiment(tmp_path, capsys):
     assert main(["add-skill", str(tmp_path), "--task", "steps"]) == 2
     assert "not an experiment directory" in capsys.readouterr().err
+
+
+def test_a_changed_config_in_an_experiment_directory_is_refused_and_names_the_fields(
+        tmp_path, capsys):
+    from plaid.experiment.grid import build_grid, write_manifest
+
+    from .test_grid import tiny
+
+    out = tmp_path / "out"
+    write_manifest(build_grid(tiny(), out, ["plaid"], [0]))  # an experiment, before any stage
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(dict(TINY, first={"steps": 4 * 16 * 3})))
+    for command in (["experiment", str(changed)], ["run", "--preset", str(changed)]):
+        assert main(command + ["--out", str(out), "--no-progress"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "first.steps" in err
+        assert "--extend" in err and "--replace" in err
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing rewritten
+        assert not (out / "stages").exists()
+    # other methods and seeds are the same experiment, extended: no refusal before work
+    from plaid.experiment.grid import check_directory
+
+    assert check_directory(build_grid(tiny(), out, ["tl-only"], [1])) == []
+
+
+def test_replace_lists_the_stages_no_chain_uses_any_more(tmp_path):
+    from plaid.experiment.grid import build_grid, check_directory, write_manifest
+
+    from .test_grid import tiny
+
+    out = tmp_path / "out"
+    old = build_grid(tiny(), out, ["plaid"], [0])
+    write_manifest(old)
+    for job in old.jobs:  # as if each stage had run
+        job.dir.mkdir(parents=True)
+    new = build_grid(tiny(first={"steps": 4 * 16 * 3}), out, ["plaid"], [0])
+    with pytest.raises(ValueError, match="first.steps"):
+        check_directory(new)
+    # rl_flat changed, so every stage after it changed too: all the old ones are orphaned
+    assert check_directory(new, "replace") == sorted(j.dir.name for j in old.jobs)
+    assert check_directory(new, "extend") == []
+    write_manifest(new, "replace")
+    manifest = json.loads((out / "grid.json").read_text())
+    assert [s["dir"] for s in manifest["chains"]["plaid"]["0"]] == [
+        f"stages/{j.dir.name}" for j in new.chains["plaid"][0]]
+    assert all(j.dir.is_dir() for j in old.jobs)  # nothing deleted

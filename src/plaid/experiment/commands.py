@@ -43,6 +43,7 @@ def add_commands(commands) -> None:
                                  "instance sized to this machine)")
     experiment.add_argument("--no-report", action="store_true",
                             help="do not write the report at the end")
+    _add_merge_flags(experiment)
     add_no_progress(experiment)
     experiment.set_defaults(handler=_experiment)
 
@@ -84,8 +85,32 @@ def add_commands(commands) -> None:
     run.add_argument("--out", type=out_dir, default=None,
                      help="experiment directory (default: out/<preset>)")
     run.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
+    _add_merge_flags(run)
     add_no_progress(run)
     run.set_defaults(handler=_run)
+
+
+def _add_merge_flags(parser) -> None:
+    """--extend / --replace: what to do with an --out that holds an experiment with another
+    config (without either, the command refuses and says what differs)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--extend", dest="merge", action="store_const", const="extend",
+                       default="new", help="--out holds another config: keep its chains and "
+                                           "add this config's beside them")
+    group.add_argument("--replace", dest="merge", action="store_const", const="replace",
+                       help="--out holds another config: make this config the experiment's "
+                            "(stages no chain uses any more are listed, never deleted)")
+
+
+def _check_directory(grid, mode: str) -> None:
+    """Refuse a directory holding another config unless ``mode`` says what to do; list the
+    stages that a replace leaves unused."""
+    from plaid.experiment.grid import check_directory
+
+    orphans = check_directory(grid, mode)
+    if orphans:
+        print(f"--replace: {len(orphans)} stage(s) in {grid.out / 'stages'} are no longer in "
+              f"any chain (kept on disk): {', '.join(orphans)}", file=sys.stderr, flush=True)
 
 
 def _outcome_rc(outcome) -> int:
@@ -108,6 +133,7 @@ def _experiment(args: argparse.Namespace) -> int:
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers must be >= 1, got {args.workers}")
         grid = build_grid(config, args.out, methods, seeds)
+        _check_directory(grid, args.merge)
         if args.address and args.backend != "ray":
             raise ValueError("--address needs --backend ray")
         backend = None
@@ -118,7 +144,8 @@ def _experiment(args: argparse.Namespace) -> int:
                                  config.cluster.cpus_per_stage, config.cluster.retries)
     except (ConfigError, ValueError, OSError, RuntimeError) as err:
         return _fail("experiment", str(err))
-    outcome = run_grid(grid, args.workers, progress=not args.no_progress, backend=backend)
+    outcome = run_grid(grid, args.workers, progress=not args.no_progress, backend=backend,
+                       mode="replace" if args.merge == "replace" else "extend")
     rc = _outcome_rc(outcome)
     summary = {"out": str(args.out), "stages_run": len(outcome.ran),
                "stages_already_done": len(outcome.done), "failed": sorted(outcome.failed),
@@ -176,12 +203,14 @@ def _run(args: argparse.Namespace) -> int:
     try:
         config = load_experiment(args.preset)
         grid = build_grid(config, out, ["plaid"], [args.seed])
+        _check_directory(grid, args.merge)
     except (ConfigError, ValueError, OSError) as err:
         return _fail("run", str(err))
     stages = len(grid.jobs)
     print(f"plaid run: PLAiD over {', '.join(config.tasks)} ({stages} stages, preset {name}, "
           f"seed {args.seed}) into {out}", flush=True)
-    outcome = run_grid(grid, 1, progress=not args.no_progress)
+    outcome = run_grid(grid, 1, progress=not args.no_progress,
+                       mode="replace" if args.merge == "replace" else "extend")
     rc = _outcome_rc(outcome)
     if rc:
         return rc

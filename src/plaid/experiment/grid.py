@@ -30,13 +30,22 @@ from typing import Callable
 
 import yaml
 
-from plaid.config import ConfigError, to_dict
+from plaid.config import ConfigError, differences, to_dict
 from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
 from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
 from plaid.experiment.stage import missing_scores, read_result, run_stage, scoring_episodes
 from plaid.train.checkpoint import atomic_write_text
 
 MANIFEST = "grid.json"
+
+MERGE_MODES = ("new", "extend", "replace")
+"""What a run does with an experiment directory that already holds another config: ``new``
+refuses (the default), ``extend`` keeps the old chains beside the new ones, ``replace`` keeps
+only the new ones (the stage directories no chain uses any more are listed, never deleted)."""
+
+SAME_EXPERIMENT_FIELDS = ("methods", "seeds", "workers", "cluster")
+"""Config fields that choose what runs, or how, not what a stage computes: an experiment may be
+run again with others and stays the same experiment."""
 
 
 @dataclass
@@ -86,14 +95,52 @@ def build_grid(config: ExperimentConfig, out: str | Path, methods=None, seeds=No
     return Grid(config, out, methods, seeds, chains)
 
 
-def write_manifest(grid: Grid) -> Path:
-    """``experiment.yaml`` and ``grid.json``; the chains of an earlier grid in the same
-    directory (over the same tasks) are kept beside this one's."""
+def config_changes(grid: Grid) -> list[str]:
+    """The fields (dotted) where ``grid``'s config differs from the one its directory already
+    holds, beside those that do not change the experiment; empty for a new directory."""
+    from plaid.experiment.config import load_experiment
+
+    path = grid.out / "experiment.yaml"
+    if not path.is_file():
+        return []
+    old = to_dict(load_experiment(path))
+    return [k for k in differences(old, to_dict(grid.config))
+            if k.split(".")[0] not in SAME_EXPERIMENT_FIELDS]
+
+
+def orphaned_stages(grid: Grid) -> list[str]:
+    """Stage directories under ``grid.out/stages`` that none of ``grid``'s chains uses."""
+    stages = grid.out / "stages"
+    if not stages.is_dir():
+        return []
+    used = {job.dir.name for job in grid.jobs}
+    return sorted(p.name for p in stages.iterdir() if p.is_dir() and p.name not in used)
+
+
+def check_directory(grid: Grid, mode: str = "new") -> list[str]:
+    """Before any work: refuse to write into a directory that holds a different experiment,
+    unless ``mode`` says what to do with it (:data:`MERGE_MODES`). Returns the stages that
+    ``replace`` leaves unused (empty otherwise)."""
+    if mode not in MERGE_MODES:
+        raise ConfigError(f"mode {mode!r} is not one of {', '.join(MERGE_MODES)}")
+    changes = config_changes(grid)
+    if changes and mode == "new":
+        shown = ", ".join(changes[:8]) + (f" and {len(changes) - 8} more" if len(changes) > 8
+                                          else "")
+        raise ConfigError(f"{grid.out} holds an experiment with another config ({shown} "
+                          f"differ); --extend adds this one's chains beside its own, --replace "
+                          f"makes this config the experiment's, or use another --out")
+    return orphaned_stages(grid) if mode == "replace" else []
+
+
+def write_manifest(grid: Grid, mode: str = "extend") -> Path:
+    """``experiment.yaml`` and ``grid.json``; with ``mode`` extend, the chains of an earlier
+    grid in the same directory (over the same tasks) are kept beside this one's."""
     path = grid.out / MANIFEST
     chains: dict[str, dict[str, list]] = {}
     methods: list[str] = []
     seeds: list[int] = []
-    if path.is_file():
+    if path.is_file() and mode == "extend":
         old = json.loads(path.read_text())
         if old["tasks"] != list(grid.config.tasks):
             raise ConfigError(f"{grid.out} holds an experiment over the tasks {old['tasks']}, "
@@ -268,10 +315,11 @@ def local_backend(grid: Grid, workers: int | None = None, progress: bool = True)
 
 
 def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
-             log: Callable[[str], None] = print, backend: Backend | None = None) -> Outcome:
+             log: Callable[[str], None] = print, backend: Backend | None = None,
+             mode: str = "extend") -> Outcome:
     """Run every unfinished stage of ``grid`` (see the module docstring) on ``backend``
-    (default: the local one with ``workers``)."""
-    write_manifest(grid)
+    (default: the local one with ``workers``); ``mode`` as in :func:`write_manifest`."""
+    write_manifest(grid, mode)
     backend = backend or local_backend(grid, workers, progress)
     jobs = grid.jobs
     outcome = Outcome()
