@@ -94,3 +94,30 @@ def test_the_evaluator_uses_the_full_ranges_and_no_stall_termination():
 def test_bad_success_fraction_is_rejected():
     with pytest.raises(ValueError, match="success_fraction"):
         Evaluator(EVAL_ENV, "flat", 1, 1.0, success_fraction=1.5)
+
+
+def test_several_tasks_in_one_pass_give_the_numbers_of_each_task_alone():
+    tasks = ("flat", "steps", "gaps")
+
+    def wobble(obs: np.ndarray) -> np.ndarray:  # depends on the observation, so on the terrain
+        return 0.3 * np.tanh(obs[:, 54:65] * 5.0) + 0.1 * np.sin(obs[:, 49:50] * 6.0)
+
+    together = Evaluator(EVAL_ENV, tasks, 3, 2.0, seed=21, num_threads=1).evaluate(wobble)
+    assert list(together) == list(tasks)
+    for task in tasks:
+        alone = Evaluator(EVAL_ENV, task, 3, 2.0, seed=21, num_threads=1)(wobble)
+        assert together[task] == alone, task
+    assert together["steps"]["scores"] != together["gaps"]["scores"]
+
+
+def test_the_trainings_own_terrain_params_apply_to_its_task_only():
+    steep = dataclasses.replace(EVAL_ENV, terrain="incline",
+                                terrain_params={"angle_deg": [30.0, 30.0]})
+    ev = Evaluator(steep, ("incline", "steps"), 1, 0.5, seed=2, num_threads=1)
+    ev.env.reset(seed=2)
+    incline, steps = ev.env.profiles
+    rise = np.degrees(np.arctan(np.diff(incline.heights)[-1] / incline.grid.dx))
+    assert rise == pytest.approx(30.0)
+    assert steps.kind == "steps"
+    with pytest.raises(ValueError, match="evaluate"):
+        ev(zeros)

@@ -60,9 +60,9 @@ def score_policy(stage_dir: Path, tasks, evaluation: StageEval, episodes: int | 
     env_config = dataclasses.replace(train.env_config, terrain_params={})
     episodes = episodes or evaluation.episodes
     scores = {}
-    for task in tasks:
-        result = Evaluator(env_config, task, episodes, evaluation.seconds, evaluation.seed,
-                           num_threads, evaluation.success_fraction)(act)
+    results = Evaluator(env_config, tuple(tasks), episodes, evaluation.seconds, evaluation.seed,
+                        num_threads, evaluation.success_fraction).evaluate(act)
+    for task, result in results.items():  # every task in one pass, as task by task
         scores[task] = {k: round(float(result[k]), 6) for k in SCORE_KEYS}
         scores[task].update({k: result[k] for k in ("episodes", "success_ci", "fall_rate_ci",
                                                      "scores", "successes", "distances")})

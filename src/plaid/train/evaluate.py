@@ -16,7 +16,7 @@ action, on the task's full ranges (no curriculum level, no stall termination). P
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -67,9 +67,16 @@ def locomotion_measures(fell: np.ndarray, distance: np.ndarray, upright_seconds:
 
 
 class Evaluator:
-    """Evaluates policies on the same ``episodes`` terrains of ``task`` every time."""
+    """Evaluates policies on the same ``episodes`` terrains of each task every time.
 
-    def __init__(self, env_config: EnvConfig, task: str, episodes: int = 10,
+    ``task`` is one task or several: several are evaluated in one pass, one env with the
+    episodes of every task stepping together (all cores busy, one env step for all), each task's
+    episodes on exactly the terrains and starts a one-task evaluator with the same seed gives
+    them, and the policy called on each task's block of observations alone, so that every number
+    is the same as task by task. ``__call__`` evaluates the one task, :meth:`evaluate` every task
+    (task -> result)."""
+
+    def __init__(self, env_config: EnvConfig, task: str | Sequence[str], episodes: int = 10,
                  seconds: float = 100.0, seed: int = 1000, num_threads: int = 0,
                  success_fraction: float = SUCCESS_FRACTION):
         if episodes < 1:
@@ -79,19 +86,33 @@ class Evaluator:
                              f"(1/{env_config.control_hz:g} s), got {seconds} s")
         if not 0.0 <= success_fraction <= 1.0:
             raise ValueError(f"success_fraction must be in [0, 1], got {success_fraction}")
-        config = dataclasses.replace(env_config.for_evaluation(), terrain=task,
-                                     episode_seconds=seconds,
-                                     terrain_params=env_config.terrain_params
-                                     if task == env_config.terrain else {})
+        self.tasks = (task,) if isinstance(task, str) else tuple(task)
+        if not self.tasks or len(set(self.tasks)) != len(self.tasks):
+            raise ValueError(f"tasks must be one or more distinct tasks, got {list(self.tasks)}")
+        # terrain_params belong to the env's own terrain; every other task gets its defaults
+        config = dataclasses.replace(env_config.for_evaluation(), episode_seconds=seconds)
+        if env_config.terrain not in self.tasks:
+            config = dataclasses.replace(config, terrain=self.tasks[0], terrain_params={})
         self.success_fraction = success_fraction
-        self.env = BipedVectorEnv(episodes, config, num_threads=num_threads, seed=seed)
+        self.env = BipedVectorEnv(episodes * len(self.tasks), config,
+                                  terrains_per_env=[t for t in self.tasks for _ in range(episodes)],
+                                  num_threads=num_threads, seed=seed,
+                                  seed_keys=list(range(episodes)) * len(self.tasks))
         self.seed = seed
-        self.task = task
+        self.task = self.tasks[0]
         self.episodes = episodes
 
     def __call__(self, policy: Policy, record: bool = False) -> dict:
+        """The result of the one task (see :meth:`evaluate` for several)."""
+        if len(self.tasks) > 1:
+            raise ValueError(f"this evaluator has {len(self.tasks)} tasks; use evaluate()")
+        return self.evaluate(policy, record)[self.task]
+
+    def evaluate(self, policy: Policy, record: bool = False) -> dict[str, dict]:
+        """Run every episode of every task at once; task -> its result."""
         env = self.env
-        n = self.episodes
+        n, blocks = env.num_envs, [slice(i * self.episodes, (i + 1) * self.episodes)
+                                   for i in range(len(self.tasks))]
         obs, _ = env.reset(seed=self.seed)
         max_steps = env.config.max_episode_steps
         alive = np.ones(n, dtype=bool)
@@ -104,7 +125,9 @@ class Evaluator:
         trajectory = [env.qpos()] if record else None
         profiles = list(env.profiles)  # an env that ends is given a new terrain at once
         for _ in range(max_steps):
-            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            actions = np.concatenate([policy(obs[b]) for b in blocks]) if len(blocks) > 1 \
+                else policy(obs)
+            obs, reward, terminated, truncated, info = env.step(actions)
             total += np.where(alive, reward, 0.0)
             for k in TERMS:
                 terms[k] += np.where(alive, info[k], 0.0)
@@ -118,18 +141,23 @@ class Evaluator:
                 break
         scores = total / max_steps
         seconds = steps * env.config.control_dt
-        result = {
-            "task": self.task,
-            "episodes": n,
-            **locomotion_measures(fell, x_end - x_start, seconds, env.config.episode_seconds,
-                                  env.config.reward.target_speed, self.success_fraction),
-            "score": float(scores.mean()),
-            "score_std": float(scores.std()),
-            "seconds": float(seconds.mean()),
-            "scores": [round(float(s), 4) for s in scores],
-            "terms": {k: float((v / np.maximum(steps, 1)).mean()) for k, v in terms.items()},
-        }
-        if record:
-            result["trajectory"] = np.stack(trajectory, axis=1)  # (episodes, T + 1, 14)
-            result["profiles"] = profiles
-        return result
+        results = {}
+        for task, b in zip(self.tasks, blocks):
+            result = {
+                "task": task,
+                "episodes": self.episodes,
+                **locomotion_measures(fell[b], (x_end - x_start)[b], seconds[b],
+                                      env.config.episode_seconds, env.config.reward.target_speed,
+                                      self.success_fraction),
+                "score": float(scores[b].mean()),
+                "score_std": float(scores[b].std()),
+                "seconds": float(seconds[b].mean()),
+                "scores": [round(float(s), 4) for s in scores[b]],
+                "terms": {k: float((v[b] / np.maximum(steps[b], 1)).mean())
+                          for k, v in terms.items()},
+            }
+            if record:
+                result["trajectory"] = np.stack(trajectory, axis=1)[b]  # (episodes, T + 1, 14)
+                result["profiles"] = profiles[b]
+            results[task] = result
+        return results

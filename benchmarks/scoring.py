@@ -1,0 +1,61 @@
+"""Scoring a policy on every task: task by task against all tasks in one vectorised pass.
+
+Scores the policy of ``--run`` (a run or stage directory, or a checkpoint) on the paper's six
+evaluation tasks, ``--episodes`` 100 s episodes each, twice in the same process: one
+``Evaluator`` per task in turn (how stages were scored before), then one ``Evaluator`` over all
+the tasks at once. Reports both wall clocks, their ratio, and whether every number agrees.
+
+    python benchmarks/scoring.py --run out/plaid/stages/distill_gaps-s0-<key> --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+import torch
+
+from plaid.physics.terrain import PAPER_TERRAINS
+from plaid.train.evaluate import Evaluator
+from plaid.train.runner import load_policy
+
+from _report import emit
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--run", required=True, help="run or stage directory, or checkpoint")
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--seconds", type=float, default=100.0)
+    parser.add_argument("--seed", type=int, default=2000)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+
+    torch.set_num_threads(1)  # as the trainer's rollouts: mujoco.batch has the cores
+    act, train = load_policy(args.run)
+    env_config = dataclasses.replace(train.env_config, terrain_params={})
+    tasks = PAPER_TERRAINS
+
+    start = time.perf_counter()
+    one_by_one = {t: Evaluator(env_config, t, args.episodes, args.seconds, args.seed)(act)
+                  for t in tasks}
+    sequential = time.perf_counter() - start
+    start = time.perf_counter()
+    batched = Evaluator(env_config, tasks, args.episodes, args.seconds, args.seed).evaluate(act)
+    together = time.perf_counter() - start
+    emit({
+        "run": args.run,
+        "tasks": list(tasks),
+        "episodes_per_task": args.episodes,
+        "seconds_per_episode": args.seconds,
+        "task_by_task_minutes": round(sequential / 60.0, 3),
+        "batched_minutes": round(together / 60.0, 3),
+        "speedup": round(sequential / together, 3),
+        "same_results": one_by_one == batched,
+        "success": {t: r["success"] for t, r in batched.items()},
+    }, args.json)
+
+
+if __name__ == "__main__":
+    main()
