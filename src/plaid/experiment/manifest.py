@@ -1,0 +1,135 @@
+"""``grid.json`` as the report reads it: :class:`GridView` and its :class:`StageEntry` chains.
+
+    grid = load_grid("out/experiment")   # grid.json and every finished stage's result.json
+    grid.chain("plaid", 0)[-1]           # the final stage of PLAiD seed 0: a StageEntry
+    grid.result(stage)                   # its result.json, or None while it has not finished
+
+These are the read side of the file that :func:`plaid.experiment.grid.write_manifest` writes
+(each entry is a :meth:`plaid.experiment.plan.StageJob.describe`). They differ from the types
+that plan and run the grid, :class:`plaid.experiment.plan.Stage` and
+:class:`plaid.experiment.grid.Grid`, on purpose: those hold the experiment's config and every
+stage's training config, while a ``grid.json`` holds only what the report needs (each stage's
+name, kind, tasks, new task and directory), so that a report can be made from an experiment
+directory alone, without its config and without planning anything.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+KINDS = ("rl", "tl", "multitask", "distill")
+"""The kinds of stage that :func:`plaid.experiment.plan.plan` makes: from scratch, transfer
+learning, one RL run over several tasks, DAgger."""
+
+
+@dataclass(frozen=True)
+class StageEntry:
+    """One stage of a chain as ``grid.json`` records it: a training run in ``OUT/<dir>``."""
+    name: str
+    kind: str
+    tasks: tuple[str, ...]
+    new_task: str | None
+    dir: str
+
+
+@dataclass
+class GridView:
+    """An experiment directory as read by :func:`load_grid`: its ``grid.json`` and the
+    ``result.json`` of every finished stage."""
+    out: Path
+    tasks: list[str]
+    """The curriculum, in order."""
+    eval_tasks: list[str]
+    """The tasks every stage's policy is scored on (the curriculum's and zero-shot ones)."""
+    methods: list[str]
+    seeds: list[int]
+    chains: dict[str, dict[int, list[StageEntry]]]
+    """method -> seed -> its stages, in training order."""
+    results: dict[str, dict[str, Any]]
+    """stage dir -> its ``result.json``, for the stages that have finished."""
+
+    def result(self, stage: StageEntry) -> dict[str, Any] | None:
+        """The stage's ``result.json``, or None while it has not finished."""
+        return self.results.get(stage.dir)
+
+    def chain(self, method: str, seed: int) -> list[StageEntry]:
+        """The (method, seed)'s stages; a clear error for a method the grid does not have."""
+        if method not in self.chains:
+            raise ValueError(f"{self.out}: no method {method!r} in the grid "
+                             f"(it has {', '.join(self.methods)})")
+        return self.chains[method][seed]
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path}: cannot read it as JSON: {e}") from e
+
+
+def _require(mapping: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
+    """``mapping[key]``, which must be a ``kind``; else a ValueError that says where."""
+    if not isinstance(mapping, dict) or key not in mapping:
+        raise ValueError(f"{where}: missing {key!r}")
+    if not isinstance(mapping[key], kind):
+        names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+        raise ValueError(f"{where}: {key!r} must be a {names}, got {mapping[key]!r}")
+    return mapping[key]
+
+
+def _parse_stage(entry: Any, where: str) -> StageEntry:
+    stage = StageEntry(name=_require(entry, "name", str, where),
+                  kind=_require(entry, "kind", str, where),
+                  tasks=tuple(_require(entry, "tasks", list, where)),
+                  new_task=_require(entry, "new_task", (str, type(None)), where),
+                  dir=_require(entry, "dir", str, where))
+    if stage.kind not in KINDS:
+        raise ValueError(f"{where}: unknown stage kind {stage.kind!r} (one of {', '.join(KINDS)})")
+    return stage
+
+
+def _parse_chains(raw: Any, methods: list[str], seeds: list[int], where: str
+                  ) -> dict[str, dict[int, list[StageEntry]]]:
+    chains: dict[str, dict[int, list[StageEntry]]] = {}
+    for method in methods:
+        per_seed = _require(raw, method, dict, f"{where} chains")
+        chains[method] = {}
+        for seed in seeds:
+            entries = _require(per_seed, str(seed), list, f"{where} chains[{method!r}]")
+            if not entries:
+                raise ValueError(f"{where}: the chain of {method!r}, seed {seed} is empty")
+            chains[method][seed] = [
+                _parse_stage(e, f"{where} chains[{method!r}][{seed!r}][{i}]")
+                for i, e in enumerate(entries)]
+    return chains
+
+
+def load_grid(out: str | os.PathLike) -> GridView:
+    """Read ``OUT/grid.json`` and the ``result.json`` of every finished stage.
+
+    A missing or malformed ``grid.json`` (or an unreadable ``result.json``) is a ValueError
+    that names the file."""
+    out = Path(out)
+    path = out / "grid.json"
+    if not path.is_file():
+        raise ValueError(f"{path}: not found; is {out} an experiment directory?")
+    raw = _read_json(path)
+    where = str(path)
+    lists = {key: _require(raw, key, list, where)
+             for key in ("tasks", "eval_tasks", "methods", "seeds")}
+    for key, values in lists.items():
+        if not values:
+            raise ValueError(f"{where}: {key!r} is empty")
+    if not all(isinstance(s, int) and not isinstance(s, bool) for s in lists["seeds"]):
+        raise ValueError(f"{where}: seeds must be integers, got {lists['seeds']!r}")
+    chains = _parse_chains(_require(raw, "chains", dict, where), lists["methods"],
+                           lists["seeds"], where)
+    dirs = {s.dir for per_seed in chains.values() for chain in per_seed.values() for s in chain}
+    results = {d: _read_json(out / d / "result.json") for d in sorted(dirs)
+               if (out / d / "result.json").is_file()}
+    return GridView(out=out, tasks=lists["tasks"], eval_tasks=lists["eval_tasks"],
+                methods=lists["methods"], seeds=lists["seeds"], chains=chains, results=results)
