@@ -1,7 +1,6 @@
 """The grid on the local backend: stages run once, resume after a kill, and fail alone."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -121,10 +120,9 @@ def test_a_killed_grid_resumes_with_nothing_lost_or_recomputed(tmp_path):
     path.write_text(yaml.safe_dump(config))
     command = [sys.executable, "-m", "plaid.cli", "experiment", str(path), "--methods",
                "plaid", "--seeds", "0", "--no-report", "--no-progress"]
-    env = dict(os.environ, PLAID_NO_PROGRESS="1")
 
     killed = tmp_path / "killed"
-    proc = subprocess.Popen(command + ["--out", str(killed)], env=env,
+    proc = subprocess.Popen(command + ["--out", str(killed)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     first = second = None
@@ -140,7 +138,7 @@ def test_a_killed_grid_resumes_with_nothing_lost_or_recomputed(tmp_path):
     assert second is not None and read_result(second) is None, "not killed mid-stage"
     first_done = (first / "result.json").stat().st_mtime_ns
 
-    resumed = subprocess.run(command + ["--out", str(killed)], env=env, capture_output=True,
+    resumed = subprocess.run(command + ["--out", str(killed)], capture_output=True,
                              text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr
     summary = json.loads(resumed.stdout.strip().splitlines()[-1])
@@ -148,7 +146,7 @@ def test_a_killed_grid_resumes_with_nothing_lost_or_recomputed(tmp_path):
     assert (first / "result.json").stat().st_mtime_ns == first_done
 
     clean = tmp_path / "clean"
-    subprocess.run(command + ["--out", str(clean)], env=env, check=True, capture_output=True,
+    subprocess.run(command + ["--out", str(clean)], check=True, capture_output=True,
                    timeout=300)
     assert scores(killed) == scores(clean) and len(scores(clean)) == 3
 

@@ -23,7 +23,7 @@ def cluster(tmp_path_factory):
     """One local Ray instance for the module; its workers end themselves once in the middle of
     a ``tl_steps`` stage (the fault hook), the marker file saying when that happened."""
     marker = tmp_path_factory.mktemp("fault") / "exited"
-    env = {"PLAID_FAULT_EXIT": f"{FAULT_STAGE}:{marker}", "PLAID_NO_PROGRESS": "1"}
+    env = {"PLAID_FAULT_EXIT": f"{FAULT_STAGE}:{marker}"}
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
              configure_logging=False, runtime_env={"env_vars": env})
     yield marker

@@ -34,7 +34,7 @@ from plaid.config import ConfigError, differences, to_dict
 from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
 from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
 from plaid.experiment.stage import missing_scores, read_result, run_stage, scoring_episodes
-from plaid.train.checkpoint import atomic_write_text
+from plaid.io import atomic_write_text
 
 MANIFEST = "grid.json"
 
@@ -174,8 +174,6 @@ class Outcome:
 
 
 def _run_job(job: StageJob, evaluation: StageEval, threads: int, progress: bool) -> dict:
-    if not progress:
-        os.environ["PLAID_NO_PROGRESS"] = "1"
     return run_stage(job, evaluation, progress=progress, torch_threads=threads,
                      physics_threads=threads)
 

@@ -26,7 +26,7 @@ from plaid.experiment.plan import StageJob
 
 INSTALL_HINT = "the ray backend needs Ray: pip install 'plaid[ray]' (or pip install ray)"
 
-FORWARDED_ENV = ("PLAID_NO_PROGRESS", "PLAID_FAULT_EXIT", "MUJOCO_GL")
+FORWARDED_ENV = ("PLAID_FAULT_EXIT", "MUJOCO_GL")
 """Environment variables handed to the workers of a local Ray instance."""
 
 

@@ -17,7 +17,6 @@ from typing import Any
 import torch
 
 from plaid.io import atomic_write
-from plaid.io import atomic_write_text  # noqa: F401  # stage.py and grid.py import it from here
 
 FORMAT = "plaid-checkpoint"
 VERSION = 1

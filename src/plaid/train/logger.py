@@ -7,9 +7,10 @@ On resume, rows written after the checkpoint being resumed are dropped (and Tens
 from __future__ import annotations
 
 import csv
-import os
 from pathlib import Path
 from typing import Any
+
+from plaid.io import atomic_path
 
 
 class CsvLog:
@@ -22,13 +23,11 @@ class CsvLog:
             keep = [r for r in rows if float(r.get("steps") or 0) <= resume_step]
             if rows:
                 self.columns = list(rows[0].keys())
-            tmp = path.with_suffix(".tmp")
-            with tmp.open("w", newline="") as f:
+            with atomic_path(path) as tmp, tmp.open("w", newline="") as f:
                 if self.columns:
                     writer = csv.DictWriter(f, self.columns)
                     writer.writeheader()
                     writer.writerows(keep)
-            os.replace(tmp, path)
         elif path.exists():
             path.unlink()
 
