@@ -257,6 +257,84 @@ def test_ptd_actor_loss_is_zero_when_nothing_qualifies():
         mean.grad = None
 
 
+# --- ptd_critic_loss -----------------------------------------------------------------------------
+
+
+def test_ptd_critic_loss_by_hand():
+    values = t([1.0, 2.0, 0.0]).requires_grad_(True)
+    targets = t([2.0, 0.0, 0.0])
+    # V - target = [-1, 2, 0]: 0.5 * (1 + 4 + 0) / 3 = 5/6; TD errors target - V = [1, -2, 0]
+    loss, td = losses.ptd_critic_loss(values, targets)
+    assert loss.item() == pytest.approx(5.0 / 6.0)
+    torch.testing.assert_close(td, t([1.0, -2.0, 0.0]))
+    assert not td.requires_grad  # the actor's mask carries no gradient
+    loss.backward()
+    # d/dV = (V - target) / n
+    torch.testing.assert_close(values.grad, t([-1.0, 2.0, 0.0]) / 3.0)
+
+
+# --- gaussian_kl ---------------------------------------------------------------------------------
+
+
+def test_gaussian_kl_by_hand():
+    # KL(N(0, 1) || N(1, 2^2)) = log(2/1) + (1 + (0 - 1)^2) / (2 * 4) - 1/2 = ln 2 - 0.25
+    # KL(N(1, 2^2) || N(0, 1)) = log(1/2) + (4 + 1) / 2 - 1/2 = 2 - ln 2
+    ln2 = math.log(2.0)
+    got = losses.gaussian_kl(t([0.0, 1.0]), t([0.0, ln2]), t([1.0, 0.0]), t([ln2, 0.0]))
+    torch.testing.assert_close(got, t([ln2 - 0.25, 2.0 - ln2]))
+    # of a distribution with itself: 0
+    assert losses.gaussian_kl(t([3.0]), t([-1.0]), t([3.0]), t([-1.0])).item() == pytest.approx(0)
+
+
+# --- distill_loss --------------------------------------------------------------------------------
+#
+# Two samples, two action dimensions. Student means [[0, 1], [2, 0]] with std 2 (log_std ln 2),
+# expert means [[1, 1], [0, 0]] with std 1; student values [1, 3], expert values [0, 1].
+#   squared action errors [[1, 0], [4, 0]]: action_mse = 5/4, per sample [0.5, 2]
+#   KL(expert || student) per dimension = ln 2 + (1 + d^2) / 8 - 1/2:
+#     sample 0 (d = 1, 0): (ln 2 - 1/4) + (ln 2 - 3/8) = 2 ln 2 - 5/8
+#     sample 1 (d = 2, 0): (ln 2 + 1/8) + (ln 2 - 3/8) = 2 ln 2 - 1/4
+#     mean over samples: 2 ln 2 - 7/16
+#   value_mse = (1 + 4) / 2 = 5/2; with value_coef 0.5 the value term is 5/4
+
+
+def _distill_inputs():
+    ln2 = math.log(2.0)
+    mean = t([[0.0, 1.0], [2.0, 0.0]]).requires_grad_(True)
+    return dict(mean=mean, log_std=t([[ln2, ln2], [ln2, ln2]]), value=t([1.0, 3.0]),
+                expert_mean=t([[1.0, 1.0], [0.0, 0.0]]), expert_log_std=t([[0.0, 0.0]] * 2),
+                expert_value=t([0.0, 1.0]))
+
+
+def test_distill_loss_by_hand():
+    ln2 = math.log(2.0)
+    out = losses.distill_loss(**_distill_inputs(), policy_loss="mse", value_coef=0.5)
+    assert out["action_mse"].item() == pytest.approx(1.25)
+    assert out["kl"].item() == pytest.approx(2 * ln2 - 7 / 16)
+    assert out["value_mse"].item() == pytest.approx(2.5)
+    assert out["loss"].item() == pytest.approx(1.25 + 1.25)
+    torch.testing.assert_close(out["sq_per_sample"], t([0.5, 2.0]))
+    assert not out["sq_per_sample"].requires_grad
+    kl = losses.distill_loss(**_distill_inputs(), policy_loss="kl", value_coef=0.5)
+    assert kl["loss"].item() == pytest.approx(2 * ln2 - 7 / 16 + 1.25)
+
+
+def test_distill_loss_gradients_follow_the_chosen_policy_loss():
+    inputs = _distill_inputs()
+    losses.distill_loss(**inputs, policy_loss="mse")["loss"].backward()
+    # d action_mse / d mean = 2 (mean - expert) / 4 = [[-0.5, 0], [1, 0]]
+    torch.testing.assert_close(inputs["mean"].grad, t([[-0.5, 0.0], [1.0, 0.0]]))
+    inputs = _distill_inputs()
+    losses.distill_loss(**inputs, policy_loss="kl")["loss"].backward()
+    # d KL / d mean_student = (mean - expert) / std^2, averaged over the 2 samples
+    torch.testing.assert_close(inputs["mean"].grad, t([[-0.125, 0.0], [0.25, 0.0]]))
+
+
+def test_distill_loss_refuses_an_unknown_policy_loss():
+    with pytest.raises(ValueError, match="policy_loss 'l1'"):
+        losses.distill_loss(**_distill_inputs(), policy_loss="l1")
+
+
 # --- explained_variance --------------------------------------------------------------------------
 
 

@@ -80,6 +80,14 @@ class RingBuffer:
         self.ptr, self.size = int(state["ptr"]), size
 
 
+def new_rng(seed: int | None = None) -> np.random.Generator:
+    """A PCG64 generator seeded with ``seed``, or with a number drawn from torch's global RNG
+    (so that ``torch.manual_seed`` makes it reproducible)."""
+    if seed is None:
+        seed = int(torch.randint(0, 2**62, (1,), dtype=torch.int64).item())
+    return np.random.Generator(np.random.PCG64(seed))
+
+
 def rng_state(rng: np.random.Generator) -> dict:
     """A generator's state as plain Python data (loadable with ``weights_only=True``)."""
 

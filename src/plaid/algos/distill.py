@@ -43,101 +43,19 @@ which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new o
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 from torch import Tensor
 
-from plaid.algos.base import Algorithm
-from plaid.algos.buffers import RingBuffer, rng_from_state, rng_state
+from plaid.algos.base import BufferedAlgorithm, check_finite
+from plaid.algos.buffers import RingBuffer, new_rng
+from plaid.algos.config import LOSSES, DistillConfig
+from plaid.algos.losses import distill_loss, gaussian_kl
 
-LOSSES = ("mse", "kl")
-
-
-@dataclass(frozen=True)
-class DistillConfig:
-    num_steps: int = 128
-    """Env steps per env between updates."""
-    epochs: int = 5
-    """Passes per update, each over as many stored states as were gathered since the last."""
-    minibatch_size: int = 512
-    """States per gradient step."""
-    lr: float = 3e-4
-    """Adam learning rate (student policy and critic)."""
-    beta_start: float = 1.0
-    """Probability that an env acts with its expert, at the first update."""
-    beta_end: float = 0.0
-    """... and after the anneal."""
-    anneal_updates: int = 10_000
-    """Updates over which beta and the noise anneal linearly (the paper's 10,000; 0: at once)."""
-    noise_start: float = 0.2
-    """Std of the student's exploration noise (action units) at the start: 0.1 of the [-1, 1]
-    range, the paper's exploration std."""
-    noise_end: float = 0.0
-    """... and after the anneal (annealed along with beta, as in appendix 8.2.1)."""
-    loss: str = "mse"
-    """Policy loss: "mse" between the means (the paper's) or "kl" (KL(expert || student))."""
-    value_coef: float = 1.0
-    """Weight of the critic's regression onto the experts' values."""
-    dataset_size: int = 200_000
-    """States the aggregate dataset holds (ring buffer of the newest); 0: the latest rollout."""
-    max_grad_norm: float = 1.0
-    """Gradient norm clip, per network (0: none)."""
-
-    def __post_init__(self) -> None:
-        for name in ("num_steps", "epochs", "minibatch_size"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"distill.{name} must be an integer >= 1, got {v!r}")
-        for name in ("anneal_updates", "dataset_size"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"distill.{name} must be an integer >= 0, got {v!r}")
-        for name in ("beta_start", "beta_end"):
-            v = getattr(self, name)
-            if not (_number(v) and 0.0 <= v <= 1.0):
-                raise ValueError(f"distill.{name} must be in [0, 1], got {v!r}")
-        if not (_number(self.lr) and math.isfinite(self.lr) and self.lr > 0):
-            raise ValueError(f"distill.lr must be > 0, got {self.lr!r}")
-        for name in ("noise_start", "noise_end", "value_coef", "max_grad_norm"):
-            v = getattr(self, name)
-            if not (_number(v) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"distill.{name} must be a finite number >= 0, got {v!r}")
-        if self.loss not in LOSSES:
-            raise ValueError(f"distill.loss {self.loss!r} is not one of {LOSSES}")
-
-    def _anneal(self, start: float, end: float, updates: int) -> float:
-        if self.anneal_updates == 0:
-            return float(end)
-        frac = min(max(updates, 0) / self.anneal_updates, 1.0)
-        return float(start + (end - start) * frac)
-
-    def beta(self, updates: int) -> float:
-        """Probability of acting with the expert after ``updates`` updates."""
-        return self._anneal(self.beta_start, self.beta_end, updates)
-
-    def noise(self, updates: int) -> float:
-        """Std of the student's exploration noise after ``updates`` updates."""
-        return self._anneal(self.noise_start, self.noise_end, updates)
-
-
-def _number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def gaussian_kl(mean_p: Tensor, log_std_p: Tensor, mean_q: Tensor, log_std_q: Tensor) -> Tensor:
-    """``KL(N(mean_p, std_p^2) || N(mean_q, std_q^2))`` per dimension (broadcasting):
-
-    ``log(std_q / std_p) + (std_p^2 + (mean_p - mean_q)^2) / (2 std_q^2) - 1/2``.
-    Sum over the last dimension for a diagonal Gaussian.
-    """
-    var_p = torch.exp(2.0 * log_std_p)
-    var_q = torch.exp(2.0 * log_std_q)
-    return log_std_q - log_std_p + (var_p + (mean_p - mean_q) ** 2) / (2.0 * var_q) - 0.5
+__all__ = ["LOSSES", "Distill", "DistillConfig", "DistillDataset", "gaussian_kl"]
 
 
 class DistillDataset(RingBuffer):
@@ -151,10 +69,12 @@ class DistillDataset(RingBuffer):
         }, name="distillation dataset")
 
 
-class Distill(Algorithm):
+class Distill(BufferedAlgorithm):
     """DAgger distillation of per-task experts into one student policy and critic."""
 
     name = "distill"
+    counters = BufferedAlgorithm.counters + ("expert_actions",)  # by experts since the update
+    store_key = "dataset"
 
     def __init__(self, student_policy, student_value,
                  experts: Mapping[str, tuple[torch.nn.Module, torch.nn.Module]],
@@ -204,17 +124,14 @@ class Distill(Algorithm):
         self.value_params = [p for p in student_value.parameters() if p.requires_grad]
         self.optimizer = torch.optim.Adam(
             [{"params": self.policy_params}, {"params": self.value_params}], lr=config.lr)
-        if seed is None:
-            seed = int(torch.randint(0, 2**62, (1,), dtype=torch.int64).item())
-        self.rng = np.random.Generator(np.random.PCG64(seed))
-        self.updates = 0  # update() calls (the anneal's clock)
-        self.grad_steps = 0
-        self.env_steps = 0  # states gathered (all envs)
-        self.steps_since_update = 0  # env steps per env since the last update
-        self.new_since_update = 0  # states since the last update (normalisers, pass size)
-        self.expert_actions = 0  # actions taken by experts since the last update
+        self.rng = new_rng(seed)
+        self.zero_counters()  # updates is the anneal's clock; new_since_update the pass size
         self.last_expert_mask = np.zeros(self.num_envs, dtype=bool)  # who acted with its expert
         self._pending = False
+
+    @property
+    def store(self) -> DistillDataset:
+        return self.dataset
 
     # --- the schedule --------------------------------------------------------------------------
 
@@ -272,36 +189,20 @@ class Distill(Algorithm):
         if not self._pending:
             raise RuntimeError("process_env_step without a preceding act")
         self._pending = False
-        self.env_steps += self.num_envs
-        self.new_since_update += self.num_envs
-        self.steps_since_update += 1
+        self.count_env_step(self.num_envs)
 
     def ready(self) -> bool:
         return self.steps_since_update >= self.config.num_steps
 
     # --- learning ------------------------------------------------------------------------------
 
-    def update_normalizers(self) -> None:
-        """The student's normalisers take in the states gathered since the last update."""
-        rows = self.dataset.newest(self.new_since_update)
-        if len(rows):
-            obs = torch.from_numpy(self.dataset.obs[rows])
-            self.policy.update_normalizer(obs)
-            self.value.update_normalizer(obs)
-
     def losses(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         """The student's losses on ``batch`` (the dataset's fields as tensors)."""
-        obs, target = batch["obs"], batch["expert_mean"]
+        obs = batch["obs"]
         mean = self.policy(obs)
-        sq = (mean - target) ** 2
-        action_mse = sq.mean()
-        kl = gaussian_kl(target, self.expert_log_std[batch["task"]], mean,
-                         self.policy.log_std.expand_as(mean)).sum(-1).mean()
-        value_mse = ((self.value(obs) - batch["expert_value"]) ** 2).mean()
-        policy_loss = action_mse if self.config.loss == "mse" else kl
-        return {"loss": policy_loss + self.config.value_coef * value_mse,
-                "action_mse": action_mse, "value_mse": value_mse, "kl": kl,
-                "sq_per_sample": sq.detach().mean(-1)}
+        return distill_loss(mean, self.policy.log_std.expand_as(mean), self.value(obs),
+                            batch["expert_mean"], self.expert_log_std[batch["task"]],
+                            batch["expert_value"], self.config.loss, self.config.value_coef)
 
     def update(self) -> dict[str, float]:
         cfg = self.config
@@ -341,56 +242,33 @@ class Distill(Algorithm):
             noise=self.noise,
             expert_fraction=self.expert_actions / gathered if gathered else float("nan"),
         )
-        self.updates += 1
-        self.steps_since_update = 0
-        self.new_since_update = 0
+        self.count_update()
         self.expert_actions = 0
         if not cfg.dataset_size:
             self.dataset.clear()
         stats.update(updates=float(self.updates), grad_steps=float(self.grad_steps),
                      dataset_size=float(size), env_steps=float(self.env_steps))
-        bad = {k: v for k, v in stats.items() if k in ("loss", "action_mse", "value_mse")
-               and rows[k] and not math.isfinite(v)}
-        if bad:
-            raise FloatingPointError(f"distillation update produced non-finite values: {stats}")
+        check_finite(stats, [k for k in ("loss", "action_mse", "value_mse") if rows[k]],
+                     "distillation")
         return stats
 
     # --- persistence ---------------------------------------------------------------------------
 
-    def state_dict(self) -> dict[str, Any]:
-        return {
-            "policy": self.policy.state_dict(),
-            "value": self.value.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "tasks": list(self.tasks),
-            "env_tasks": list(self.env_tasks),
-            "updates": self.updates,
-            "grad_steps": self.grad_steps,
-            "env_steps": self.env_steps,
-            "steps_since_update": self.steps_since_update,
-            "new_since_update": self.new_since_update,
-            "expert_actions": self.expert_actions,
-            "beta": self.beta,
-            "noise": self.noise,
-            "rng": rng_state(self.rng),
-            "dataset": self.dataset.state_dict(),
-        }
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"optimizer": self.optimizer}
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
+    def extra_state(self) -> dict[str, Any]:
+        return {"tasks": list(self.tasks), "env_tasks": list(self.env_tasks), "beta": self.beta,
+                "noise": self.noise, **super().extra_state()}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
         if list(state["tasks"]) != list(self.tasks) or list(state["env_tasks"]) != list(
                 self.env_tasks):
             raise ValueError(f"distillation state is for tasks {list(state['tasks'])} on envs "
                              f"{list(state['env_tasks'])}; this learner has {list(self.tasks)} "
                              f"on {list(self.env_tasks)}")
-        self.policy.load_state_dict(state["policy"])
-        self.value.load_state_dict(state["value"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        self.updates = int(state["updates"])
-        self.grad_steps = int(state["grad_steps"])
-        self.env_steps = int(state["env_steps"])
-        self.steps_since_update = int(state["steps_since_update"])
-        self.new_since_update = int(state["new_since_update"])
-        self.expert_actions = int(state["expert_actions"])
-        self.rng = rng_from_state(state["rng"])
-        self.dataset.load_state_dict(state["dataset"])
+        super().load_state_dict(state)
+
+    def load_extra_state(self, state) -> None:
+        super().load_extra_state(state)
         self._pending = False

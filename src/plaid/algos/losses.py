@@ -10,6 +10,9 @@ hands that in ``info["final_obs"]``); it is ignored where the episode terminated
 from __future__ import annotations
 
 import torch
+from torch import Tensor
+
+from plaid.algos.config import LOSSES
 
 
 def gae(
@@ -84,6 +87,49 @@ def ptd_actor_loss(mean: torch.Tensor, actions: torch.Tensor, td_error: torch.Te
     mask = (explored & (td_error > 0)).float()
     per_sample = 0.5 * ((mean - actions) ** 2).sum(dim=-1)
     return (per_sample * mask).sum() / mask.sum().clamp(min=1.0)
+
+
+def ptd_critic_loss(values: Tensor, targets: Tensor) -> tuple[Tensor, Tensor]:
+    """PTD's critic loss, the TD(0) regression ``0.5 * mean((V(s) - target)^2)`` onto targets
+    computed without gradient (semi-gradient TD), and the TD errors ``target - V(s)`` (detached),
+    which also choose the samples the actor learns from."""
+    return value_loss(values, targets), (targets - values).detach()
+
+
+def gaussian_kl(mean_p: Tensor, log_std_p: Tensor, mean_q: Tensor, log_std_q: Tensor) -> Tensor:
+    """``KL(N(mean_p, std_p^2) || N(mean_q, std_q^2))`` per dimension (broadcasting):
+
+    ``log(std_q / std_p) + (std_p^2 + (mean_p - mean_q)^2) / (2 std_q^2) - 1/2``.
+    Sum over the last dimension for a diagonal Gaussian.
+    """
+    var_p = torch.exp(2.0 * log_std_p)
+    var_q = torch.exp(2.0 * log_std_q)
+    return log_std_q - log_std_p + (var_p + (mean_p - mean_q) ** 2) / (2.0 * var_q) - 0.5
+
+
+def distill_loss(mean: Tensor, log_std: Tensor, value: Tensor, expert_mean: Tensor,
+                 expert_log_std: Tensor, expert_value: Tensor, policy_loss: str = "mse",
+                 value_coef: float = 1.0) -> dict[str, Tensor]:
+    """The student's distillation losses on a minibatch: student ``mean``, ``log_std``
+    ``(n, action_dim)`` and ``value`` ``(n,)`` against its experts' labels.
+
+    * ``action_mse``: ``mean((mean - expert_mean)^2)`` over samples and action dimensions;
+    * ``kl``: ``KL(expert || student)`` of the two diagonal Gaussians, summed over the action
+      dimensions and averaged over the samples;
+    * ``value_mse``: ``mean((value - expert_value)^2)``;
+    * ``loss`` (to minimise): ``action_mse`` (``policy_loss="mse"``) or ``kl`` (``"kl"``), plus
+      ``value_coef * value_mse``;
+    * ``sq_per_sample``: each sample's mean squared action error ``(n,)``, detached.
+    """
+    if policy_loss not in LOSSES:
+        raise ValueError(f"policy_loss {policy_loss!r} is not one of {LOSSES}")
+    sq = (mean - expert_mean) ** 2
+    action_mse = sq.mean()
+    kl = gaussian_kl(expert_mean, expert_log_std, mean, log_std).sum(-1).mean()
+    value_mse = ((value - expert_value) ** 2).mean()
+    policy = action_mse if policy_loss == "mse" else kl
+    return {"loss": policy + value_coef * value_mse, "action_mse": action_mse,
+            "value_mse": value_mse, "kl": kl, "sq_per_sample": sq.detach().mean(-1)}
 
 
 def explained_variance(predicted: torch.Tensor, target: torch.Tensor) -> float:

@@ -7,68 +7,16 @@ computed afresh under them, so that the first ratio of every update is exactly 1
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
 from plaid.algos import losses
-from plaid.algos.base import Algorithm
+from plaid.algos.base import Algorithm, check_finite
+from plaid.algos.config import LR_SCHEDULES, PPOConfig
 
-LR_SCHEDULES = ("fixed", "adaptive")
-
-
-@dataclass(frozen=True)
-class PPOConfig:
-    num_steps: int = 128
-    """Env steps per env in each rollout (64 envs: 8192 samples per update)."""
-    epochs: int = 5
-    """Passes over each rollout."""
-    minibatch_size: int = 2048
-    """Samples per gradient step."""
-    gamma: float = 0.95
-    """Discount (the paper's)."""
-    lam: float = 0.95
-    """GAE lambda."""
-    clip: float = 0.2
-    """Ratio clip of the surrogate objective."""
-    lr: float = 3e-4
-    """Adam learning rate (policy and value)."""
-    lr_schedule: str = "fixed"
-    """fixed, or adaptive: divide or multiply the rate by 1.5 when the KL leaves
-    [desired_kl / 2, 2 * desired_kl]."""
-    desired_kl: float = 0.01
-    """KL the adaptive schedule aims at."""
-    max_kl: float = 0.05
-    """Stop the update's epochs early once the approximate KL exceeds this (0: never)."""
-    max_grad_norm: float = 1.0
-    """Gradient norm clip, per network."""
-    value_clip: float = 0.0
-    """Clip of the value update around the old values (0: no clipping)."""
-    entropy_coef: float = 0.0
-    """Weight of the entropy bonus."""
-    normalize_advantages: bool = True
-    """Standardise advantages in each minibatch."""
-
-    def __post_init__(self) -> None:
-        for name in ("num_steps", "epochs", "minibatch_size"):
-            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
-                raise ValueError(f"ppo.{name} must be an integer >= 1, got {getattr(self, name)!r}")
-        for name in ("gamma", "lam"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"ppo.{name} must be in [0, 1], got {getattr(self, name)}")
-        for name in ("clip", "lr", "desired_kl"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"ppo.{name} must be > 0, got {getattr(self, name)}")
-        if not self.max_grad_norm > 0:
-            raise ValueError(f"ppo.max_grad_norm must be > 0, got {self.max_grad_norm}")
-        for name in ("max_kl", "value_clip", "entropy_coef"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"ppo.{name} must be >= 0, got {getattr(self, name)}")
-        if self.lr_schedule not in LR_SCHEDULES:
-            raise ValueError(f"ppo.lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
+__all__ = ["LR_SCHEDULES", "PPO", "PPOConfig"]
 
 
 class PPO(Algorithm):
@@ -82,7 +30,7 @@ class PPO(Algorithm):
         self.optimizer = torch.optim.Adam(
             [{"params": params}, {"params": list(value.parameters())}], lr=config.lr
         )
-        self.updates = 0
+        self.zero_counters()
         t, n = config.num_steps, num_envs
         self._obs: np.ndarray | None = None  # (T + 1, N, obs) allocated on first act
         self._actions: np.ndarray | None = None
@@ -130,8 +78,7 @@ class PPO(Algorithm):
         t, n = cfg.num_steps, self.num_envs
         obs_all = torch.from_numpy(self._obs)  # (T + 1, N, D)
         flat_obs = obs_all[:t].reshape(t * n, -1)
-        for module in (self.policy, self.value):
-            module.normalizer.update(flat_obs[:, : module.normalizer.dim])
+        self.feed_normalizers(flat_obs)
         actions = torch.from_numpy(self._actions).reshape(t * n, -1)
         with torch.no_grad():
             values_all = self.value(obs_all.reshape((t + 1) * n, -1)).reshape(t + 1, n)
@@ -199,26 +146,18 @@ class PPO(Algorithm):
             stopped_early=float(stopped_early),
             updates=float(self.updates),
         )
-        if not all(math.isfinite(v) for k, v in out.items() if k != "explained_variance"):
-            raise FloatingPointError(f"PPO update produced non-finite values: {out}")
+        check_finite(out, [k for k in out if k != "explained_variance"], "PPO")
         return out
 
     # --- persistence ---------------------------------------------------------------------------
 
-    def state_dict(self) -> dict[str, Any]:
-        return {
-            "policy": self.policy.state_dict(),
-            "value": self.value.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "lr": self.lr,
-            "updates": self.updates,
-        }
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"optimizer": self.optimizer}
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.policy.load_state_dict(state["policy"])
-        self.value.load_state_dict(state["value"])
-        self.optimizer.load_state_dict(state["optimizer"])
+    def extra_state(self) -> dict[str, Any]:
+        return {"lr": self.lr}
+
+    def load_extra_state(self, state) -> None:
         self.lr = float(state["lr"])
-        self.updates = int(state["updates"])
         self._t = 0
         self._final = []

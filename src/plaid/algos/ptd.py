@@ -48,92 +48,19 @@ Training episodes: the released code caps them at 256 actions; that is the env's
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
 from plaid.algos import losses
-from plaid.algos.base import Algorithm
-from plaid.algos.buffers import RingBuffer, rng_from_state, rng_state
+from plaid.algos.base import BufferedAlgorithm, check_finite
+from plaid.algos.buffers import RingBuffer, new_rng
+from plaid.algos.config import OPTIMIZERS, PTDConfig
 
-OPTIMIZERS = ("sgd", "adam")
+__all__ = ["ACTION_LIMIT", "OPTIMIZERS", "PTD", "PTDConfig", "ReplayBuffer"]
+
 ACTION_LIMIT = 1.0  # the env's action box is [-1, 1] in every dimension
-
-
-@dataclass(frozen=True)
-class PTDConfig:
-    optimizer: str = "sgd"
-    """sgd (with momentum, the paper's) or adam (the released code's)."""
-    momentum: float = 0.9
-    """SGD momentum (ignored by adam)."""
-    actor_lr: float = 3e-3
-    """Learning rate of the policy. With SGD (momentum 0.9) the released code's 1e-4 (an Adam
-    rate) barely moved the policy in 2 minutes on flat; 1e-3 and 3e-3 both learned, 3e-3 faster
-    (one seed each, see the module docstring)."""
-    critic_lr: float = 1e-3
-    """Learning rate of the value function (the released code's; stable under SGD here)."""
-    batch_size: int = 32
-    """Transitions per gradient step (the released code's)."""
-    replay_size: int = 20_000
-    """Transitions the replay buffer holds (the released code's)."""
-    gamma: float = 0.95
-    """Discount (the paper's)."""
-    epsilon_start: float = 0.2
-    """Probability of an exploratory action at the start."""
-    epsilon_end: float = 0.1
-    """... and after the anneal."""
-    epsilon_anneal_steps: int = 100_000
-    """Gradient steps (minibatch updates) over which epsilon anneals linearly (0: at once)."""
-    noise_std: float = 0.2
-    """Std of the exploration noise in action units (0.1 of the [-1, 1] range)."""
-    steps_per_update: int = 16
-    """Env steps per env between updates."""
-    grad_steps_per_update: int = 16
-    """Minibatch gradient steps per update."""
-    warmup_steps: int = 2048
-    """Transitions (all envs together) in the buffer before the first update."""
-    max_grad_norm: float = 0.0
-    """Gradient norm clip, per network (0: none)."""
-    update_threads: int = 1
-    """PyTorch threads for the gradient steps (0: whatever the caller set). Minibatches of 32
-    gain nothing from a second thread, and on a busy 2-core machine it made them 30x slower."""
-
-    def __post_init__(self) -> None:
-        if self.optimizer not in OPTIMIZERS:
-            raise ValueError(f"ptd.optimizer {self.optimizer!r} is not one of {OPTIMIZERS}")
-        for name in ("batch_size", "replay_size", "steps_per_update", "grad_steps_per_update"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"ptd.{name} must be an integer >= 1, got {v!r}")
-        for name in ("epsilon_anneal_steps", "warmup_steps", "update_threads"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"ptd.{name} must be an integer >= 0, got {v!r}")
-        for name in ("gamma", "epsilon_start", "epsilon_end"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
-                raise ValueError(f"ptd.{name} must be in [0, 1], got {v!r}")
-        for name in ("actor_lr", "critic_lr", "noise_std"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"ptd.{name} must be > 0, got {v!r}")
-        if not (isinstance(self.momentum, (int, float)) and 0.0 <= self.momentum < 1.0):
-            raise ValueError(f"ptd.momentum must be in [0, 1), got {self.momentum!r}")
-        if not (isinstance(self.max_grad_norm, (int, float)) and self.max_grad_norm >= 0):
-            raise ValueError(f"ptd.max_grad_norm must be >= 0, got {self.max_grad_norm!r}")
-        if self.batch_size > self.replay_size:
-            raise ValueError(f"ptd.batch_size ({self.batch_size}) must be <= ptd.replay_size "
-                             f"({self.replay_size})")
-
-    def epsilon(self, grad_steps: int) -> float:
-        """Exploration probability after ``grad_steps`` gradient steps."""
-        if self.epsilon_anneal_steps == 0:
-            return float(self.epsilon_end)
-        frac = min(max(grad_steps, 0) / self.epsilon_anneal_steps, 1.0)
-        return float(self.epsilon_start + (self.epsilon_end - self.epsilon_start) * frac)
 
 
 class ReplayBuffer(RingBuffer):
@@ -148,10 +75,11 @@ class ReplayBuffer(RingBuffer):
         }, name="replay")
 
 
-class PTD(Algorithm):
+class PTD(BufferedAlgorithm):
     """Positive-TD actor-critic (CACLA) with epsilon-greedy Gaussian exploration and replay."""
 
     name = "ptd"
+    store_key = "replay"
 
     def __init__(self, policy, value, config: PTDConfig, num_envs: int):
         self.policy, self.value, self.config = policy, value, config
@@ -162,19 +90,18 @@ class PTD(Algorithm):
         self.obs_dim = max(policy.obs_dim, value.obs_dim)
         self.action_dim = policy.action_dim
         self.buffer = ReplayBuffer(config.replay_size, self.obs_dim, self.action_dim)
-        seed = int(torch.randint(0, 2**62, (1,), dtype=torch.int64).item())
-        self.rng = np.random.Generator(np.random.PCG64(seed))
-        self.updates = 0  # update() calls
-        self.grad_steps = 0  # minibatch gradient steps
-        self.env_steps = 0  # transitions gathered (all envs)
-        self.steps_since_update = 0  # env steps per env since the last update
-        self.new_since_update = 0  # transitions since the last update (for the normalisers)
+        self.rng = new_rng()
+        self.zero_counters()
         self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _optimizer(self, params, lr: float) -> torch.optim.Optimizer:
         if self.config.optimizer == "sgd":
             return torch.optim.SGD(params, lr=lr, momentum=self.config.momentum)
         return torch.optim.Adam(params, lr=lr)
+
+    @property
+    def store(self) -> ReplayBuffer:
+        return self.buffer
 
     @property
     def epsilon(self) -> float:
@@ -210,10 +137,7 @@ class PTD(Algorithm):
             nxt[rows] = np.nan_to_num(nxt[rows], nan=0.0, posinf=0.0, neginf=0.0)
         self.buffer.add(obs=obs, actions=actions, rewards=np.asarray(rewards, dtype=np.float32),
                         next_obs=nxt, terminated=terminated, explored=explored)
-        n = len(rewards)
-        self.env_steps += n
-        self.new_since_update += n
-        self.steps_since_update += 1
+        self.count_env_step(len(rewards))
 
     def ready(self) -> bool:
         cfg = self.config
@@ -221,15 +145,6 @@ class PTD(Algorithm):
                 and len(self.buffer) >= max(cfg.warmup_steps, cfg.batch_size))
 
     # --- learning ------------------------------------------------------------------------------
-
-    def update_normalizers(self) -> None:
-        """Both normalisers take in the observations gathered since the last update."""
-        rows = self.buffer.newest(self.new_since_update)
-        if len(rows):
-            obs = torch.from_numpy(self.buffer.obs[rows])
-            self.policy.update_normalizer(obs)
-            self.value.update_normalizer(obs)
-        self.new_since_update = 0
 
     @torch.no_grad()
     def td_targets(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
@@ -247,8 +162,7 @@ class PTD(Algorithm):
         obs, actions = batch["obs"], batch["actions"]
         targets = self.td_targets(batch)
         v = self.value(obs)
-        td = (targets - v).detach()
-        critic_loss = 0.5 * ((v - targets) ** 2).mean()
+        critic_loss, td = losses.ptd_critic_loss(v, targets)
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
         if cfg.max_grad_norm:
@@ -294,8 +208,7 @@ class PTD(Algorithm):
             idx = self.rng.integers(0, len(self.buffer), cfg.batch_size)
             for k, v in self.gradient_step(self.buffer.batch(idx)).items():
                 rows.setdefault(k, []).append(v)
-        self.updates += 1
-        self.steps_since_update = 0
+        self.count_update()
         out = {k: float(np.mean(rows[k])) for k in
                ("actor_loss", "critic_loss", "td_error", "td_error_abs", "value")}
         explored, positive = float(np.sum(rows["explored"])), float(np.sum(rows["positive_td"]))
@@ -306,40 +219,17 @@ class PTD(Algorithm):
         )
         out.update(epsilon=self.epsilon, updates=float(self.updates),
                    grad_steps=float(self.grad_steps), replay_size=float(len(self.buffer)))
-        bad = {k: v for k, v in out.items() if k in ("actor_loss", "critic_loss", "td_error")
-               and not math.isfinite(v)}
-        if bad:
-            raise FloatingPointError(f"PTD update produced non-finite values: {out}")
+        check_finite(out, ("actor_loss", "critic_loss", "td_error"), "PTD")
         return out
 
     # --- persistence ---------------------------------------------------------------------------
 
-    def state_dict(self) -> dict[str, Any]:
-        return {
-            "policy": self.policy.state_dict(),
-            "value": self.value.state_dict(),
-            "actor_optimizer": self.actor_optimizer.state_dict(),
-            "critic_optimizer": self.critic_optimizer.state_dict(),
-            "updates": self.updates,
-            "grad_steps": self.grad_steps,
-            "env_steps": self.env_steps,
-            "steps_since_update": self.steps_since_update,
-            "new_since_update": self.new_since_update,
-            "epsilon": self.epsilon,
-            "rng": rng_state(self.rng),
-            "replay": self.buffer.state_dict(),
-        }
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"actor_optimizer": self.actor_optimizer, "critic_optimizer": self.critic_optimizer}
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.policy.load_state_dict(state["policy"])
-        self.value.load_state_dict(state["value"])
-        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
-        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
-        self.updates = int(state["updates"])
-        self.grad_steps = int(state["grad_steps"])
-        self.env_steps = int(state["env_steps"])
-        self.steps_since_update = int(state["steps_since_update"])
-        self.new_since_update = int(state["new_since_update"])
-        self.rng = rng_from_state(state["rng"])
-        self.buffer.load_state_dict(state["replay"])
+    def extra_state(self) -> dict[str, Any]:
+        return {"epsilon": self.epsilon, **super().extra_state()}
+
+    def load_extra_state(self, state) -> None:
+        super().load_extra_state(state)
         self._pending = None

@@ -1,0 +1,211 @@
+"""The learners' settings: frozen dataclasses without torch, so that a config can be read,
+checked and compared (``plaid.train.config``) without importing the learners.
+
+Each is re-exported by its learner's module (``from plaid.algos.ppo import PPOConfig``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+LR_SCHEDULES = ("fixed", "adaptive")
+OPTIMIZERS = ("sgd", "adam")
+LOSSES = ("mse", "kl")
+
+
+def linear_anneal(start: float, end: float, step: int, steps: int) -> float:
+    """``start`` moved linearly to ``end`` over ``steps`` steps, then ``end`` (``end`` at once
+    when ``steps`` is 0); a negative ``step`` counts as 0."""
+    if steps == 0:
+        return float(end)
+    frac = min(max(step, 0) / steps, 1.0)
+    return float(start + (end - start) * frac)
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    num_steps: int = 128
+    """Env steps per env in each rollout (64 envs: 8192 samples per update)."""
+    epochs: int = 5
+    """Passes over each rollout."""
+    minibatch_size: int = 2048
+    """Samples per gradient step."""
+    gamma: float = 0.95
+    """Discount (the paper's)."""
+    lam: float = 0.95
+    """GAE lambda."""
+    clip: float = 0.2
+    """Ratio clip of the surrogate objective."""
+    lr: float = 3e-4
+    """Adam learning rate (policy and value)."""
+    lr_schedule: str = "fixed"
+    """fixed, or adaptive: divide or multiply the rate by 1.5 when the KL leaves
+    [desired_kl / 2, 2 * desired_kl]."""
+    desired_kl: float = 0.01
+    """KL the adaptive schedule aims at."""
+    max_kl: float = 0.05
+    """Stop the update's epochs early once the approximate KL exceeds this (0: never)."""
+    max_grad_norm: float = 1.0
+    """Gradient norm clip, per network."""
+    value_clip: float = 0.0
+    """Clip of the value update around the old values (0: no clipping)."""
+    entropy_coef: float = 0.0
+    """Weight of the entropy bonus."""
+    normalize_advantages: bool = True
+    """Standardise advantages in each minibatch."""
+
+    def __post_init__(self) -> None:
+        for name in ("num_steps", "epochs", "minibatch_size"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise ValueError(f"ppo.{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        for name in ("gamma", "lam"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"ppo.{name} must be in [0, 1], got {getattr(self, name)}")
+        for name in ("clip", "lr", "desired_kl"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"ppo.{name} must be > 0, got {getattr(self, name)}")
+        if not self.max_grad_norm > 0:
+            raise ValueError(f"ppo.max_grad_norm must be > 0, got {self.max_grad_norm}")
+        for name in ("max_kl", "value_clip", "entropy_coef"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"ppo.{name} must be >= 0, got {getattr(self, name)}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"ppo.lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
+
+
+@dataclass(frozen=True)
+class PTDConfig:
+    optimizer: str = "sgd"
+    """sgd (with momentum, the paper's) or adam (the released code's)."""
+    momentum: float = 0.9
+    """SGD momentum (ignored by adam)."""
+    actor_lr: float = 3e-3
+    """Learning rate of the policy. With SGD (momentum 0.9) the released code's 1e-4 (an Adam
+    rate) barely moved the policy in 2 minutes on flat; 1e-3 and 3e-3 both learned, 3e-3 faster
+    (one seed each, see the module docstring)."""
+    critic_lr: float = 1e-3
+    """Learning rate of the value function (the released code's; stable under SGD here)."""
+    batch_size: int = 32
+    """Transitions per gradient step (the released code's)."""
+    replay_size: int = 20_000
+    """Transitions the replay buffer holds (the released code's)."""
+    gamma: float = 0.95
+    """Discount (the paper's)."""
+    epsilon_start: float = 0.2
+    """Probability of an exploratory action at the start."""
+    epsilon_end: float = 0.1
+    """... and after the anneal."""
+    epsilon_anneal_steps: int = 100_000
+    """Gradient steps (minibatch updates) over which epsilon anneals linearly (0: at once)."""
+    noise_std: float = 0.2
+    """Std of the exploration noise in action units (0.1 of the [-1, 1] range)."""
+    steps_per_update: int = 16
+    """Env steps per env between updates."""
+    grad_steps_per_update: int = 16
+    """Minibatch gradient steps per update."""
+    warmup_steps: int = 2048
+    """Transitions (all envs together) in the buffer before the first update."""
+    max_grad_norm: float = 0.0
+    """Gradient norm clip, per network (0: none)."""
+    update_threads: int = 1
+    """PyTorch threads for the gradient steps (0: whatever the caller set). Minibatches of 32
+    gain nothing from a second thread, and on a busy 2-core machine it made them 30x slower."""
+
+    def __post_init__(self) -> None:
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"ptd.optimizer {self.optimizer!r} is not one of {OPTIMIZERS}")
+        for name in ("batch_size", "replay_size", "steps_per_update", "grad_steps_per_update"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"ptd.{name} must be an integer >= 1, got {v!r}")
+        for name in ("epsilon_anneal_steps", "warmup_steps", "update_threads"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"ptd.{name} must be an integer >= 0, got {v!r}")
+        for name in ("gamma", "epsilon_start", "epsilon_end"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
+                raise ValueError(f"ptd.{name} must be in [0, 1], got {v!r}")
+        for name in ("actor_lr", "critic_lr", "noise_std"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"ptd.{name} must be > 0, got {v!r}")
+        if not (isinstance(self.momentum, (int, float)) and 0.0 <= self.momentum < 1.0):
+            raise ValueError(f"ptd.momentum must be in [0, 1), got {self.momentum!r}")
+        if not (isinstance(self.max_grad_norm, (int, float)) and self.max_grad_norm >= 0):
+            raise ValueError(f"ptd.max_grad_norm must be >= 0, got {self.max_grad_norm!r}")
+        if self.batch_size > self.replay_size:
+            raise ValueError(f"ptd.batch_size ({self.batch_size}) must be <= ptd.replay_size "
+                             f"({self.replay_size})")
+
+    def epsilon(self, grad_steps: int) -> float:
+        """Exploration probability after ``grad_steps`` gradient steps."""
+        return linear_anneal(self.epsilon_start, self.epsilon_end, grad_steps,
+                             self.epsilon_anneal_steps)
+
+
+@dataclass(frozen=True)
+class DistillConfig:
+    num_steps: int = 128
+    """Env steps per env between updates."""
+    epochs: int = 5
+    """Passes per update, each over as many stored states as were gathered since the last."""
+    minibatch_size: int = 512
+    """States per gradient step."""
+    lr: float = 3e-4
+    """Adam learning rate (student policy and critic)."""
+    beta_start: float = 1.0
+    """Probability that an env acts with its expert, at the first update."""
+    beta_end: float = 0.0
+    """... and after the anneal."""
+    anneal_updates: int = 10_000
+    """Updates over which beta and the noise anneal linearly (the paper's 10,000; 0: at once)."""
+    noise_start: float = 0.2
+    """Std of the student's exploration noise (action units) at the start: 0.1 of the [-1, 1]
+    range, the paper's exploration std."""
+    noise_end: float = 0.0
+    """... and after the anneal (annealed along with beta, as in appendix 8.2.1)."""
+    loss: str = "mse"
+    """Policy loss: "mse" between the means (the paper's) or "kl" (KL(expert || student))."""
+    value_coef: float = 1.0
+    """Weight of the critic's regression onto the experts' values."""
+    dataset_size: int = 200_000
+    """States the aggregate dataset holds (ring buffer of the newest); 0: the latest rollout."""
+    max_grad_norm: float = 1.0
+    """Gradient norm clip, per network (0: none)."""
+
+    def __post_init__(self) -> None:
+        for name in ("num_steps", "epochs", "minibatch_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"distill.{name} must be an integer >= 1, got {v!r}")
+        for name in ("anneal_updates", "dataset_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"distill.{name} must be an integer >= 0, got {v!r}")
+        for name in ("beta_start", "beta_end"):
+            v = getattr(self, name)
+            if not (_number(v) and 0.0 <= v <= 1.0):
+                raise ValueError(f"distill.{name} must be in [0, 1], got {v!r}")
+        if not (_number(self.lr) and math.isfinite(self.lr) and self.lr > 0):
+            raise ValueError(f"distill.lr must be > 0, got {self.lr!r}")
+        for name in ("noise_start", "noise_end", "value_coef", "max_grad_norm"):
+            v = getattr(self, name)
+            if not (_number(v) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"distill.{name} must be a finite number >= 0, got {v!r}")
+        if self.loss not in LOSSES:
+            raise ValueError(f"distill.loss {self.loss!r} is not one of {LOSSES}")
+
+    def beta(self, updates: int) -> float:
+        """Probability of acting with the expert after ``updates`` updates."""
+        return linear_anneal(self.beta_start, self.beta_end, updates, self.anneal_updates)
+
+    def noise(self, updates: int) -> float:
+        """Std of the student's exploration noise after ``updates`` updates."""
+        return linear_anneal(self.noise_start, self.noise_end, updates, self.anneal_updates)
