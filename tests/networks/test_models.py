@@ -282,6 +282,26 @@ def test_learn_std_false_keeps_log_std_fixed():
         assert moved is learn
 
 
+def test_policy_and_critic_normalise_the_same_way_by_hand():
+    # feature 0 is 0 and 2 (mean 1, var 1: -> -1 and 1); the others are constant (var 0: centred,
+    # not scaled -> 0); the terrain features past 54 are not read
+    obs = torch.zeros(2, 104)
+    obs[:, 0] = torch.tensor([0.0, 2.0])
+    obs[:, 1] = 5.0
+    obs[:, 54:] = 7.0
+    want = torch.zeros(2, 54)
+    want[:, 0] = torch.tensor([-1.0, 1.0])
+    for module in (GaussianPolicy(BlindNet(54, 2, (4,)), 54, 2),
+                   ValueFunction(BlindNet(54, 1, (4,)), 54)):
+        module.update_normalizer(obs)
+        torch.testing.assert_close(module.normalize(obs), want)
+        name = type(module).__name__
+        with pytest.raises(ValueError, match=f"{name} needs observations with at least 54"):
+            module.normalize(torch.zeros(2, 10))
+        with pytest.raises(ValueError, match=f"{name} needs observations with at least 54"):
+            module.update_normalizer(np.zeros((2, 10), np.float32))
+
+
 def test_value_function_shape():
     torch.manual_seed(0)
     v = build_value(NetConfig(kind="sighted"))

@@ -1,37 +1,50 @@
-"""Policy and value networks (paper appendix 8.1) and input injection (appendix 8.3)."""
+"""Policy and value networks (paper appendix 8.1) and input injection (appendix 8.3).
 
-from plaid.networks.injection import inject_terrain
-from plaid.networks.models import (
-    ACTIVATIONS,
-    NET_KINDS,
-    BlindNet,
-    GaussianPolicy,
-    NetConfig,
-    SightedNet,
-    ValueFunction,
-    build_net,
-    build_policy,
-    build_value,
-    from_spec,
-    num_parameters,
-    obs_dim_of,
-)
-from plaid.networks.normalizer import RunningNorm
+The names below are loaded from their modules on first use, so that importing
+``plaid.networks.config`` (``NetConfig``, without torch) does not import torch.
+"""
 
-__all__ = [
-    "ACTIVATIONS",
-    "NET_KINDS",
-    "BlindNet",
-    "GaussianPolicy",
-    "NetConfig",
-    "RunningNorm",
-    "SightedNet",
-    "ValueFunction",
-    "build_net",
-    "build_policy",
-    "build_value",
-    "from_spec",
-    "inject_terrain",
-    "num_parameters",
-    "obs_dim_of",
-]
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+_SOURCES = {
+    "ACTIVATIONS": "models",
+    "NET_KINDS": "config",
+    "BlindNet": "models",
+    "GaussianPolicy": "models",
+    "NetConfig": "config",
+    "RunningNorm": "normalizer",
+    "SightedNet": "models",
+    "ValueFunction": "models",
+    "build_net": "models",
+    "build_policy": "models",
+    "build_value": "models",
+    "from_spec": "models",
+    "inject_terrain": "injection",
+    "num_parameters": "models",
+    "obs_dim_of": "models",
+}
+
+__all__ = list(_SOURCES)
+
+if TYPE_CHECKING:
+    from plaid.networks.config import NET_KINDS, NetConfig
+    from plaid.networks.injection import inject_terrain
+    from plaid.networks.models import (ACTIVATIONS, BlindNet, GaussianPolicy, SightedNet,
+                                       ValueFunction, build_net, build_policy, build_value,
+                                       from_spec, num_parameters, obs_dim_of)
+    from plaid.networks.normalizer import RunningNorm
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _SOURCES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_SOURCES[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

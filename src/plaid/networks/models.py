@@ -21,17 +21,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 
+from plaid.networks.config import ACTIVATION_NAMES, NET_KINDS, NetConfig, hidden_sizes
 from plaid.networks.normalizer import RunningNorm
 from plaid.task.observations import CHARACTER_SIZE, OBS_SIZE, TERRAIN_SAMPLES
 
-ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
-NET_KINDS = ("blind", "sighted")
+ACTIVATIONS: dict[str, type[nn.Module]] = dict(
+    zip(ACTIVATION_NAMES, (nn.ReLU, nn.Tanh, nn.ELU), strict=True))
 HIDDEN_GAIN = math.sqrt(2.0)
 POLICY_OUTPUT_GAIN = 0.01
 VALUE_OUTPUT_GAIN = 1.0
@@ -43,14 +43,6 @@ def _activation(name: str) -> nn.Module:
     except KeyError:
         raise ValueError(f"activation must be one of {', '.join(map(repr, ACTIVATIONS))}; "
                          f"got {name!r}") from None
-
-
-def _hidden(hidden: Sequence[int]) -> tuple[int, ...]:
-    sizes = tuple(hidden)
-    if not sizes or any(isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 1
-                        for h in sizes):
-        raise ValueError(f"hidden must be a non-empty list of positive integers; got {hidden!r}")
-    return tuple(int(h) for h in sizes)
 
 
 def _init_layer(layer: nn.Module, gain: float) -> None:
@@ -78,7 +70,7 @@ class BlindNet(nn.Module):
         super().__init__()
         self.obs_dim = int(obs_dim)
         self.out_dim = int(out_dim)
-        self.hidden = _hidden(hidden)
+        self.hidden = hidden_sizes(hidden)
         self.activation = activation
         self.act = _activation(activation)
         sizes = (self.obs_dim, *self.hidden)
@@ -129,7 +121,7 @@ class SightedNet(nn.Module):
         self.char_dim = int(char_dim)
         self.terrain_dim = int(terrain_dim)
         self.out_dim = int(out_dim)
-        self.hidden = _hidden(hidden)
+        self.hidden = hidden_sizes(hidden)
         self.conv_filters = int(conv_filters)
         self.conv_width = int(conv_width)
         self.terrain_dense = int(terrain_dense)
@@ -174,7 +166,41 @@ class SightedNet(nn.Module):
 Net = BlindNet | SightedNet
 
 
-class GaussianPolicy(nn.Module):
+class NormalizedModule(nn.Module):
+    """A net behind an observation normaliser: reads ``normalizer(obs[..., :obs_dim])``. The
+    common part of :class:`GaussianPolicy` and :class:`ValueFunction`."""
+
+    def __init__(self, net: Net, obs_dim: int) -> None:
+        super().__init__()
+        if net.input_dim != obs_dim:
+            raise ValueError(f"the net reads {net.input_dim} features but obs_dim = {obs_dim}")
+        self.obs_dim = int(obs_dim)
+        self.normalizer = RunningNorm(self.obs_dim)
+        self.net = net
+
+    @property
+    def kind(self) -> str:
+        return self.net.kind
+
+    def normalize(self, obs: Tensor | np.ndarray) -> Tensor:
+        obs = _as_obs(obs, self.obs_dim, type(self).__name__)
+        return self.normalizer(obs[..., :self.obs_dim])
+
+    def update_normalizer(self, obs: Tensor | np.ndarray) -> None:
+        """Merge a batch of observations ``(n, >= obs_dim)`` into the normaliser's statistics."""
+        obs = _as_obs(obs, self.obs_dim, type(self).__name__)
+        self.normalizer.update(obs[..., :self.obs_dim])
+
+    def _spec(self, module: str, **fields) -> dict:
+        """The spec of a module named ``module``: the net's (but its output size), ``obs_dim``,
+        then ``fields`` and the normaliser's."""
+        net = self.net.spec()
+        del net["out_dim"]
+        return {"module": module, **net, "obs_dim": self.obs_dim, **fields,
+                "normalizer": self.normalizer.spec()}
+
+
+class GaussianPolicy(NormalizedModule):
     """``N(net(normalizer(obs[..., :obs_dim])), exp(log_std)^2)`` with a state-independent std.
 
     ``log_std`` is an ``nn.Parameter`` ``(action_dim,)``; with ``learn_std=False`` it has
@@ -184,22 +210,13 @@ class GaussianPolicy(nn.Module):
 
     def __init__(self, net: Net, obs_dim: int, action_dim: int, init_log_std: float = -1.0,
                  learn_std: bool = True) -> None:
-        super().__init__()
-        if net.input_dim != obs_dim:
-            raise ValueError(f"the net reads {net.input_dim} features but obs_dim = {obs_dim}")
+        super().__init__(net, obs_dim)
         if net.out_dim != action_dim:
             raise ValueError(f"the net has {net.out_dim} outputs but action_dim = {action_dim}")
-        self.obs_dim = int(obs_dim)
         self.action_dim = int(action_dim)
         self.init_log_std = float(init_log_std)
-        self.normalizer = RunningNorm(self.obs_dim)
-        self.net = net
         self.log_std = nn.Parameter(torch.full((self.action_dim,), self.init_log_std),
                                     requires_grad=bool(learn_std))
-
-    @property
-    def kind(self) -> str:
-        return self.net.kind
 
     @property
     def learn_std(self) -> bool:
@@ -208,15 +225,6 @@ class GaussianPolicy(nn.Module):
     @property
     def std(self) -> Tensor:
         return self.log_std.exp()
-
-    def normalize(self, obs: Tensor | np.ndarray) -> Tensor:
-        obs = _as_obs(obs, self.obs_dim, "GaussianPolicy")
-        return self.normalizer(obs[..., :self.obs_dim])
-
-    def update_normalizer(self, obs: Tensor | np.ndarray) -> None:
-        """Merge a batch of observations ``(n, >= obs_dim)`` into the normaliser's statistics."""
-        obs = _as_obs(obs, self.obs_dim, "GaussianPolicy")
-        self.normalizer.update(obs[..., :self.obs_dim])
 
     def forward(self, obs: Tensor | np.ndarray) -> Tensor:
         """The mean action ``(..., action_dim)``."""
@@ -240,97 +248,23 @@ class GaussianPolicy(nn.Module):
         return mean + self.std * torch.randn_like(mean)
 
     def spec(self) -> dict:
-        net = self.net.spec()
-        del net["out_dim"]
-        return {"module": "gaussian_policy", **net, "obs_dim": self.obs_dim,
-                "action_dim": self.action_dim, "init_log_std": self.init_log_std,
-                "learn_std": self.learn_std, "normalizer": self.normalizer.spec()}
+        return self._spec("gaussian_policy", action_dim=self.action_dim,
+                          init_log_std=self.init_log_std, learn_std=self.learn_std)
 
 
-class ValueFunction(nn.Module):
+class ValueFunction(NormalizedModule):
     """``V(obs) = net(normalizer(obs[..., :obs_dim]))`` with one output: ``(...,)``."""
 
     def __init__(self, net: Net, obs_dim: int) -> None:
-        super().__init__()
-        if net.input_dim != obs_dim:
-            raise ValueError(f"the net reads {net.input_dim} features but obs_dim = {obs_dim}")
+        super().__init__(net, obs_dim)
         if net.out_dim != 1:
             raise ValueError(f"a value net has 1 output, got {net.out_dim}")
-        self.obs_dim = int(obs_dim)
-        self.normalizer = RunningNorm(self.obs_dim)
-        self.net = net
-
-    @property
-    def kind(self) -> str:
-        return self.net.kind
-
-    def normalize(self, obs: Tensor | np.ndarray) -> Tensor:
-        obs = _as_obs(obs, self.obs_dim, "ValueFunction")
-        return self.normalizer(obs[..., :self.obs_dim])
-
-    def update_normalizer(self, obs: Tensor | np.ndarray) -> None:
-        """Merge a batch of observations ``(n, >= obs_dim)`` into the normaliser's statistics."""
-        obs = _as_obs(obs, self.obs_dim, "ValueFunction")
-        self.normalizer.update(obs[..., :self.obs_dim])
 
     def forward(self, obs: Tensor | np.ndarray) -> Tensor:
         return self.net(self.normalize(obs)).squeeze(-1)
 
     def spec(self) -> dict:
-        net = self.net.spec()
-        del net["out_dim"]
-        return {"module": "value_function", **net, "obs_dim": self.obs_dim,
-                "normalizer": self.normalizer.spec()}
-
-
-@dataclass(frozen=True)
-class NetConfig:
-    """Architecture of a policy or critic; the defaults are the paper's (appendix 8.1)."""
-
-    kind: str = "blind"
-    """``"blind"`` (character features only) or ``"sighted"`` (plus the terrain heights)."""
-    hidden: tuple[int, ...] = (512, 256)
-    """Hidden layer sizes."""
-    activation: str = "relu"
-    """``"relu"``, ``"tanh"`` or ``"elu"`` (all layers but the linear output)."""
-    conv_filters: int = 8
-    """Sighted: filters of the 1-D convolution over the terrain heights."""
-    conv_width: int = 3
-    """Sighted: width of the convolution (no padding)."""
-    terrain_dense: int = 32
-    """Sighted: units of the dense layer after the convolution."""
-    init_log_std: float = -1.0
-    """Policy: initial log standard deviation of every action dimension."""
-    learn_std: bool = True
-    """Policy: whether ``log_std`` is trained."""
-
-    def __post_init__(self) -> None:
-        if self.kind not in NET_KINDS:
-            raise ValueError(f"NetConfig.kind must be one of {', '.join(map(repr, NET_KINDS))}; "
-                             f"got {self.kind!r}")
-        if isinstance(self.hidden, (list, tuple)):
-            object.__setattr__(self, "hidden", tuple(self.hidden))
-        try:
-            _hidden(self.hidden if isinstance(self.hidden, tuple) else ())
-        except ValueError:
-            raise ValueError(f"NetConfig.hidden must be a non-empty list of positive integers; "
-                             f"got {self.hidden!r}") from None
-        if self.activation not in ACTIVATIONS:
-            raise ValueError(f"NetConfig.activation must be one of "
-                             f"{', '.join(map(repr, ACTIVATIONS))}; got {self.activation!r}")
-        for name in ("conv_filters", "conv_width", "terrain_dense"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"NetConfig.{name} must be a positive integer; got {v!r}")
-        if self.conv_width > TERRAIN_SAMPLES:
-            raise ValueError(f"NetConfig.conv_width must be <= {TERRAIN_SAMPLES} (the terrain "
-                             f"samples); got {self.conv_width}")
-        if (isinstance(self.init_log_std, bool) or not isinstance(self.init_log_std, (int, float))
-                or not math.isfinite(self.init_log_std)):
-            raise ValueError(f"NetConfig.init_log_std must be a finite number; "
-                             f"got {self.init_log_std!r}")
-        if not isinstance(self.learn_std, bool):
-            raise ValueError(f"NetConfig.learn_std must be true or false; got {self.learn_std!r}")
+        return self._spec("value_function")
 
 
 def build_net(cfg: NetConfig, out_dim: int, output_gain: float = 1.0) -> Net:
