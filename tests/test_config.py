@@ -147,3 +147,47 @@ def test_differences_names_dotted_fields():
     b = to_dict(apply_overrides(EnvConfig(), ["substeps=12", "reward.target_speed=1.2"]))
     assert differences(a, b) == ["reward.target_speed", "substeps"]
     assert differences(a, a) == []
+
+
+def test_differences_names_a_leaf_mapping_whole():
+    import dataclasses
+
+    from plaid.train.runner import TrainConfig
+
+    a = to_dict(EnvConfig(terrain="steps"))
+    b = to_dict(EnvConfig(terrain="steps", terrain_params={"step_height": [0.1, 0.2]}))
+    assert differences(a, b) == ["terrain_params"]
+    c = to_dict(EnvConfig(terrain="steps", terrain_params={"step_height": [0.1, 0.3]}))
+    assert differences(b, c) == ["terrain_params"]  # not terrain_params.step_height
+    one = to_dict(TrainConfig(task="flat", tasks=("flat", "steps"), algo="distill",
+                              experts={"flat": "a", "steps": "b"}))
+    other = to_dict(TrainConfig(task="flat", tasks=("flat", "steps"), algo="distill",
+                                experts={"flat": "a", "steps": "c"}, seed=3))
+    assert differences(one, other) == ["experts", "seed"]
+    # sections are still looked into, down to the leaf
+    base = TrainConfig(task="incline", env=EnvConfig(terrain="incline", episode_seconds=15.0))
+    steeper = dataclasses.replace(base, env=dataclasses.replace(
+        base.env, terrain_params={"angle_deg": [1, 2]}))
+    assert differences(to_dict(base), to_dict(steeper)) == ["env.terrain_params"]
+
+
+def test_the_leaf_fields_are_the_free_form_mappings_of_a_training_config():
+    import dataclasses
+    import typing
+
+    from plaid.config import LEAF_FIELDS, is_leaf
+    from plaid.train.runner import TrainConfig
+
+    def mappings(cls) -> set[str]:
+        found = set()
+        for f in dataclasses.fields(cls):
+            hint = typing.get_type_hints(cls)[f.name]
+            if dataclasses.is_dataclass(hint):
+                found |= mappings(hint)
+            elif hint is dict or typing.get_origin(hint) is dict:
+                found.add(f.name)
+        return found
+
+    assert mappings(TrainConfig) == LEAF_FIELDS == {"experts", "terrain_params"}
+    assert is_leaf("terrain_params", {"a": 1}) and is_leaf("experts", {})
+    assert is_leaf("ppo", 3) and not is_leaf("ppo", {"lr": 1e-4})

@@ -29,6 +29,17 @@ from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
 T = TypeVar("T")
 
+LEAF_FIELDS = frozenset({"experts", "terrain_params"})
+"""The config fields (at any depth) whose value is a free-form mapping, not a section of fields:
+a distillation's ``task -> expert`` and a terrain's overrides. :func:`differences` compares
+them whole, and a mapping of overrides (an experiment's ``stages``) sets them whole."""
+
+
+def is_leaf(key: str, value: Any) -> bool:
+    """Whether the config value ``value`` under ``key`` is one value rather than a section of
+    fields to look into: anything but a mapping, and the mappings of :data:`LEAF_FIELDS`."""
+    return not isinstance(value, dict) or key in LEAF_FIELDS
+
 
 class ConfigError(ValueError):
     """A config value or key that is not allowed; the message names the field."""
@@ -203,11 +214,12 @@ def load_yaml(path: str | Path, cls: type[T]) -> T:
 
 
 def differences(a: dict, b: dict, prefix: str = "") -> list[str]:
-    """Dotted names of the fields where two config dicts (:func:`to_dict`) differ."""
+    """Dotted names of the fields where two config dicts (:func:`to_dict`) differ; a field of
+    :data:`LEAF_FIELDS` is named whole (``env.terrain_params``)."""
     out = []
     for key in sorted(set(a) | set(b), key=str):
         x, y = a.get(key), b.get(key)
-        if isinstance(x, dict) and isinstance(y, dict):
+        if not (is_leaf(key, x) or is_leaf(key, y)):
             out += differences(x, y, f"{prefix}{key}.")
         elif x != y:
             out.append(f"{prefix}{key}")

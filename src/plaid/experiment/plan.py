@@ -27,7 +27,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from plaid.config import ConfigError, apply_overrides, to_dict
+from plaid.config import ConfigError, apply_overrides, is_leaf, to_dict
 from plaid.experiment.config import ExperimentConfig, check_methods
 from plaid.train.runner import RUNTIME_FIELDS, TrainConfig
 
@@ -138,7 +138,7 @@ def _dotted(mapping: dict, prefix: str = "") -> list[str]:
     """``{a: {b: 1}, c.d: 2}`` -> ``["a.b=1", "c.d=2"]`` (values as YAML flow text)."""
     out = []
     for k, v in mapping.items():
-        if isinstance(v, dict) and k not in ("experts", "terrain_params"):
+        if not is_leaf(k, v):
             out += _dotted(v, f"{prefix}{k}.")
         else:
             out.append(f"{prefix}{k}={json.dumps(v)}")
