@@ -13,10 +13,8 @@ result is the same as if it had never stopped.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -25,114 +23,17 @@ import torch
 import yaml
 
 from plaid.algos.base import Algorithm
-from plaid.algos.distill import Distill, DistillConfig
-from plaid.algos.ppo import PPO, PPOConfig
-from plaid.algos.ptd import PTDConfig
-from plaid.config import to_dict
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
-from plaid.networks import NetConfig, build_policy, build_value, from_spec, inject_terrain
-from plaid.physics.terrain import terrain_spec
+from plaid.algos.distill import Distill
+from plaid.algos.ppo import PPO
+from plaid.config import differences, to_dict
+from plaid.envs.vector import BipedVectorEnv
+from plaid.networks import build_policy, build_value, from_spec, inject_terrain
 from plaid.task.reward import TERMS
 from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
                                     save_checkpoint)
+from plaid.train.config import ALGOS, RUNTIME_FIELDS, TrainConfig  # noqa: F401 (re-exported)
 from plaid.train.evaluate import Evaluator, better
 from plaid.train.logger import RunLogger
-
-ALGOS = ("ppo", "ptd", "cacla", "distill")
-
-RUNTIME_FIELDS = ("torch_threads", "physics_threads")
-"""Fields that change how fast a run goes, not what it computes: a run may resume with others."""
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """A training run. Every field can be set from YAML or ``plaid train --set a.b=value``."""
-
-    task: str = "flat"
-    """Terrain to learn on."""
-    algo: str = "ppo"
-    """ppo, or ptd (the paper's positive-TD actor-critic; cacla is an alias)."""
-    seed: int = 0
-    """Seeds the networks, the exploration and every env's terrain and start."""
-    num_envs: int = 64
-    """Bipeds simulated in parallel."""
-    total_steps: int = 2_000_000
-    """Budget in env steps (all envs together)."""
-    minutes: float = 0.0
-    """Budget in minutes of training (evaluation excluded); 0 for none. The first budget reached
-    ends the run."""
-    env: EnvConfig = EnvConfig(episode_seconds=15.0, action_mode="residual")
-    """The task; training episodes are shorter than the 100 s of evaluation."""
-    net: NetConfig = NetConfig()
-    """Policy and value networks (the paper's 512 x 256 blind MLP by default)."""
-    ppo: PPOConfig = PPOConfig()
-    ptd: PTDConfig = PTDConfig()
-    """The paper's positive-TD actor-critic (algo ptd or cacla)."""
-    eval_every: int = 250_000
-    """Env steps between evaluations (0: only at the end)."""
-    eval_episodes: int = 10
-    """Episodes per evaluation, each on its own fixed terrain."""
-    eval_seconds: float = 100.0
-    """Length of an evaluation episode (s)."""
-    eval_seed: int = 1000
-    """Seed of the evaluation terrains and starts."""
-    success_fraction: float = 0.8
-    """An evaluation episode succeeds when it covers this fraction of target_speed x its
-    length without falling. The ``best`` checkpoint has the highest success, the paper's score
-    breaking ties."""
-    checkpoint_every: int = 100_000
-    """Env steps between checkpoints (written at the first update past each multiple)."""
-    torch_threads: int = 2
-    """Threads for PyTorch."""
-    physics_threads: int = 0
-    """Threads for mujoco.batch (0: all cores)."""
-    init: str = ""
-    """Run directory or checkpoint to start from (transfer learning); a blind init becomes
-    sighted by input injection when net.kind is sighted."""
-    tasks: tuple[str, ...] = ()
-    """Several tasks at once: the envs are split across these terrains in turn (MultiTasker,
-    distillation), and every evaluation scores each of them; empty: ``task`` alone."""
-    experts: dict = field(default_factory=dict)
-    """algo distill: task -> run directory or checkpoint of that task's expert."""
-    distill: DistillConfig = DistillConfig()
-
-    def __post_init__(self) -> None:
-        terrain_spec(self.task)
-        if self.algo not in ALGOS:
-            raise ValueError(f"algo {self.algo!r} is not one of {', '.join(ALGOS)}")
-        for name in ("num_envs", "total_steps", "eval_episodes", "checkpoint_every",
-                     "torch_threads"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.minutes < 0 or self.eval_every < 0:
-            raise ValueError("minutes and eval_every must be >= 0")
-        for task in self.tasks:
-            terrain_spec(task)
-        if self.algo == "distill":
-            missing = sorted(set(self.all_tasks) - set(self.experts))
-            if missing:
-                raise ValueError(f"algo distill needs an expert for every task; experts lacks "
-                                 f"{', '.join(missing)}")
-        if not 0.0 <= self.success_fraction <= 1.0:
-            raise ValueError(f"success_fraction must be in [0, 1], got {self.success_fraction}")
-        if not self.eval_seconds * self.env.control_hz >= 1:
-            raise ValueError(f"eval_seconds must last at least one control step "
-                             f"(1/{self.env.control_hz:g} s), got {self.eval_seconds}")
-
-    @property
-    def env_config(self) -> EnvConfig:
-        return dataclasses.replace(self.env, terrain=self.task)
-
-    @property
-    def all_tasks(self) -> tuple[str, ...]:
-        """The tasks trained and evaluated: ``tasks``, or ``(task,)``."""
-        return tuple(self.tasks) or (self.task,)
-
-    def env_tasks(self) -> list[str]:
-        """The terrain of each env: the tasks in turn."""
-        tasks = self.all_tasks
-        return [tasks[i % len(tasks)] for i in range(self.num_envs)]
-
 
 def make_algorithm(config: TrainConfig, policy, value) -> Algorithm:
     if config.algo == "ppo":
@@ -223,7 +124,7 @@ class Trainer:
         self.episode_stats = _EpisodeStats()
         resume_step = None
         if data is not None:
-            changed = [k for k in _differences(data["trainer"]["config"], to_dict(config))
+            changed = [k for k in differences(data["trainer"]["config"], to_dict(config))
                        if k not in RUNTIME_FIELDS]
             if changed:
                 raise CheckpointError(f"{latest} was written with a different config "
@@ -388,18 +289,6 @@ class Trainer:
             "best_score": self.best_score,
             "run": str(self.out_dir),
         }
-
-
-def _differences(a: dict, b: dict, prefix: str = "") -> list[str]:
-    """Dotted names of the fields where two config dicts differ."""
-    out = []
-    for key in sorted(set(a) | set(b)):
-        x, y = a.get(key), b.get(key)
-        if isinstance(x, dict) and isinstance(y, dict) and key != "terrain_params":
-            out += _differences(x, y, f"{prefix}{key}.")
-        elif x != y:
-            out.append(f"{prefix}{key}")
-    return out
 
 
 class _EpisodeStats:

@@ -1,0 +1,109 @@
+"""The training run's settings (:class:`TrainConfig`), without torch: a run's config can be read,
+checked and compared without importing the learners, the networks or torch (every config it
+holds is torch-free too). ``plaid.train.runner`` re-exports everything here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from plaid.algos.config import DistillConfig, PPOConfig, PTDConfig
+from plaid.envs.vector import EnvConfig
+from plaid.networks.config import NetConfig
+from plaid.physics.terrain import terrain_spec
+
+ALGOS = ("ppo", "ptd", "cacla", "distill")
+
+RUNTIME_FIELDS = ("torch_threads", "physics_threads")
+"""Fields that change how fast a run goes, not what it computes: a run may resume with others."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A training run. Every field can be set from YAML or ``plaid train --set a.b=value``."""
+
+    task: str = "flat"
+    """Terrain to learn on."""
+    algo: str = "ppo"
+    """ppo, or ptd (the paper's positive-TD actor-critic; cacla is an alias)."""
+    seed: int = 0
+    """Seeds the networks, the exploration and every env's terrain and start."""
+    num_envs: int = 64
+    """Bipeds simulated in parallel."""
+    total_steps: int = 2_000_000
+    """Budget in env steps (all envs together)."""
+    minutes: float = 0.0
+    """Budget in minutes of training (evaluation excluded); 0 for none. The first budget reached
+    ends the run."""
+    env: EnvConfig = EnvConfig(episode_seconds=15.0, action_mode="residual")
+    """The task; training episodes are shorter than the 100 s of evaluation."""
+    net: NetConfig = NetConfig()
+    """Policy and value networks (the paper's 512 x 256 blind MLP by default)."""
+    ppo: PPOConfig = PPOConfig()
+    ptd: PTDConfig = PTDConfig()
+    """The paper's positive-TD actor-critic (algo ptd or cacla)."""
+    eval_every: int = 250_000
+    """Env steps between evaluations (0: only at the end)."""
+    eval_episodes: int = 10
+    """Episodes per evaluation, each on its own fixed terrain."""
+    eval_seconds: float = 100.0
+    """Length of an evaluation episode (s)."""
+    eval_seed: int = 1000
+    """Seed of the evaluation terrains and starts."""
+    success_fraction: float = 0.8
+    """An evaluation episode succeeds when it covers this fraction of target_speed x its
+    length without falling. The ``best`` checkpoint has the highest success, the paper's score
+    breaking ties."""
+    checkpoint_every: int = 100_000
+    """Env steps between checkpoints (written at the first update past each multiple)."""
+    torch_threads: int = 2
+    """Threads for PyTorch."""
+    physics_threads: int = 0
+    """Threads for mujoco.batch (0: all cores)."""
+    init: str = ""
+    """Run directory or checkpoint to start from (transfer learning); a blind init becomes
+    sighted by input injection when net.kind is sighted."""
+    tasks: tuple[str, ...] = ()
+    """Several tasks at once: the envs are split across these terrains in turn (MultiTasker,
+    distillation), and every evaluation scores each of them; empty: ``task`` alone."""
+    experts: dict = field(default_factory=dict)
+    """algo distill: task -> run directory or checkpoint of that task's expert."""
+    distill: DistillConfig = DistillConfig()
+
+    def __post_init__(self) -> None:
+        terrain_spec(self.task)
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo {self.algo!r} is not one of {', '.join(ALGOS)}")
+        for name in ("num_envs", "total_steps", "eval_episodes", "checkpoint_every",
+                     "torch_threads"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.minutes < 0 or self.eval_every < 0:
+            raise ValueError("minutes and eval_every must be >= 0")
+        for task in self.tasks:
+            terrain_spec(task)
+        if self.algo == "distill":
+            missing = sorted(set(self.all_tasks) - set(self.experts))
+            if missing:
+                raise ValueError(f"algo distill needs an expert for every task; experts lacks "
+                                 f"{', '.join(missing)}")
+        if not 0.0 <= self.success_fraction <= 1.0:
+            raise ValueError(f"success_fraction must be in [0, 1], got {self.success_fraction}")
+        if not self.eval_seconds * self.env.control_hz >= 1:
+            raise ValueError(f"eval_seconds must last at least one control step "
+                             f"(1/{self.env.control_hz:g} s), got {self.eval_seconds}")
+
+    @property
+    def env_config(self) -> EnvConfig:
+        return dataclasses.replace(self.env, terrain=self.task)
+
+    @property
+    def all_tasks(self) -> tuple[str, ...]:
+        """The tasks trained and evaluated: ``tasks``, or ``(task,)``."""
+        return tuple(self.tasks) or (self.task,)
+
+    def env_tasks(self) -> list[str]:
+        """The terrain of each env: the tasks in turn."""
+        tasks = self.all_tasks
+        return [tasks[i % len(tasks)] for i in range(self.num_envs)]
