@@ -436,7 +436,23 @@ def _demo(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    return int(args.handler(args))
+    try:
+        return int(args.handler(args))
+    except KeyboardInterrupt as err:  # SIGINT or SIGTERM: the trainer saved where it stopped
+        print(f"plaid {args.command}: {_interrupted(args, err)}", file=sys.stderr, flush=True)
+        return 130
+
+
+def _interrupted(args: argparse.Namespace, err: KeyboardInterrupt) -> str:
+    """One line for a stopped command: what was saved, and the command that continues it."""
+    from plaid.train.runner import Interrupted
+
+    if args.command == "train":
+        again = f"plaid train --out {args.out} --resume"
+    else:  # the experiment commands resume when given the same command again
+        again = "the same command again"
+    saved = str(err) if isinstance(err, Interrupted) else "interrupted"
+    return f"{saved}; resume with {again}"
 
 
 if __name__ == "__main__":

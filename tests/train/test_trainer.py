@@ -246,7 +246,7 @@ def test_resume_after_sigkill_matches_the_uninterrupted_run(tmp_path, capsys):
     a, b = tmp_path / "a", tmp_path / "b"
     assert main(["train", "--out", str(a), *CLI_ARGS]) == 0
 
-    env = dict(os.environ, PLAID_NO_PROGRESS="1", OMP_NUM_THREADS="1")
+    env = dict(os.environ, OMP_NUM_THREADS="1")
     proc = subprocess.Popen([sys.executable, "-m", "plaid.cli", "train", "--out", str(b),
                              *CLI_ARGS], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     latest, progress = b / "checkpoints" / "latest.pt", b / "progress.csv"
@@ -507,11 +507,11 @@ class _Scripted:
     def __init__(self, results):
         self.results = list(results)
 
-    def __call__(self, policy):
+    def evaluate(self, policy):
         success, score = self.results.pop(0)
-        return {"task": "flat", "episodes": 2, "success": success, "score": score,
-                "fall_rate": 0.0, "distance": 1.0, "speed": 1.0, "seconds": 0.5,
-                "terms": {k: 0.5 for k in TERMS}}
+        return {"flat": {"task": "flat", "episodes": 2, "success": success, "score": score,
+                         "fall_rate": 0.0, "distance": 1.0, "speed": 1.0, "seconds": 0.5,
+                         "terms": {k: 0.5 for k in TERMS}}}
 
 
 def test_best_is_chosen_by_success_with_the_score_breaking_ties(tmp_path):
@@ -520,11 +520,45 @@ def test_best_is_chosen_by_success_with_the_score_breaking_ties(tmp_path):
     trainer = Trainer(config, tmp_path / "run")
     # a high score earned without success, then success with a low score, then a tie on
     # success with a higher score, then a tie with a lower score, then less success
-    trainer.evaluators = {"flat": _Scripted([(0.0, 0.82), (0.5, 0.30), (0.5, 0.40),
-                                              (0.5, 0.35), (0.4, 0.90)])}
+    trainer.evaluator = _Scripted([(0.0, 0.82), (0.5, 0.30), (0.5, 0.40), (0.5, 0.35),
+                                   (0.4, 0.90)])
     trainer.run(progress=False)
     best = load_checkpoint(tmp_path / "run" / "checkpoints" / "best.pt")["trainer"]
     assert (best["best_success"], best["best_score"]) == (0.5, 0.40)
     assert best["steps"] == 3 * STEPS_PER_UPDATE
     evals = read_csv(tmp_path / "run" / "eval.csv")
     assert [float(r["success"]) for r in evals] == [0.0, 0.5, 0.5, 0.5, 0.4]
+
+
+def test_a_run_stops_when_its_skill_is_learned_and_says_so(tmp_path):
+    config = dataclasses.replace(TINY, total_steps=STEPS_PER_UPDATE * 6, eval_every=STEPS_PER_UPDATE,
+                                 checkpoint_every=STEPS_PER_UPDATE * 100, stop_success=0.9,
+                                 stop_patience=2)
+    trainer = Trainer(config, tmp_path / "run")
+    # reached, missed, reached, reached: the rule fires at the fourth evaluation
+    trainer.evaluator = _Scripted([(1.0, 0.5), (0.5, 0.5), (0.9, 0.5), (1.0, 0.6), (0.0, 0.0)])
+    summary = trainer.run(progress=False)
+    assert summary["stopped"] == "learned" and summary["steps"] == 4 * STEPS_PER_UPDATE
+    assert len(read_csv(tmp_path / "run" / "eval.csv")) == 4
+    # resumed, a learned run trains no further
+    again = Trainer(config, tmp_path / "run", resume=True)
+    assert again.learned and again.run(progress=False)["steps"] == 4 * STEPS_PER_UPDATE
+    # without the rule the budget ends the run
+    plain = dataclasses.replace(config, stop_success=0.0)
+    trainer = Trainer(plain, tmp_path / "plain")
+    trainer.evaluator = _Scripted([(1.0, 0.5)] * 6)
+    assert trainer.run(progress=False)["stopped"] == "budget"
+
+
+def test_a_checkpoint_is_also_written_by_the_clock(tmp_path):
+    # checkpoint_every beyond the budget: only the clock (every update, at 1e-9 s) writes one
+    config = dataclasses.replace(TINY, eval_every=0, checkpoint_every=10**9,
+                                 checkpoint_seconds=1e-9)
+    trainer = Trainer(config, tmp_path / "run")
+    saves = []
+    save = trainer._save
+    trainer._save = lambda which: saves.append((which, trainer.updates)) or save(which)
+    trainer.run(progress=False)
+    latest = [u for which, u in saves if which == "latest"]
+    assert latest[:-1] == list(range(1, 7)) and latest[-1] == 6  # each update, then the end
+    assert runner.RUNTIME_FIELDS.count("checkpoint_seconds") == 1  # it changes no result

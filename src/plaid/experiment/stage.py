@@ -24,7 +24,7 @@ from typing import Any
 
 from plaid.experiment.config import StageEval
 from plaid.experiment.plan import StageJob
-from plaid.train.checkpoint import atomic_write_text
+from plaid.io import atomic_write_text
 from plaid.train.evaluate import Evaluator
 from plaid.train.runner import Trainer, load_policy
 
@@ -102,6 +102,7 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     result = {
         "stage": stage.name, "kind": stage.kind, "tasks": list(stage.tasks),
         "new_task": stage.new_task, "seed": job.seed, "key": job.key,
+        "stopped": summary["stopped"],  # learned (the stopping rule fired) or budget
         "summary": summary, "scores": scores,
         "score_minutes": round(score_minutes, 3),
         # training + its evaluations (over every session, resumes included) + the scoring

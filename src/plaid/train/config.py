@@ -15,7 +15,7 @@ from plaid.physics.terrain import terrain_spec
 
 ALGOS = ("ppo", "ptd", "cacla", "distill")
 
-RUNTIME_FIELDS = ("torch_threads", "physics_threads")
+RUNTIME_FIELDS = ("torch_threads", "physics_threads", "checkpoint_seconds")
 """Fields that change how fast a run goes, not what it computes: a run may resume with others."""
 
 
@@ -57,6 +57,15 @@ class TrainConfig:
     breaking ties."""
     checkpoint_every: int = 100_000
     """Env steps between checkpoints (written at the first update past each multiple)."""
+    checkpoint_seconds: float = 60.0
+    """Also write the latest checkpoint after the first update past every this many seconds
+    of wall clock (0: only by steps), so that a run killed early loses at most about this much.
+    When checkpoints are written does not change what the run computes."""
+    stop_success: float = 0.0
+    """Stop once ``stop_patience`` training evaluations in a row reach this success (the skill
+    is learned); the step budget is then a cap. 0: train to the budget."""
+    stop_patience: int = 2
+    """Evaluations in a row that must reach ``stop_success``."""
     torch_threads: int = 2
     """Threads for PyTorch."""
     physics_threads: int = 0
@@ -75,8 +84,12 @@ class TrainConfig:
         terrain_spec(self.task)
         if self.algo not in ALGOS:
             raise ValueError(f"algo {self.algo!r} is not one of {', '.join(ALGOS)}")
+        if not self.checkpoint_seconds >= 0:
+            raise ValueError(f"checkpoint_seconds must be >= 0, got {self.checkpoint_seconds}")
+        if not 0.0 <= self.stop_success <= 1.0:
+            raise ValueError(f"stop_success must be in [0, 1], got {self.stop_success}")
         for name in ("num_envs", "total_steps", "eval_episodes", "checkpoint_every",
-                     "torch_threads"):
+                     "torch_threads", "stop_patience"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.minutes < 0 or self.eval_every < 0:

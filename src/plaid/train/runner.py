@@ -107,11 +107,10 @@ class Trainer:
         else:
             policy, value = build_policy(config.net), build_value(config.net)
         self.algo = make_algorithm(config, policy, value)
-        self.evaluators = {
-            task: Evaluator(env_cfg, task, config.eval_episodes, config.eval_seconds,
-                            config.eval_seed, config.physics_threads, config.success_fraction)
-            for task in config.all_tasks
-        }
+        # every task's evaluation episodes in one pass
+        self.evaluator = Evaluator(env_cfg, config.all_tasks, config.eval_episodes,
+                                   config.eval_seconds, config.eval_seed,
+                                   config.physics_threads, config.success_fraction)
         self.steps = 0
         self.updates = 0
         self.train_seconds = 0.0
@@ -120,6 +119,8 @@ class Trainer:
         self.next_checkpoint = config.checkpoint_every
         self.best_score = -math.inf
         self.best_success = -math.inf
+        self.learned_streak = 0
+        """Training evaluations in a row that reached ``stop_success``."""
         self.last_eval: dict | None = None
         self.episode_stats = _EpisodeStats()
         resume_step = None
@@ -139,6 +140,7 @@ class Trainer:
             self.next_checkpoint = int(t["next_checkpoint"])
             self.best_score = float(t["best_score"])
             self.best_success = float(t["best_success"])
+            self.learned_streak = int(t["learned_streak"])
             self.last_eval = t.get("last_eval")
             torch.set_rng_state(data["rng"]["torch"])
             resume_step = self.steps
@@ -151,20 +153,33 @@ class Trainer:
 
     # --- the loop ------------------------------------------------------------------------------
 
+    @property
+    def learned(self) -> bool:
+        """The stopping rule has fired: ``stop_patience`` evaluations in a row reached
+        ``stop_success``."""
+        c = self.config
+        return bool(c.stop_success) and self.learned_streak >= c.stop_patience
+
     def _budget_left(self) -> bool:
         c = self.config
-        if self.steps >= c.total_steps:
+        if self.steps >= c.total_steps or self.learned:
             return False
         return not (c.minutes and self.train_seconds >= 60.0 * c.minutes)
 
     def run(self, progress: bool = True, stop_when=None) -> dict[str, Any]:
         """Train until the budget is spent, or until ``stop_when(eval_result)`` is true after an
-        evaluation. Returns :meth:`summary`."""
+        evaluation. Returns :meth:`summary`.
+
+        SIGINT or SIGTERM stops the run at the end of the update in progress (a second signal
+        stops it at once, saving nothing): the ``latest`` checkpoint is written there, and
+        :class:`Interrupted` is raised, so that a resume continues exactly where it stopped."""
         bar = _progress_bar(self.config.total_steps, self.steps) if progress else None
         env, algo = self.env, self.algo
         obs = self.obs
         chunk_start = time.perf_counter()
+        saved_at = time.monotonic()
         torch.set_num_threads(1)
+        stop = _StopSignals()
         try:
             while self._budget_left():
                 actions = algo.act(obs)
@@ -202,15 +217,23 @@ class Trainer:
                     self.next_eval += self.config.eval_every
                     if stop_when is not None and stop_when(result):
                         break
-                if self.steps >= self.next_checkpoint:
+                seconds = self.config.checkpoint_seconds
+                if self.steps >= self.next_checkpoint or (
+                        seconds and time.monotonic() - saved_at >= seconds):
                     self._save("latest")
-                    self.next_checkpoint += self.config.checkpoint_every
+                    saved_at = time.monotonic()
+                    while self.next_checkpoint <= self.steps:
+                        self.next_checkpoint += self.config.checkpoint_every
+                if stop.signal is not None:
+                    self._save("latest")
+                    raise Interrupted(stop.signal, self.steps, self.out_dir)
                 chunk_start = time.perf_counter()
             self.obs = obs
             if self.last_eval is None or self.last_eval["steps"] != self.steps:
                 self._evaluate()
             self._save("latest")
         finally:
+            stop.restore()
             torch.set_num_threads(self.config.torch_threads)
             if bar is not None:
                 bar.close()
@@ -219,8 +242,7 @@ class Trainer:
 
     def _evaluate(self) -> dict:
         start = time.perf_counter()
-        results = {task: evaluate(self.algo.act_deterministic)
-                   for task, evaluate in self.evaluators.items()}
+        results = self.evaluator.evaluate(self.algo.act_deterministic)
         if len(results) == 1:
             result = next(iter(results.values()))
         else:  # the mean over tasks, and each task's own numbers
@@ -238,6 +260,8 @@ class Trainer:
         row = {k: v for k, v in result.items() if isinstance(v, (int, float))}
         row.update({f"term_{k}": v for k, v in result["terms"].items()})
         self.logger.log(row, kind="eval")
+        reached = bool(self.config.stop_success) and result["success"] >= self.config.stop_success
+        self.learned_streak = self.learned_streak + 1 if reached else 0
         if better((result["success"], result["score"]), (self.best_success, self.best_score)):
             self.best_success, self.best_score = result["success"], result["score"]
             self._save("best")
@@ -265,6 +289,7 @@ class Trainer:
                 "next_checkpoint": self.next_checkpoint,
                 "best_score": self.best_score,
                 "best_success": self.best_success,
+                "learned_streak": self.learned_streak,
                 "last_eval": None if self.last_eval is None else {
                     k: v for k, v in self.last_eval.items() if k not in ("trajectory", "profiles")},
             },
@@ -287,8 +312,52 @@ class Trainer:
             "score": ev.get("score"),
             "best_success": self.best_success,
             "best_score": self.best_score,
+            "stopped": "learned" if self.learned else "budget",
             "run": str(self.out_dir),
         }
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by SIGINT or SIGTERM after writing its ``latest`` checkpoint.
+
+    A ``KeyboardInterrupt``, so that code which reports a stage's ordinary errors and goes on
+    (the experiment grid) lets it through and stops."""
+
+    def __init__(self, signal_name: str, steps: int, out_dir: Path):
+        super().__init__(f"stopped by {signal_name} at {steps:,} env steps; the latest "
+                         f"checkpoint in {out_dir} holds everything to continue exactly")
+        self.signal_name, self.steps, self.out_dir = signal_name, steps, out_dir
+
+
+class _StopSignals:
+    """While training, SIGINT and SIGTERM ask for a stop at the next update (``signal`` holds
+    the name); a second one raises ``KeyboardInterrupt`` at once. Only the main thread can
+    install handlers: elsewhere this does nothing."""
+
+    def __init__(self):
+        import signal
+        import threading
+
+        self.signal: str | None = None
+        self._previous = {}
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous[sig] = signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame) -> None:
+        import signal
+
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = signal.Signals(signum).name
+
+    def restore(self) -> None:
+        import signal
+
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous = {}
 
 
 class _EpisodeStats:
