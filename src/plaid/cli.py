@@ -253,7 +253,7 @@ def _train_config(args: argparse.Namespace):
     --resume), then --config, then the flags, then --set. With --resume, settings that change
     what the run computes are an error: a run continues with its own config."""
     from plaid.config import ConfigError, apply_overrides, differences, load_yaml, to_dict
-    from plaid.train.runner import RUNTIME_FIELDS, TrainConfig
+    from plaid.train.config import RUNTIME_FIELDS, TrainConfig
 
     def load(path: Path, what: str) -> TrainConfig:
         try:

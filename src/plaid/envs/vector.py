@@ -113,6 +113,12 @@ class EnvConfig:
         """Control steps of a stall window (0: no stall termination)."""
         return int(round(self.stall_seconds * self.control_hz))
 
+    def terrain_config(self, kind: str) -> object:
+        """The config of terrain ``kind`` in this task: ``terrain_params`` belong to the task's
+        own ``terrain``; every other kind (the other tasks of a multi-task run or evaluation)
+        has its defaults."""
+        return terrains.make_config(kind, self.terrain_params if kind == self.terrain else None)
+
     def for_evaluation(self) -> "EnvConfig":
         """This task as it is measured: no stall termination, no curriculum (full ranges)."""
         return dataclasses.replace(self, stall_seconds=0.0, curriculum=CurriculumConfig())
@@ -156,10 +162,7 @@ class BipedVectorEnv(VectorEnv):
         if terrains_per_env is None:
             kinds = kinds * num_envs
         self.terrains = tuple(kinds)
-        self._terrain_configs = {
-            k: terrains.make_config(k, config.terrain_params if k == config.terrain else None)
-            for k in set(kinds)
-        }
+        self._terrain_configs = {k: config.terrain_config(k) for k in set(kinds)}
 
         self.single_observation_space = gym.spaces.Box(
             -np.inf, np.inf, (obs_layout.OBS_SIZE,), np.float32

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from plaid.config import ConfigError, from_dict, load_yaml
 from plaid.physics.terrain import terrain_spec
-from plaid.train.runner import TrainConfig
+from plaid.train.config import TrainConfig
 
 METHODS: tuple[str, ...] = ("plaid", "multitasker", "parallel", "tl-only", "tl-only-distill")
 """PLAiD and the paper's baselines (TL-Only with and without its final distillation)."""

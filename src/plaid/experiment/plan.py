@@ -29,7 +29,7 @@ from pathlib import Path
 
 from plaid.config import ConfigError, apply_overrides, is_leaf, to_dict
 from plaid.experiment.config import ExperimentConfig, check_methods
-from plaid.train.runner import RUNTIME_FIELDS, TrainConfig
+from plaid.train.config import RUNTIME_FIELDS, TrainConfig
 
 @dataclass(frozen=True)
 class Stage:
