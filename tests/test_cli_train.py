@@ -375,3 +375,18 @@ def test_resume_accepts_the_runs_own_config_and_runtime_fields(run, tmp_path, ca
     assert main(["train", "--out", str(out), "--resume", "--config", str(own), "--steps",
                  str(STEPS), "--set", "physics_threads=1", "--no-progress"]) == 0
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["steps"] == STEPS
+
+
+def test_terrain_params_are_checked_against_the_task_given(tmp_path, capsys):
+    out = tmp_path / "run"
+    # the incline's own fields are accepted with --task incline (not checked against flat)...
+    assert main(["train", "--task", "incline", "--out", str(out), "--steps", "64",
+                 "--set", "num_envs=4", "--set", "ppo.num_steps=16", "--set", "eval_every=0",
+                 "--set", "eval_episodes=1", "--set", "eval_seconds=0.5",
+                 "--set", "env.terrain_params={angle_deg: [10, 12]}", "--no-progress"]) == 0
+    # ...and a downhill incline that cannot fit the height field fails before any work
+    bad = tmp_path / "bad"
+    assert main(["train", "--task", "incline", "--out", str(bad), "--set",
+                 "env.terrain_params={downhill_probability: 1.0}", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "z_min" in err and not bad.exists()

@@ -171,6 +171,9 @@ def from_dict(cls: type[T], data: dict, path: str = "") -> T:
     """An instance of the dataclass ``cls`` from ``data``; missing keys keep their defaults."""
     if not isinstance(data, dict):
         raise ConfigError(f"{path or cls.__name__}: expected a mapping, got {type(data).__name__}")
+    prepare = getattr(cls, "prepare_dict", None)  # a class may derive fields before checks
+    if prepare is not None:
+        data = prepare(dict(data))
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls) if f.init]
     values = {}

@@ -528,3 +528,18 @@ def test_a_registered_terrain_can_declare_its_levels():
             register_terrain("wave", _wave, _WaveConfig, at_level=3)
     finally:
         TERRAINS.pop("wave", None)
+
+
+def test_an_incline_that_cannot_fit_the_height_field_is_an_error_when_the_config_is_made():
+    from plaid.envs.vector import EnvConfig
+
+    # 25 degrees down over 158 m reaches -73.7 m, below the default z_min of -40 m
+    with pytest.raises(ValueError, match=r"\[-73.68, 0.00\].*z_min=-40.0"):
+        EnvConfig(terrain="incline", terrain_params={"downhill_probability": 1.0})
+    with pytest.raises(ValueError, match="z_max=110.0"):
+        EnvConfig(terrain="incline", terrain_params={"angle_deg": [40, 45]})
+    # a deeper grid holds it, and every default terrain fits
+    EnvConfig(terrain="incline", terrain_params={"downhill_probability": 1.0},
+              grid=TerrainGrid(z_min=-80.0))
+    for name in ("flat", "incline", "steps", "slopes", "gaps", "mixed"):
+        EnvConfig(terrain=name)

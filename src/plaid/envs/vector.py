@@ -77,7 +77,8 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         terrains.terrain_spec(self.terrain)  # raises on an unknown terrain, naming the known ones
-        terrains.make_config(self.terrain, self.terrain_params)
+        terrains.check_fits(self.terrain, terrains.make_config(self.terrain, self.terrain_params),
+                            self.grid)
         if self.action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode {self.action_mode!r} is not one of {ACTION_MODES}")
         if not isinstance(self.substeps, int) or self.substeps < 1:

@@ -15,7 +15,7 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -291,6 +291,12 @@ def _gaps_at(cfg: GapsConfig, level: float) -> GapsConfig:
     return dataclasses.replace(cfg, gap_width=_scaled(cfg.gap_width, level))
 
 
+def _incline_span(cfg: InclineConfig, run: float) -> Range:
+    rise = math.tan(math.radians(cfg.angle_deg[1])) * run
+    return (-rise if cfg.downhill_probability > 0 else 0.0,
+            rise if cfg.downhill_probability < 1 else 0.0)
+
+
 class Generator(Protocol):
     def __call__(self, rng: np.random.Generator, x: np.ndarray, config: object) -> np.ndarray: ...
 
@@ -308,13 +314,18 @@ class TerrainSpec:
     generate: Generator
     config: type = field(default=FlatConfig)
     at_level: LevelScale | None = None
+    span: Callable[[object, float], Range] | None = None
+    """``span(config, run)``: the lowest and highest height any terrain of this config can reach
+    over ``run`` metres of features, if the terrain can bound it (checked against the height
+    field's range when an env config is made); ``None``: checked when each terrain is drawn."""
 
 
 TERRAINS: dict[str, TerrainSpec] = {}
 
 
 def register_terrain(name: str, generate: Generator, config: type,
-                     at_level: LevelScale | None = None) -> None:
+                     at_level: LevelScale | None = None,
+                     span: Callable[[object, float], Range] | None = None) -> None:
     """Add a terrain to plaid: ``generate(rng, x, config) -> z`` with ``z[0] == 0``.
 
     ``x`` are the sample positions past the flat start; ``config`` is an instance of the frozen
@@ -329,7 +340,7 @@ def register_terrain(name: str, generate: Generator, config: type,
         raise TypeError(f"config for terrain {name!r} must be a dataclass, got {config!r}")
     if at_level is not None and not callable(at_level):
         raise TypeError(f"at_level for terrain {name!r} must be callable, got {at_level!r}")
-    TERRAINS[name] = TerrainSpec(name, generate, config, at_level)
+    TERRAINS[name] = TerrainSpec(name, generate, config, at_level, span)
 
 
 for _name, _gen, _cfg, _at in (
@@ -340,7 +351,7 @@ for _name, _gen, _cfg, _at in (
     ("gaps", _gaps, GapsConfig, _gaps_at),
     ("mixed", _mixed, MixedConfig, None),
 ):
-    register_terrain(_name, _gen, _cfg, _at)
+    register_terrain(_name, _gen, _cfg, _at, _incline_span if _name == "incline" else None)
 
 #: The paper's terrains, in the order PLAiD learns them, then the zero-shot one.
 PAPER_TERRAINS: tuple[str, ...] = ("flat", "incline", "steps", "slopes", "gaps", "mixed")
@@ -396,6 +407,20 @@ def config_at_level(name: str, config: object, level: float) -> object:
     if spec.at_level is None or level == 1.0:
         return config
     return spec.at_level(config, level)
+
+
+def check_fits(name: str, config: object, grid: TerrainGrid) -> None:
+    """Raise if terrain ``name`` with ``config`` can leave ``grid``'s height range (for the
+    terrains that bound their heights, ``TerrainSpec.span``), naming the fields to change."""
+    spec = terrain_spec(name)
+    if spec.span is None:
+        return
+    low, high = spec.span(config, grid.length - grid.flat_start)
+    if low < grid.z_min or high > grid.z_max:
+        raise ValueError(
+            f"terrain {name!r} with {config} can span heights [{low:.2f}, {high:.2f}] m, outside "
+            f"the height field's [z_min={grid.z_min}, z_max={grid.z_max}]; widen grid.z_min/"
+            f"z_max, shorten grid.length or change terrain_params")
 
 
 def has_levels(name: str) -> bool:

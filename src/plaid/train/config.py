@@ -107,6 +107,16 @@ class TrainConfig:
             raise ValueError(f"eval_seconds must last at least one control step "
                              f"(1/{self.env.control_hz:g} s), got {self.eval_seconds}")
 
+    @classmethod
+    def prepare_dict(cls, data: dict) -> dict:
+        """For ``plaid.config.from_dict``: the env's terrain is the run's task, so that
+        ``env.terrain_params`` (YAML, ``--set``, an experiment's stage overrides) are checked
+        against the task's terrain, not the default's."""
+        env = data.get("env")
+        if isinstance(env, dict) and "task" in data:
+            data["env"] = dict(env, terrain=data["task"])
+        return data
+
     @property
     def env_config(self) -> EnvConfig:
         return dataclasses.replace(self.env, terrain=self.task)
