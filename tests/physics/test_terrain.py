@@ -496,7 +496,8 @@ def test_levels_scale_each_terrains_ranges_by_hand():
     assert half["steps"].segment_length == (1.0, 1.5)  # only the difficulty scales
     assert half["slopes"].slope_change_deg == (-10.0, 10.0)
     assert half["slopes"].max_slope_deg == 10.0
-    assert half["gaps"].gap_width == pytest.approx((0.125, 0.15))
+    assert half["gaps"].depth == pytest.approx((0.425, 0.45))
+    assert half["gaps"].gap_width == (0.25, 0.30)  # a narrow deep slot is no easier
     assert T.config_at_level("incline", make_config("incline"), 0.0).angle_deg == (0.0, 0.0)
     # a user's terrain_params are the full range the levels scale
     steep = make_config("incline", {"angle_deg": [30, 40]})

@@ -288,7 +288,9 @@ def _slopes_at(cfg: SlopesConfig, level: float) -> SlopesConfig:
 
 
 def _gaps_at(cfg: GapsConfig, level: float) -> GapsConfig:
-    return dataclasses.replace(cfg, gap_width=_scaled(cfg.gap_width, level))
+    # the depth, not the width: a narrow deep slot catches a toe as surely as a wide gap
+    # (a width curriculum never left level 0.28, docs/DECISIONS.md), a shallow one only trips
+    return dataclasses.replace(cfg, depth=_scaled(cfg.depth, level))
 
 
 def _incline_span(cfg: InclineConfig, run: float) -> Range:
