@@ -1,0 +1,75 @@
+"""Where the main job's time goes: per stage, training against evaluation and scoring.
+
+Reads a finished ``plaid run`` (or any experiment) directory, by default ``out/plaid``: every
+stage's ``result.json`` through ``grid.json``. Reports the stages' minutes, each stage's
+training, evaluation and scoring minutes, and evaluation + scoring as a share of the total.
+With ``--throughput`` it also runs ``benchmarks/train_throughput.py``'s measurement in the same
+process for the training / physics-floor ratio (about a minute; run it on a quiet machine).
+
+    python benchmarks/main_job.py --out out/plaid --throughput --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from _report import emit
+
+
+def stage_times(out: Path) -> list[dict]:
+    manifest = json.loads((out / "grid.json").read_text())
+    seen, rows = set(), []
+    for chains in manifest["chains"].values():
+        for chain in chains.values():
+            for entry in chain:
+                if entry["dir"] in seen:
+                    continue
+                seen.add(entry["dir"])
+                path = out / entry["dir"] / "result.json"
+                if not path.is_file():
+                    continue
+                result = json.loads(path.read_text())
+                s = result["summary"]
+                rows.append({"stage": entry["name"], "env_steps": s["steps"],
+                             "train_minutes": s["minutes"], "eval_minutes": s["eval_minutes"],
+                             "score_minutes": result["score_minutes"],
+                             "total_minutes": result["total_minutes"],
+                             "stopped": result.get("stopped", "budget")})
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("out/plaid"))
+    parser.add_argument("--throughput", action="store_true",
+                        help="also measure the training / physics-floor ratio")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    if not (args.out / "grid.json").is_file():
+        parser.error(f"--out {args.out} is not an experiment directory (no grid.json)")
+    rows = stage_times(args.out)
+    total = sum(r["total_minutes"] for r in rows)
+    evaluation = sum(r["eval_minutes"] + r["score_minutes"] for r in rows)
+    result = {
+        "out": str(args.out),
+        "minutes": round(total, 2),
+        "stages": {r["stage"]: round(r["total_minutes"], 2) for r in rows},
+        "train_minutes": round(sum(r["train_minutes"] for r in rows), 2),
+        "eval_and_scoring_minutes": round(evaluation, 2),
+        "eval_and_scoring_share": round(evaluation / total, 3) if total else None,
+        "stopped": {r["stage"]: r["stopped"] for r in rows},
+    }
+    if args.throughput:
+        script = Path(__file__).with_name("train_throughput.py")
+        line = subprocess.run([sys.executable, str(script), "--json"], check=True,
+                              capture_output=True, text=True).stdout.strip().splitlines()[-1]
+        result["train_over_physics_floor"] = round(json.loads(line)["ratio"], 3)
+    emit(result, args.json)
+
+
+if __name__ == "__main__":
+    main()
