@@ -172,7 +172,8 @@ class Trainer:
 
         SIGINT or SIGTERM stops the run at the end of the update in progress (a second signal
         stops it at once, saving nothing): the ``latest`` checkpoint is written there, and
-        :class:`Interrupted` is raised, so that a resume continues exactly where it stopped."""
+        :class:`Interrupted` is raised, so that a resume continues where it stopped (bit for bit
+        with one torch thread; see the README)."""
         bar = _progress_bar(self.config.total_steps, self.steps) if progress else None
         env, algo = self.env, self.algo
         obs = self.obs
@@ -325,7 +326,7 @@ class Interrupted(KeyboardInterrupt):
 
     def __init__(self, signal_name: str, steps: int, out_dir: Path):
         super().__init__(f"stopped by {signal_name} at {steps:,} env steps; the latest "
-                         f"checkpoint in {out_dir} holds everything to continue exactly")
+                         f"checkpoint in {out_dir} holds everything to continue from there")
         self.signal_name, self.steps, self.out_dir = signal_name, steps, out_dir
 
 
