@@ -544,3 +544,38 @@ def test_an_incline_that_cannot_fit_the_height_field_is_an_error_when_the_config
               grid=TerrainGrid(z_min=-80.0))
     for name in ("flat", "incline", "steps", "slopes", "gaps", "mixed"):
         EnvConfig(terrain=name)
+
+
+# --- the surface a foot stands on (the sink termination's) -----------------------------------
+
+
+def test_surface_fills_gaps_to_their_rim_by_hand():
+    z = np.zeros(40)
+    z[10:20] = -0.9  # a 25 cm gap on the 2.5 cm grid
+    z[25:27] = -0.3
+    np.testing.assert_array_equal(T.surface(z, 0.025), np.zeros(40))
+    wide = np.zeros(60)
+    wide[5:35] = -1.0  # 75 cm: wider than the 50 cm window, so it is ground, not a gap
+    np.testing.assert_array_equal(T.surface(wide, 0.025), wide)
+
+
+def test_surface_leaves_steps_and_inclines_and_fills_a_valley_by_its_bound():
+    x = np.arange(200) * 0.025
+    step = np.where(x > 1.0, 0.2, 0.0) + np.where(x > 3.0, -0.35, 0.0)
+    np.testing.assert_array_equal(T.surface(step, 0.025), step)
+    ramp = x * np.tan(np.radians(25.0))
+    np.testing.assert_allclose(T.surface(ramp, 0.025), ramp, atol=1e-12)
+    # a V of +-20 degrees fills at its crease by window/2 * tan(20) = 0.25 * 0.364 = 9.1 cm
+    valley = np.abs(x - 2.5) * np.tan(np.radians(20.0))
+    fill = T.surface(valley, 0.025) - valley
+    assert fill.min() >= 0.0
+    np.testing.assert_allclose(fill.max(), 0.25 * np.tan(np.radians(20.0)), rtol=1e-9)
+
+
+def test_surface_of_a_gaps_terrain_is_its_surface_level():
+    profile = T.generate("gaps", np.random.default_rng(3))
+    assert profile.heights.min() < -0.8
+    np.testing.assert_array_equal(T.surface(profile.heights, profile.grid.dx), 0.0)
+    # rows of a batch are closed one by one
+    both = np.stack([profile.heights, np.zeros_like(profile.heights)])
+    np.testing.assert_array_equal(T.surface(both, profile.grid.dx), 0.0)

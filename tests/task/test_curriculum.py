@@ -1,12 +1,16 @@
-"""The progress rules against hand-computed values, then in the real env: the stall termination
-fires where it should and only there, and the curriculum levels move up and down as specified."""
+"""The progress rules against hand-computed values, then in the real env: the stall and sink
+terminations fire where they should and only there, and the curriculum levels move up and down
+as specified."""
+
+import dataclasses
 
 import numpy as np
 import pytest
 
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
-from plaid.physics.biped import NUM_JOINTS
-from plaid.task.curriculum import CurriculumConfig, next_levels, stalled
+from plaid.physics.biped import BODIES, NUM_JOINTS
+from plaid.task import observations as obs_layout
+from plaid.task.curriculum import CurriculumConfig, next_levels, stalled, sunk
 
 CURRICULUM = CurriculumConfig(enabled=True, start=0.5, step=0.1, up_fraction=0.8,
                               down_fraction=0.4)
@@ -40,6 +44,18 @@ def test_stalled_checks_only_at_window_ends_by_hand():
     assert not stalled(x, start, steps, window_steps=0, min_distance=0.5).any()
 
 
+def test_sunk_compares_each_foot_with_the_surface_under_it_by_hand():
+    # the surface rises 1 m per metre from x = 0 on a 0.1 m grid: 0.35 m under x = 0.35
+    surface = np.tile(np.arange(11) * 0.1, (3, 1))
+    feet = np.array([
+        [[0.35, 0.30], [0.0, 0.5]],    # 5 cm below at 0.35 m: more than 0.04 -> sunk
+        [[0.35, 0.32], [0.5, 0.47]],   # 3 cm below each: within 0.04
+        [[0.0, 0.0], [0.95, 0.90]],    # the second foot, 5 cm below at 0.95 m -> sunk
+    ])
+    assert sunk(feet, surface, 0.0, 0.1, 0.04).tolist() == [True, False, True]
+    assert not sunk(feet, surface, 0.0, 0.1, 0.0).any()  # 0: off
+
+
 @pytest.mark.parametrize("bad", [dict(start=1.5), dict(step=0.0), dict(step=1.5),
                                  dict(up_fraction=0.3, down_fraction=0.5)])
 def test_bad_curriculum_configs_name_the_field(bad):
@@ -54,6 +70,8 @@ def test_bad_stall_settings_are_rejected():
         EnvConfig(stall_seconds=0.001)  # less than one control step
     with pytest.raises(ValueError, match="stall_distance"):
         EnvConfig(stall_distance=-0.1)
+    with pytest.raises(ValueError, match="sink_depth"):
+        EnvConfig(sink_depth=-0.05)
 
 
 def _run(env: BipedVectorEnv, steps: int, actions=None):
@@ -92,6 +110,42 @@ def test_stall_termination_does_not_fire_on_a_biped_that_advances():
                          num_threads=1, seed=0)
     off.reset(seed=0)
     assert not any(info["stalled"].any() for *_, info in _run(off, 15))
+
+
+def _lowered_into_a_gap(config: EnvConfig) -> BipedVectorEnv:
+    """Two bipeds on gaps, the first moved so that its right foot is over the middle of a gap,
+    and 0.2 m down: the foot is 13 cm below the surface, far above the gap's bottom (85-90 cm),
+    and nothing touches the ground."""
+    env = BipedVectorEnv(2, config, num_threads=1, seed=4)
+    obs, _ = env.reset(seed=4)
+    profile = env.profiles[0]
+    first_gap = np.flatnonzero(profile.heights < -0.5)[0]
+    x_gap = profile.grid.x[first_gap + 5]  # 12.5 cm into a gap at least 25 cm wide
+    foot = obs_layout.BODY_POSITIONS.start + 2 * BODIES.index("right_foot")
+    qpos = env.physics.qpos
+    qpos[0, 0] = x_gap - obs[0, foot]  # the observation has the foot's x relative to the root
+    qpos[0, 1] -= 0.2
+    return env
+
+
+def test_sink_termination_ends_the_episode_of_a_foot_in_a_gap_at_once():
+    config = EnvConfig(terrain="gaps", action_mode="residual", sink_depth=0.05,
+                       episode_seconds=10.0)
+    *_, (terminated, _, info) = _run(_lowered_into_a_gap(config), 1)
+    assert terminated.tolist() == [True, False]
+    assert info["sunk"].tolist() == [True, False] and not info["fallen"].any()
+    # without the rule the same biped is still falling into the gap, not yet fallen
+    off = _lowered_into_a_gap(dataclasses.replace(config, sink_depth=0.0))
+    *_, (terminated, _, info) = _run(off, 1)
+    assert not terminated.any() and not info["sunk"].any()
+
+
+def test_sink_termination_never_fires_on_flat_ground_or_in_evaluation():
+    config = EnvConfig(action_mode="residual", sink_depth=0.02, episode_seconds=10.0)
+    env = BipedVectorEnv(2, config, num_threads=1, seed=0)
+    env.reset(seed=0)
+    assert not any(info["sunk"].any() for *_, info in _run(env, 30))
+    assert config.for_evaluation().sink_depth == 0.0
 
 
 def _rise_deg(profile) -> float:

@@ -30,10 +30,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_kinematics
 from plaid.physics import terrain as terrains
 from plaid.physics.batch import BatchPhysics
-from plaid.physics.biped import NUM_JOINTS, build_model, write_terrain
+from plaid.physics.biped import BODIES, NUM_JOINTS, build_model, write_terrain
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
 from plaid.task import observations as obs_layout
-from plaid.task.curriculum import CurriculumConfig, next_levels, stalled
+from plaid.task.curriculum import CurriculumConfig, next_levels, stalled, sunk
 from plaid.task.reward import RewardConfig, imitation_terms, total_reward
 
 ACTION_MODES = ("absolute", "residual")
@@ -72,6 +72,11 @@ class EnvConfig:
     never uses it."""
     stall_distance: float = 0.5
     """Metres the root must advance in each ``stall_seconds`` window."""
+    sink_depth: float = 0.0
+    """Sink termination: a foot's origin (its ankle) more than this far (m) below the terrain's
+    surface, the ground with its gaps filled (``plaid.physics.terrain.surface``), ends the
+    episode as a fall at once, not when the body reaches the bottom of the gap; 0: off.
+    Evaluation never uses it."""
     curriculum: CurriculumConfig = CurriculumConfig()
     """The terrain difficulty curriculum (``plaid.task.curriculum``); evaluation never uses it."""
 
@@ -96,6 +101,8 @@ class EnvConfig:
                              f"(1/{self.control_hz:g} s), got {self.stall_seconds}")
         if not self.stall_distance >= 0:
             raise ValueError(f"stall_distance must be >= 0, got {self.stall_distance}")
+        if not self.sink_depth >= 0:
+            raise ValueError(f"sink_depth must be >= 0 (0: off), got {self.sink_depth}")
 
     @property
     def control_dt(self) -> float:
@@ -121,8 +128,10 @@ class EnvConfig:
         return terrains.make_config(kind, self.terrain_params if kind == self.terrain else None)
 
     def for_evaluation(self) -> "EnvConfig":
-        """This task as it is measured: no stall termination, no curriculum (full ranges)."""
-        return dataclasses.replace(self, stall_seconds=0.0, curriculum=CurriculumConfig())
+        """This task as it is measured: no stall or sink termination, no curriculum (full
+        ranges)."""
+        return dataclasses.replace(self, stall_seconds=0.0, sink_depth=0.0,
+                                   curriculum=CurriculumConfig())
 
 
 @functools.lru_cache(maxsize=8)
@@ -184,6 +193,8 @@ class BipedVectorEnv(VectorEnv):
         # the clip's body positions (end-effector reward) and velocities (first observations)
         self._clip_bodies = _clip_table(config.gait)
         self._heights = np.zeros((self.num_envs, grid.num_points))
+        self._surface = np.zeros((self.num_envs, grid.num_points))  # the sink rule's
+        self._feet = np.array([BODIES.index("right_foot"), BODIES.index("left_foot")])
         self.profiles: list[TerrainProfile] = [TerrainProfile.flat(grid)] * self.num_envs
 
         low, high = self.index.joint_range[:, 0], self.index.joint_range[:, 1]
@@ -242,6 +253,8 @@ class BipedVectorEnv(VectorEnv):
                 write_terrain(physics.models[i], profile)
                 self.profiles[i] = profile
                 self._heights[i] = profile.heights
+                if self.config.sink_depth:
+                    self._surface[i] = terrains.surface(profile.heights, grid.dx)
                 changed = True
         if changed:
             physics.update_models()
@@ -337,7 +350,11 @@ class BipedVectorEnv(VectorEnv):
         if self.config.stall_steps:
             window_end = self._steps % self.config.stall_steps == 0
             self._stall_x[window_end] = x[window_end]
-        terminated = fallen | failed | stall
+        grid = self.config.grid
+        sink = sunk(pos[:, self._feet], self._surface, grid.x_min, grid.dx,
+                    self.config.sink_depth) \
+            & ~fallen & ~failed & ~stall
+        terminated = fallen | failed | stall | sink
         reward = np.where(terminated, 0.0, total_reward(self.config.reward, terms, com_forward))
         self._returns += reward
         end_of_terrain = x > self.config.grid.length - obs_layout.TERRAIN_AHEAD - 1.0
@@ -350,6 +367,7 @@ class BipedVectorEnv(VectorEnv):
         info["fallen"] = fallen & ~failed
         info["physics_error"] = failed
         info["stalled"] = stall
+        info["sunk"] = sink
         info["physics_errors"] = self.physics_errors
         info["x"] = x.copy()  # root x at the end of the step, before any reset
         out_obs = obs.astype(np.float32)
@@ -415,6 +433,8 @@ class BipedVectorEnv(VectorEnv):
             raise ValueError(f"env state has terrains of {heights.shape[1]} points, this env's "
                              f"grid has {self._heights.shape[1]}")
         self._heights[:] = heights
+        if self.config.sink_depth:
+            self._surface[:] = terrains.surface(heights, grid.dx)
         for i, kind in enumerate(state["kinds"]):
             self.profiles[i] = TerrainProfile(grid, self._heights[i].copy(), kind)
             write_terrain(self.physics.models[i], self.profiles[i])

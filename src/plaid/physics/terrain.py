@@ -79,6 +79,27 @@ class TerrainProfile:
         return np.interp(x, self.grid.x, self.heights)
 
 
+#: Holes narrower than this (m) are filled in :func:`surface`: more than the widest gap of the
+#: paper's terrains (30 cm) and less than the shortest step or slope piece.
+SURFACE_WINDOW = 0.5
+
+
+def surface(heights: np.ndarray, dx: float, window: float = SURFACE_WINDOW) -> np.ndarray:
+    """The surface a foot stands on: ``heights`` ``(..., points)`` with every hole narrower than
+    ``window`` metres filled to its rim (a morphological closing along the last axis).
+
+    Gaps are filled; flat ground, inclines, steps and the outside of slopes' bends are unchanged.
+    A valley between two slopes fills by at most ``window / 2 * tan(slope)`` at its crease (9 cm
+    at 20 degrees each side).
+    """
+    k = max(1, int(round(window / dx))) | 1  # odd, so the window is centred
+    pad = k - 1  # both passes' halves: beyond the ends the ground continues level
+    z = np.concatenate([np.repeat(heights[..., :1], pad, -1), heights,
+                        np.repeat(heights[..., -1:], pad, -1)], axis=-1)
+    window = np.lib.stride_tricks.sliding_window_view
+    return window(window(z, k, axis=-1).max(axis=-1), k, axis=-1).min(axis=-1)
+
+
 def _check(ok: bool, name: str, value: object, allowed: str) -> None:
     if not ok:
         raise ValueError(f"{name} = {value!r} is out of range: it must be {allowed}")

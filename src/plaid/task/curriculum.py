@@ -1,10 +1,16 @@
-"""Progress rules of the task: the stall termination and the terrain difficulty curriculum.
+"""Progress rules of the task: the stall and sink terminations and the terrain curriculum.
 
-Both exist so that standing or marking time is never a local optimum of training:
+They exist so that standing, marking time or stepping into a gap is never a local optimum of
+training:
 
 * **stall termination**: every ``stall_seconds`` of an episode the root must have advanced at
   least ``stall_distance`` metres since the last check, or the episode ends as a fall (terminated,
   reward 0 from then on);
+* **sink termination**: a foot below the terrain's surface (the ground with its gaps filled)
+  by more than ``sink_depth`` ends the episode as a fall at once. Without it a foot that drops
+  into a gap ends the episode only when the body hits the bottom, 1.3-1.8 s later (40-55
+  actions, measured), by which time the discount has all but erased the fall's cost at the
+  step that caused it;
 * **terrain curriculum** (after legged_gym's terrain levels): each env has a difficulty level in
   [0, 1] that scales its terrain's ranges (``plaid.physics.terrain.config_at_level``: incline
   angle, step height, gap width, slope changes). When an episode ends the level moves up a step
@@ -12,7 +18,7 @@ Both exist so that standing or marking time is never a local optimum of training
   target speed covers in the episode's time), and down a step if it fell or stalled, or walked
   less than ``down_fraction`` of that distance.
 
-Evaluation and scoring never use either: they run the full ranges, and a stall there is no fall
+Evaluation and scoring never use any of them: they run the full ranges, and a stall there is no fall
 (``plaid.train.evaluate``).
 """
 
@@ -21,6 +27,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from plaid.task.observations import sample_heights
 
 
 @dataclass(frozen=True)
@@ -71,3 +79,14 @@ def stalled(x: np.ndarray, window_start_x: np.ndarray, steps: np.ndarray,
         return np.zeros(len(x), dtype=bool)
     check = (steps > 0) & (steps % window_steps == 0)
     return check & (x - window_start_x < min_distance)
+
+
+def sunk(feet: np.ndarray, surface: np.ndarray, x_min: float, dx: float,
+         depth: float) -> np.ndarray:
+    """Envs with a foot more than ``depth`` metres below the surface under it: ``feet`` ``(n,
+    k, 2)`` are (x, z) of each env's feet, ``surface`` ``(n, points)`` the surface heights on the
+    grid ``x_min + dx * i``; ``depth`` 0: never."""
+    if depth <= 0:
+        return np.zeros(len(feet), dtype=bool)
+    ground = sample_heights(surface, slice(None), x_min, dx, feet[..., 0])
+    return (feet[..., 1] < ground - depth).any(axis=1)

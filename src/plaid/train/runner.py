@@ -372,6 +372,7 @@ class _EpisodeStats:
         self.sums = {k: 0.0 for k in ("reward",) + TERMS}
         self.falls = 0
         self.stalls = 0
+        self.sinks = 0
         self.errors = 0
         self.level = 0.0
         self.episodes = 0
@@ -385,6 +386,7 @@ class _EpisodeStats:
             self.sums[k] += float(info[k].sum())
         self.falls += int(info["fallen"].sum())
         self.stalls += int(info["stalled"].sum())
+        self.sinks += int(info["sunk"].sum())
         self.level += float(info["level"].sum())
         self.errors += int(info["physics_error"].sum())
         if "episode" in info:
@@ -395,7 +397,8 @@ class _EpisodeStats:
 
     def pop(self) -> dict[str, float]:
         out = {k: v / max(self.n, 1) for k, v in self.sums.items()}
-        out.update(falls=self.falls, stalls=self.stalls, physics_errors=self.errors,
+        out.update(falls=self.falls, stalls=self.stalls, sinks=self.sinks,
+                   physics_errors=self.errors,
                    level=self.level / max(self.n, 1), episodes=self.episodes,
                    episode_length=self.lengths / self.episodes if self.episodes else float("nan"),
                    episode_return=self.returns / self.episodes if self.episodes else float("nan"))
