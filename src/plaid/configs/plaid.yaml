@@ -16,7 +16,7 @@ stages:                       # some skills get other budgets
     env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
     env.curriculum.enabled: true
   tl_steps: {total_steps: 1600000}
-  tl_gaps: {total_steps: 1300000}
+  tl_gaps: {total_steps: 1638400}   # 200 updates: the gaps expert crossed 97 % at 1.64M
 train:
   num_envs: 64
   eval_every: 409600
