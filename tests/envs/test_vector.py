@@ -277,3 +277,23 @@ def test_first_observation_matches_mujoco_kinematics():
             np.testing.assert_allclose(obs[i, k:k + 2], (data.xpos[body] - torso)[[0, 2]],
                                        atol=2e-5, err_msg=name)
         np.testing.assert_allclose(obs[i, 0], torso[2], atol=1e-6)  # flat ground at height 0
+
+
+def test_a_state_saved_at_a_reset_continues_exactly():
+    # 0.1 s episodes end every 3 steps; the state right after a same-step reset holds the
+    # clip-table observation of the new episode, which a restored env must return as it is
+    config = EnvConfig(terrain="steps", action_mode="residual", episode_seconds=0.1)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.3, 0.3, (8, 2, NUM_JOINTS))
+    env = BipedVectorEnv(2, config, num_threads=1, seed=3)
+    env.reset(seed=3)
+    for a in actions[:3]:
+        obs, *_ = env.step(a)
+    state = env.get_state()
+    other = BipedVectorEnv(2, config, num_threads=1, seed=99)
+    other.reset(seed=99)
+    np.testing.assert_array_equal(other.set_state(state), obs)
+    for a in actions[3:]:
+        want, got = env.step(a), other.step(a)
+        for w, g in zip(want[:4], got[:4]):
+            np.testing.assert_array_equal(g, w)

@@ -415,6 +415,7 @@ class BipedVectorEnv(VectorEnv):
             "stall_x": torch.from_numpy(self._stall_x.copy()),
             "levels": torch.from_numpy(self.levels.copy()),
             "heights": torch.from_numpy(self._heights.copy()),
+            "obs": torch.from_numpy(self._obs.copy()),
             "kinds": [p.kind for p in self.profiles],
             "rngs": [r.bit_generator.state for r in self._rngs],
             "physics_errors": self.physics_errors,
@@ -450,7 +451,10 @@ class BipedVectorEnv(VectorEnv):
         self.physics_errors = int(state["physics_errors"])
         self.physics.forward()
         self.physics.start_warning_counts()
-        self._observe(slice(None), *self.physics.body_kinematics()[:2])
+        if "obs" in state:  # an env reset at the last step observes the clip's table, not this
+            self._obs[:] = state["obs"].numpy()
+        else:  # a state saved before the observations were
+            self._observe(slice(None), *self.physics.body_kinematics()[:2])
         return self._obs.astype(np.float32)
 
     def close(self, **kwargs) -> None:
