@@ -1,0 +1,80 @@
+# The paper's system, not plaid's modernised one: the PLAiD curriculum over the five terrains
+# with the paper's learner (positive-TD / CACLA, `algo: ptd`, for every RL stage), absolute PD
+# targets (the paper's actions: each joint's range middle + half range x action, not the
+# clip's pose + a residual) and the released code's reward, sized for a 2-core machine:
+#   plaid run --preset paper                  # into out/paper
+#   plaid experiment paper --out out/paper    # the same chain; --methods for the baselines
+# Everything else is the `plaid` preset's (networks, 64 envs, 15 s training episodes,
+# evaluations, the distillations), so a difference from `plaid run` is the learner's, the
+# action mode's or the reward's.
+#
+# Budgets. One PTD update is 16 steps x 64 envs = 1,024 env steps with 16 gradient steps of 32
+# samples: 128 small gradient steps (4,096 samples) per 8,192 env steps, where PPO's update
+# passes 5 epochs over all 8,192 (about a quarter of its time, docs/BENCHMARKS.md). So PTD
+# steps the env about 1.2x as fast as PPO: measured 4.7k and 5.3k train env steps/s on flat
+# (blind net, quiet machine, 2026-12-16, runs of docs/BENCHMARKS.md's "positive-TD" section)
+# against PPO's 4k; the sighted stages on terrain go about 25 % slower (as the main job's
+# PPO stages do), about 3.6k/s with their evaluations and scoring. Estimate: rl_flat 2.05M steps
+# about 8 minutes, each transfer stage 1.64M about 8 minutes (32 for the four), the four
+# distillations with their scoring and the final 30-episode scoring about 14 (as in the main
+# job): about 55 minutes in all. Absolute actions learn more slowly per sample than residual
+# ones (PPO had not walked in 549k steps with them, docs/DECISIONS.md), hence flat's 2.05M.
+#
+# No terrain curriculum and no stall termination, for tl_incline or anywhere: the paper had
+# neither (the `plaid` preset needs both to get the biped up the 20-25 degree incline, so
+# expect this preset's incline expert to stop at the foot of the slope). No stopping rule
+# either: every stage trains to its budget, as in the paper.
+tasks: [flat, incline, steps, slopes, gaps]
+blind_tasks: [flat, incline]  # the paper's: blind nets for flat and incline (section 8.1),
+                              # terrain inputs injected at the first distillation
+methods: [plaid]
+seeds: [0]
+first: {steps: 2048000}       # flat from scratch: 2,000 PTD updates
+transfer: {steps: 1638400}    # each new skill by transfer learning: 1,600 updates
+multitask: {steps: 1638400}   # (MultiTasker stages, with --methods multitasker)
+distill: {steps: 300000}      # the `plaid` preset's distillations
+train:
+  algo: ptd                   # every RL stage; the distillations are DAgger (algo distill)
+  num_envs: 64
+  eval_every: 409600          # 400 PTD updates
+  eval_episodes: 5
+  distill: {anneal_updates: 15}
+  # The PTD settings are PTDConfig's defaults: the released code's batch (32), replay (20,000),
+  # gamma (0.95) and critic rate (1e-3); the paper's SGD with momentum 0.9 and epsilon-greedy
+  # exploration (0.2 -> 0.1 over 100,000 gradient steps); plaid's actor rate 3e-3.
+  env:
+    # A `train.env` mapping starts from EnvConfig's defaults (100 s episodes), not from
+    # TrainConfig's env: keep the trainer's 15 s training episodes (the released code capped
+    # them at 256 actions, 8.5 s; evaluations are 100 s either way).
+    episode_seconds: 15.0
+    action_mode: absolute
+    # The released code's reward (TerrainRLSim's cScenarioExpImitate::CalcReward; FACTS.md,
+    # "Reward", "Code (DeepMimic-style ...)"):
+    #   0.5 exp(-2 e_pose) + 0.05 exp(-0.005 e_vel) + 0.15 exp(-40 e_end_effector)
+    #   + 0.1 exp(-10 e_root_height) + 0.2 exp(-1 |dv_com|^2)
+    # with no torque term. Same weights and scales here; plaid's errors (plaid.task.reward)
+    # differ from the code's as follows:
+    # - pose, joint_velocity: both weight each joint's squared error by its DiffWeight (ankles
+    #   0.2, the rest 0.3), but the code divides the weights by their sum over the root and the
+    #   11 joints (root 1: 4.1 in all) and adds the root's rotation (angular velocity) error;
+    #   plaid uses the raw weights (3.1 over the 11 joints) and no root term. For the same joint
+    #   errors plaid's e_pose and e_vel are 4.1x the code's, so these two terms are stricter
+    #   here (the code's terms exactly would be scales 2 / 4.1 = 0.49 and 0.005 / 4.1 = 0.0012).
+    # - end_effector: the code averages over its two end effectors (the ankles) the squared
+    #   error of (forward position relative to the centre of mass, height above the ground);
+    #   plaid sums over four (feet and forearms) the squared error of (x, z) relative to the
+    #   root, so its error is larger and counts the hands.
+    # - velocity (the code's centre-of-mass term): the code's dv_com is the full 2-D (forward
+    #   and vertical) difference from the clip's own centre-of-mass velocity at that instant
+    #   (0.1 |dv|^2 at scale 10); plaid's error is (forward centre-of-mass velocity - 1 m/s)^2,
+    #   against a constant target.
+    # - root_height: the same in both (root height above the ground under the root against
+    #   the clip's).
+    # - torque: not in the code (the paper's text has an L2 torque penalty): weight 0, and its
+    #   scale unused. Both give 0 reward on a fall, which ends the episode.
+    reward:
+      weights: {pose: 0.5, joint_velocity: 0.05, velocity: 0.2, end_effector: 0.15,
+                root_height: 0.1, torque: 0.0}
+      scales: {pose: 2.0, joint_velocity: 0.005, velocity: 1.0, end_effector: 40.0,
+               root_height: 10.0}
+evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000}
