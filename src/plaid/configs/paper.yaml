@@ -5,8 +5,9 @@
 #   plaid run --preset paper                  # into out/paper
 #   plaid experiment paper --out out/paper    # the same chain; --methods for the baselines
 # Everything else is the `plaid` preset's (networks, 64 envs, 15 s training episodes,
-# evaluations, the distillations), so a difference from `plaid run` is the learner's, the
-# action mode's or the reward's.
+# evaluations, the distillations) but for the paper's blind incline and the rules left out
+# (below), so a difference from `plaid run` is the learner's, the action mode's, the reward's
+# or those.
 #
 # Budgets. One PTD update is 16 steps x 64 envs = 1,024 env steps with 16 gradient steps of 32
 # samples: 128 small gradient steps (4,096 samples) per 8,192 env steps, where PPO's update
@@ -21,9 +22,9 @@
 # ones (PPO had not walked in 549k steps with them, docs/DECISIONS.md), hence flat's 2.05M.
 #
 # No terrain curriculum and no stall termination, for tl_incline or anywhere: the paper had
-# neither (the `plaid` preset needs both to get the biped up the 20-25 degree incline, so
-# expect this preset's incline expert to stop at the foot of the slope). No stopping rule
-# either: every stage trains to its budget, as in the paper.
+# neither (the `plaid` preset needs both to get the biped up the 20-25 degree incline: without
+# them its PPO experts stood at the foot of the slope, so this one may well too). No stopping
+# rule either: every stage trains to its budget, as in the paper.
 tasks: [flat, incline, steps, slopes, gaps]
 blind_tasks: [flat, incline]  # the paper's: blind nets for flat and incline (section 8.1),
                               # terrain inputs injected at the first distillation
