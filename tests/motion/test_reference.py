@@ -128,9 +128,9 @@ def test_knee_and_hip_are_normative(gait):
 @pytest.mark.xfail(
     strict=True,
     reason="reference.py authors a crouched walk: the foot stays level through stance (no heel-off "
-    "or toe-off) and the min-jerk swing keeps the foot 0.418 m ahead of or behind the hip at "
-    "early/late swing, so hip_height (0.830 m, set by that reach) leaves the stance knee bent "
-    "34-53 deg (45 at mid-stance) and the ankle dorsiflexed up to 47 deg; normative walking has ~15-20 deg early-stance knee flexion, "
+    "or toe-off) and the min-jerk swing keeps the foot 0.367 m from the hip at early/late swing, "
+    "so hip_height (0.856 m, set by that reach) leaves the stance knee bent 32-47 deg (35 at mid-stance) and the "
+    "ankle dorsiflexed up to 42 deg; normative walking has ~15-20 deg early-stance knee flexion, "
     "~5-10 deg at mid-stance, ankle about +-15 deg (FACTS.md)",
 )
 def test_stance_knee_and_ankle_are_normative(gait):

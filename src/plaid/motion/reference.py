@@ -32,11 +32,10 @@ class GaitConfig:
 
     speed: float = 1.0
     """Forward speed of the root (m/s)."""
-    period: float = 1.25
-    """Duration of one cycle, two steps (s): a cadence of 96 steps per minute and 0.625 m steps.
-    A foot touches the ground over 0.26 m, so stepping over a 30 cm gap takes 0.56 m from ankle
-    to ankle: at 1.1 s (0.55 m steps) the gaps expert fell in a quarter of its episodes, at
-    1.25 s in 3 % (docs/DECISIONS.md)."""
+    period: float = 1.1
+    """Duration of one cycle, two steps (s): a cadence of 109 steps per minute and 0.55 m
+    steps. 1.25 s (0.625 m steps) made a better gaps expert but a main job that fell on mixed
+    terrain's inclines (docs/DECISIONS.md, "Gaps")."""
     duty: float = 0.6
     """Fraction of the cycle each foot is on the ground."""
     clearance: float = 0.08
