@@ -397,6 +397,22 @@ def test_resolve_prefers_best_then_latest(tiny_run, tmp_path):
 # --- transfer ------------------------------------------------------------------------------------
 
 
+def test_init_min_std_raises_only_the_dimensions_below_it(tiny_run, tmp_path):
+    run = tiny_run[0]
+    blind_policy, _, _ = load_networks(run)
+    init_std = blind_policy.log_std.detach().exp()  # about e^-1 = 0.37 after a few updates
+    floor = float(init_std.median())
+    cfg = dataclasses.replace(TINY, init=str(run), total_steps=STEPS_PER_UPDATE, eval_every=0,
+                              init_min_std=floor)
+    got = Trainer(cfg, tmp_path / "floored").algo.policy.log_std.detach().exp()
+    torch.testing.assert_close(got, torch.clamp(init_std, min=floor))
+    assert (got >= floor - 1e-6).all() and (got > init_std).any()
+    kept = Trainer(dataclasses.replace(cfg, init_min_std=0.0), tmp_path / "kept")
+    assert torch.equal(kept.algo.policy.log_std.detach().exp(), init_std)
+    with pytest.raises(ValueError, match="init_min_std"):
+        dataclasses.replace(cfg, init_min_std=-0.1)
+
+
 def test_transfer_blind_to_sighted_keeps_the_function(tiny_run, tmp_path):
     run = tiny_run[0]
     cfg = dataclasses.replace(TINY, init=str(run), task="incline",

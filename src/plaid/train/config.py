@@ -73,6 +73,11 @@ class TrainConfig:
     init: str = ""
     """Run directory or checkpoint to start from (transfer learning); a blind init becomes
     sighted by input injection when net.kind is sighted."""
+    init_min_std: float = 0.0
+    """Transfer learning: raise the ``init`` policy's action std to at least this, per action
+    dimension, before training (0: keep the init's). A distilled student inherits the experts'
+    std, which shrinks over the stages (0.14 after four skills, against 0.33 for a flat
+    expert), and so explores less on its next skill."""
     tasks: tuple[str, ...] = ()
     """Several tasks at once: the envs are split across these terrains in turn (MultiTasker,
     distillation), and every evaluation scores each of them; empty: ``task`` alone."""
@@ -86,6 +91,9 @@ class TrainConfig:
             raise ValueError(f"algo {self.algo!r} is not one of {', '.join(ALGOS)}")
         if not self.checkpoint_seconds >= 0:
             raise ValueError(f"checkpoint_seconds must be >= 0, got {self.checkpoint_seconds}")
+        if not self.init_min_std >= 0:
+            raise ValueError(f"init_min_std must be >= 0 (0: keep the init's std), got "
+                             f"{self.init_min_std}")
         if not 0.0 <= self.stop_success <= 1.0:
             raise ValueError(f"stop_success must be in [0, 1], got {self.stop_success}")
         for name in ("num_envs", "total_steps", "eval_episodes", "checkpoint_every",

@@ -104,6 +104,9 @@ class Trainer:
             policy, value = from_spec(data["policy_spec"]), from_spec(data["value_spec"])
         elif config.init:
             policy, value, _ = load_networks(config.init, config.net.kind)
+            if config.init_min_std > 0 and hasattr(policy, "log_std"):
+                with torch.no_grad():  # explore at least this much from the start
+                    policy.log_std.clamp_(min=math.log(config.init_min_std))
         else:
             policy, value = build_policy(config.net), build_value(config.net)
         self.algo = make_algorithm(config, policy, value)
