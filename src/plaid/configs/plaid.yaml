@@ -16,7 +16,9 @@ stages:                       # some skills get other budgets
     env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
     env.curriculum.enabled: true
   tl_steps: {total_steps: 1600000}
-  tl_gaps: {total_steps: 1638400}   # 200 updates: the gaps expert crossed 97 % at 1.64M
+  tl_gaps:                    # 200 updates, exploring as a flat expert does: the distilled
+    total_steps: 1638400      # student's std (0.14) made a 0.78 gaps expert, 0.33 a 0.92 one
+    init_min_std: 0.33        # (60 episodes, docs/DECISIONS.md, "Gaps")
 train:
   num_envs: 64
   eval_every: 409600
