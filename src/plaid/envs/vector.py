@@ -357,7 +357,7 @@ class BipedVectorEnv(VectorEnv):
         terminated = fallen | failed | stall | sink
         reward = np.where(terminated, 0.0, total_reward(self.config.reward, terms, com_forward))
         self._returns += reward
-        end_of_terrain = x > self.config.grid.length - obs_layout.TERRAIN_AHEAD - 1.0
+        end_of_terrain = x > grid.length - obs_layout.TERRAIN_AHEAD - 1.0
         truncated = ~terminated & (
             (self._steps >= self.config.max_episode_steps) | end_of_terrain
         )

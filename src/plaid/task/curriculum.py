@@ -1,16 +1,15 @@
 """Progress rules of the task: the stall and sink terminations and the terrain curriculum.
 
-They exist so that standing, marking time or stepping into a gap is never a local optimum of
-training:
+They exist so that standing or marking time is never a local optimum of training, and so that
+a fall is charged to the step that caused it:
 
 * **stall termination**: every ``stall_seconds`` of an episode the root must have advanced at
   least ``stall_distance`` metres since the last check, or the episode ends as a fall (terminated,
   reward 0 from then on);
 * **sink termination**: a foot below the terrain's surface (the ground with its gaps filled)
   by more than ``sink_depth`` ends the episode as a fall at once. Without it a foot that drops
-  into a gap ends the episode only when the body hits the bottom, 1.3-1.8 s later (40-55
-  actions, measured), by which time the discount has all but erased the fall's cost at the
-  step that caused it;
+  into a gap ends the episode only when the body hits the bottom, 40-53 actions later
+  (measured). On gaps it did not help (docs/DECISIONS.md, "Gaps"), so it is off in the presets;
 * **terrain curriculum** (after legged_gym's terrain levels): each env has a difficulty level in
   [0, 1] that scales its terrain's ranges (``plaid.physics.terrain.config_at_level``: incline
   angle, step height, gap width, slope changes). When an episode ends the level moves up a step
@@ -18,8 +17,8 @@ training:
   target speed covers in the episode's time), and down a step if it fell or stalled, or walked
   less than ``down_fraction`` of that distance.
 
-Evaluation and scoring never use any of them: they run the full ranges, and a stall there is no fall
-(``plaid.train.evaluate``).
+Evaluation and scoring never use any of them: they run the full ranges, and a stall there is
+no fall (``plaid.train.evaluate``).
 """
 
 from __future__ import annotations
