@@ -136,6 +136,37 @@ def test_no_actor_step_without_a_qualifying_sample():
         assert torch.equal(p, q)
 
 
+def test_averaged_actor_is_a_polyak_average_of_the_trained_one():
+    """With actor_average 0.75, the trained actor follows plain CACLA exactly, and the policy
+    that acts is 0.75 of its previous weights plus 0.25 of the actor's, after every step."""
+    sgd = dict(optimizer="sgd", momentum=0.0, actor_lr=0.05)
+    plain, averaged = make(PTDConfig(**sgd)), make(PTDConfig(**sgd, actor_average=0.75))
+    assert averaged.actor is not averaged.policy and plain.actor is plain.policy
+    rng = np.random.default_rng(3)
+    obs = rng.standard_normal((8, 54)).astype(np.float32)
+    with torch.no_grad():
+        v = plain.value(torch.from_numpy(obs)).numpy()
+    batch = batch_of(obs, rng.standard_normal((8, ACTION_DIM)), v + 1.0, obs, np.ones(8),
+                     np.ones(8))
+    theta = [[p.detach().clone() for p in plain.actor_params]]
+    for _ in range(2):
+        plain.gradient_step(batch)
+        averaged.gradient_step(batch)
+        theta.append([p.detach().clone() for p in plain.actor_params])
+    for i, (trained, acting) in enumerate(zip(averaged.actor_params, averaged._averaged)):
+        torch.testing.assert_close(trained, theta[2][i])  # the actor is plain CACLA's
+        by_hand = 0.75 * (0.75 * theta[0][i] + 0.25 * theta[1][i]) + 0.25 * theta[2][i]
+        torch.testing.assert_close(acting, by_hand)
+    # what acts and is evaluated is the average, not the trained actor
+    x = torch.from_numpy(obs)
+    with torch.no_grad():
+        np.testing.assert_allclose(averaged.act_deterministic(obs), averaged.policy(x).numpy())
+        assert not torch.allclose(averaged.policy(x), averaged.actor(x))
+    # a state without the trained actor cannot resume an averaged learner
+    with pytest.raises(KeyError, match="actor_average"):
+        make(PTDConfig(**sgd, actor_average=0.75)).load_state_dict(plain.state_dict())
+
+
 # --- the critic --------------------------------------------------------------------------------
 
 
@@ -269,9 +300,11 @@ def test_ready_schedule_and_normalizers():
     torch.testing.assert_close(algo.policy.normalizer.mean, algo.value.normalizer.mean)
 
 
-def test_state_dict_round_trip_continues_exactly(tmp_path):
+@pytest.mark.parametrize("actor_average", [0.0, 0.9])
+def test_state_dict_round_trip_continues_exactly(tmp_path, actor_average):
     cfg = PTDConfig(batch_size=8, warmup_steps=32, steps_per_update=4, grad_steps_per_update=3,
-                    replay_size=50, optimizer="sgd")  # a small ring that wraps
+                    replay_size=50, optimizer="sgd",  # a small ring that wraps
+                    actor_average=actor_average)
     algo = make(cfg, num_envs=4)
     rng = np.random.default_rng(7)
     obs = rng.standard_normal((4, OBS_SIZE)).astype(np.float32)
@@ -302,6 +335,8 @@ def test_state_dict_round_trip_continues_exactly(tmp_path):
         assert torch.equal(p, q)
     for p, q in zip(algo.value.state_dict().values(), other.value.state_dict().values()):
         assert torch.equal(p, q)
+    for p, q in zip(algo.actor.state_dict().values(), other.actor.state_dict().values()):
+        assert torch.equal(p, q)
     buf = io.BytesIO()
     torch.save(other.state_dict(), buf)  # and the restored one saves again
     buf.seek(0)
@@ -315,6 +350,7 @@ def test_state_dict_round_trip_continues_exactly(tmp_path):
     ("batch_size", 0), ("replay_size", -1), ("gamma", 1.5), ("actor_lr", 0.0),
     ("critic_lr", -1e-3), ("epsilon_start", 2.0), ("noise_std", 0.0), ("momentum", 1.0),
     ("optimizer", "rmsprop"), ("warmup_steps", -1), ("steps_per_update", 0),
+    ("actor_average", 1.0), ("actor_average", -0.1),
 ])
 def test_config_errors_name_the_field(field, value):
     with pytest.raises(ValueError, match=f"ptd.{field}"):

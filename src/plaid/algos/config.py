@@ -116,6 +116,11 @@ class PTDConfig:
     update_threads: int = 1
     """PyTorch threads for the gradient steps (0: whatever the caller set). Minibatches of 32
     gain nothing from a second thread, and on a busy 2-core machine it made them 30x slower."""
+    actor_average: float = 0.0
+    """Polyak factor of the acting policy (0: off, the paper). When > 0, CACLA trains a copy of
+    the policy, and after each gradient step the policy that acts, is evaluated and is saved
+    moves ``1 - actor_average`` of the way to it: an exponential average of the trained actor's
+    recent weights, over about ``1 / (1 - actor_average)`` gradient steps."""
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -138,6 +143,8 @@ class PTDConfig:
                 raise ValueError(f"ptd.{name} must be > 0, got {v!r}")
         if not (isinstance(self.momentum, (int, float)) and 0.0 <= self.momentum < 1.0):
             raise ValueError(f"ptd.momentum must be in [0, 1), got {self.momentum!r}")
+        if not (isinstance(self.actor_average, (int, float)) and 0.0 <= self.actor_average < 1.0):
+            raise ValueError(f"ptd.actor_average must be in [0, 1), got {self.actor_average!r}")
         if not (isinstance(self.max_grad_norm, (int, float)) and self.max_grad_norm >= 0):
             raise ValueError(f"ptd.max_grad_norm must be >= 0, got {self.max_grad_norm!r}")
         if self.batch_size > self.replay_size:

@@ -33,6 +33,10 @@ Choices made here, each a field of :class:`PTDConfig`:
   observations gathered since the previous update (the same data for both), before the gradient
   steps; the replay holds raw observations, so every minibatch is normalised with the statistics
   the networks are being trained under.
+* **Averaged actor** (``actor_average`` > 0, off by default): CACLA trains a copy of the
+  policy, and the policy that acts, is evaluated and is saved is an exponential (Polyak) average
+  of the copy's weights, updated after every gradient step. The update rule is the paper's; what
+  acts is the average of the recent actors rather than the latest one.
 * **Optimisers**: one per network, SGD with momentum (the paper) or Adam (the released code). An
   actor step is skipped when no sample of the minibatch qualifies (explored with delta > 0), so
   momentum alone never moves the actor.
@@ -48,6 +52,7 @@ Training episodes: the released code caps them at 256 actions; that is the env's
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -84,7 +89,10 @@ class PTD(BufferedAlgorithm):
     def __init__(self, policy, value, config: PTDConfig, num_envs: int):
         self.policy, self.value, self.config = policy, value, config
         self.num_envs = int(num_envs)
-        self.actor_params = [p for n, p in policy.named_parameters() if n != "log_std"]
+        # the network CACLA trains: the policy itself, or a copy that the policy averages
+        self.actor = copy.deepcopy(policy) if config.actor_average > 0 else policy
+        self.actor_params = [p for n, p in self.actor.named_parameters() if n != "log_std"]
+        self._averaged = [p for n, p in policy.named_parameters() if n != "log_std"]
         self.actor_optimizer = self._optimizer(self.actor_params, config.actor_lr)
         self.critic_optimizer = self._optimizer(list(value.parameters()), config.critic_lr)
         self.obs_dim = max(policy.obs_dim, value.obs_dim)
@@ -171,13 +179,15 @@ class PTD(BufferedAlgorithm):
 
         explored = batch["explored"]
         mask = explored & (td > 0)
-        actor_loss = losses.ptd_actor_loss(self.policy(obs), actions, td, explored)
+        actor_loss = losses.ptd_actor_loss(self.actor(obs), actions, td, explored)
         if mask.any():
             self.actor_optimizer.zero_grad(set_to_none=True)
             actor_loss.backward()
             if cfg.max_grad_norm:
                 torch.nn.utils.clip_grad_norm_(self.actor_params, cfg.max_grad_norm)
             self.actor_optimizer.step()
+        if self.actor is not self.policy:
+            self.average_actor()
         self.grad_steps += 1
         n_explored = int(explored.sum())
         return {
@@ -190,6 +200,18 @@ class PTD(BufferedAlgorithm):
             "positive_td": float(mask.sum()),
             "actor_steps": float(bool(mask.any())),
         }
+
+    @torch.no_grad()
+    def average_actor(self) -> None:
+        """The acting policy's weights move ``1 - actor_average`` of the way to the actor's."""
+        weight = 1.0 - self.config.actor_average
+        for averaged, trained in zip(self._averaged, self.actor_params):
+            averaged.lerp_(trained, weight)
+
+    def feed_normalizers(self, obs: torch.Tensor) -> None:
+        super().feed_normalizers(obs)
+        if self.actor is not self.policy:
+            self.actor.update_normalizer(obs)
 
     def update(self) -> dict[str, float]:
         threads = torch.get_num_threads()
@@ -228,8 +250,16 @@ class PTD(BufferedAlgorithm):
         return {"actor_optimizer": self.actor_optimizer, "critic_optimizer": self.critic_optimizer}
 
     def extra_state(self) -> dict[str, Any]:
-        return {"epsilon": self.epsilon, **super().extra_state()}
+        state = {"epsilon": self.epsilon, **super().extra_state()}
+        if self.actor is not self.policy:
+            state["actor"] = self.actor.state_dict()
+        return state
 
     def load_extra_state(self, state) -> None:
         super().load_extra_state(state)
+        if self.actor is not self.policy:
+            if "actor" not in state:
+                raise KeyError("this PTD state has no averaged actor: it was saved with "
+                               "ptd.actor_average 0, and cannot resume with it > 0")
+            self.actor.load_state_dict(state["actor"])
         self._pending = None
