@@ -29,10 +29,11 @@ from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
 T = TypeVar("T")
 
-LEAF_FIELDS = frozenset({"experts", "terrain_params"})
+LEAF_FIELDS = frozenset({"experts", "terrain_params", "train_terrains"})
 """The config fields (at any depth) whose value is a free-form mapping, not a section of fields:
-a distillation's ``task -> expert`` and a terrain's overrides. :func:`differences` compares
-them whole, and a mapping of overrides (an experiment's ``stages``) sets them whole."""
+a distillation's ``task -> expert``, a terrain's overrides and the training-only terrains.
+:func:`differences` compares them whole, and a mapping of overrides (an experiment's
+``stages``) sets them whole."""
 
 
 def is_leaf(key: str, value: Any) -> bool:

@@ -9,6 +9,7 @@ from gymnasium.vector import AutoresetMode
 
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
 from plaid.physics.biped import BODIES, NUM_JOINTS
+from plaid.physics.terrain import make_config
 from plaid.task import observations as O
 from plaid.task.reward import RewardWeights
 
@@ -238,11 +239,36 @@ def test_terrain_observation_samples_the_ground_ahead():
         (dict(substeps=0), "substeps"),
         (dict(terrain="incline", terrain_params={"angle": 3}), "angle_deg"),
         (dict(terrain="gaps", terrain_params={"gap_width": [0.3, 0.2]}), "gaps.gap_width"),
+        (dict(train_terrains={"lava": {}}), "flat, incline"),
+        (dict(train_terrains={"incline": [6, 10]}), "train_terrains.incline"),
+        (dict(train_terrains={"incline": {"ramp_length": [6, 1]}}), "incline.ramp_length"),
+        (dict(train_terrains=[("incline", {})]), "train_terrains"),
     ],
 )
 def test_bad_config_is_a_clear_error(kwargs, match):
     with pytest.raises(ValueError, match=match):
         EnvConfig(**kwargs)
+
+
+def test_train_terrains_apply_to_training_envs_of_their_kind_and_never_to_evaluation():
+    ramps = {"ramp_length": [6.0, 10.0]}
+    cfg = EnvConfig(terrain="steps", terrain_params={"step_height": [0.1, 0.1]},
+                    train_terrains={"incline": ramps, "steps": {"up_probability": 1.0}})
+    # over terrain_params for the env's own terrain, alone for the other kinds
+    assert cfg.terrain_config("steps").step_height == (0.1, 0.1)
+    assert cfg.terrain_config("steps").up_probability == 1.0
+    assert cfg.terrain_config("incline").ramp_length == (6.0, 10.0)
+    assert cfg.terrain_config("gaps") == make_config("gaps")
+    measured = cfg.for_evaluation()
+    assert measured.train_terrains == {}
+    assert measured.terrain_config("incline").ramp_length is None  # the paper's incline
+    # a multi-task env builds its incline envs' terrains with the ramps: a top in sight
+    env = BipedVectorEnv(2, cfg, terrains_per_env=["incline", "flat"], seed=0)
+    env.reset(seed=0)
+    slope = np.diff(env.profiles[0].heights) / cfg.grid.dx
+    climbing = slope > 0.3
+    tops = np.flatnonzero(climbing[:-1] & np.isclose(slope[1:], 0.0))
+    assert len(tops) >= 10  # 160 m of 6-10 m inclines and 2-5 m plateaus
 
 
 def test_bad_actions_are_a_clear_error():

@@ -129,6 +129,51 @@ def test_incline_custom_range_and_downhill():
     assert angles.max() > -6.0 and angles.min() < -9.0
 
 
+def test_ramps_alternate_inclines_and_plateaus_by_hand():
+    """ramp_length 1 m at 20 degrees, plateaus 0.5 m: up tan(20) over each metre, level over
+    each half metre, continuous at every corner."""
+    cfg = make_config("incline", {"angle_deg": [20.0, 20.0], "ramp_length": [1.0, 1.0],
+                                  "plateau_length": [0.5, 0.5]})
+    x = np.arange(0.0, 4.0 + DX / 2, DX)
+    z = T._incline(np.random.default_rng(0), x, cfg)
+    rise = math.tan(math.radians(20.0))
+    # corners at 1.0 (top), 1.5 (foot), 2.5 (top), 3.0 (foot)
+    by_hand = np.interp(x, [0.0, 1.0, 1.5, 2.5, 3.0, 4.0],
+                        [0.0, rise, rise, 2 * rise, 2 * rise, 3 * rise])
+    np.testing.assert_allclose(z, by_hand, atol=1e-9)
+
+
+def test_ramps_draw_each_incline_and_plateau_from_their_ranges():
+    cfg = {"ramp_length": [6.0, 10.0], "plateau_length": [2.0, 5.0], "downhill_probability": 0.5}
+    ramps, plateaus, angles = [], [], []
+    for seed in SEEDS:
+        x, z = _features(_profile("incline", seed, cfg))
+        slope = np.degrees(np.arctan(np.diff(z) / DX))
+        level = np.abs(slope) < 1e-6
+        corners = np.flatnonzero(np.diff(level.astype(int)) != 0) + 1
+        pieces = np.split(np.arange(len(slope)), corners)[:-1]  # the last piece is cut short
+        for piece in pieces:
+            length = len(piece) * DX
+            (plateaus if level[piece[0]] else ramps).append(length)
+            if not level[piece[0]]:
+                assert np.ptp(slope[piece]) < 1e-6  # one angle per incline
+                angles.append(slope[piece[0]])
+    ramps, plateaus, angles = map(np.array, (ramps, plateaus, angles))
+    assert ramps.min() >= 6.0 - DX and ramps.max() <= 10.0 + DX and np.ptp(ramps) > 3.0
+    assert plateaus.min() >= 2.0 - DX and plateaus.max() <= 5.0 + DX and np.ptp(plateaus) > 2.0
+    assert (np.abs(angles) >= 20.0 - 1e-6).all() and (np.abs(angles) <= 25.0 + 1e-6).all()
+    assert (angles > 0).any() and (angles < 0).any()  # each incline its own direction
+
+
+def test_an_endless_incline_draws_as_before():
+    """ramp_length None (the default) is the paper's incline, from the same draws."""
+    x = np.arange(0.0, 10.0, DX)
+    rng = np.random.default_rng(4)
+    angle = math.radians(rng.uniform(20.0, 25.0))
+    z = T._incline(np.random.default_rng(4), x, make_config("incline"))
+    np.testing.assert_allclose(z, math.tan(angle) * x)
+
+
 # --- steps ------------------------------------------------------------------------------------
 
 
@@ -380,6 +425,9 @@ def test_unknown_override_field_is_named():
         ("incline", {"angle_deg": (30.0, 20.0)}, "angle_deg"),
         ("incline", {"angle_deg": (20.0, 70.0)}, "angle_deg"),
         ("incline", {"downhill_probability": 1.5}, "downhill_probability"),
+        ("incline", {"ramp_length": (5.0, 2.0)}, "ramp_length"),
+        ("incline", {"ramp_length": (0.0, 2.0)}, "ramp_length"),
+        ("incline", {"plateau_length": (-1.0, 2.0)}, "plateau_length"),
         ("steps", {"step_height": (-0.1, 0.1)}, "step_height"),
         ("steps", {"segment_length": (1.5, 1.0)}, "segment_length"),
         ("steps", {"up_probability": -0.1}, "up_probability"),

@@ -47,6 +47,10 @@ class EnvConfig:
     """Terrain of every env: one of the registered terrains (see plaid.physics.terrain)."""
     terrain_params: dict = field(default_factory=dict)
     """Overrides of the terrain config, e.g. {"angle_deg": [20, 25]} for incline."""
+    train_terrains: dict = field(default_factory=dict)
+    """Training-only terrain overrides, terrain -> fields, e.g. ``{"incline": {"ramp_length":
+    [6, 10]}}``: applied (over ``terrain_params``) to every env of that terrain while training,
+    a multi-task stage's envs included. Evaluation and scoring never use them."""
     grid: TerrainGrid = TerrainGrid()
     """Terrain sampling and extent."""
     control_hz: float = 30.0
@@ -84,6 +88,15 @@ class EnvConfig:
         terrains.terrain_spec(self.terrain)  # raises on an unknown terrain, naming the known ones
         terrains.check_fits(self.terrain, terrains.make_config(self.terrain, self.terrain_params),
                             self.grid)
+        if not isinstance(self.train_terrains, dict):
+            raise ValueError(f"train_terrains must be a mapping terrain -> fields, got "
+                             f"{self.train_terrains!r}")
+        for kind, params in self.train_terrains.items():
+            terrains.terrain_spec(kind)
+            if not isinstance(params, dict):
+                raise ValueError(f"train_terrains.{kind} must be a mapping of {kind}'s fields, "
+                                 f"got {params!r}")
+            terrains.check_fits(kind, self.terrain_config(kind), self.grid)
         if self.action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode {self.action_mode!r} is not one of {ACTION_MODES}")
         if not isinstance(self.substeps, int) or self.substeps < 1:
@@ -124,14 +137,16 @@ class EnvConfig:
     def terrain_config(self, kind: str) -> object:
         """The config of terrain ``kind`` in this task: ``terrain_params`` belong to the task's
         own ``terrain``; every other kind (the other tasks of a multi-task run or evaluation)
-        has its defaults."""
-        return terrains.make_config(kind, self.terrain_params if kind == self.terrain else None)
+        has its defaults; ``train_terrains[kind]`` goes over either."""
+        params = dict(self.terrain_params) if kind == self.terrain else {}
+        params.update(self.train_terrains.get(kind, {}))
+        return terrains.make_config(kind, params)
 
     def for_evaluation(self) -> "EnvConfig":
         """This task as it is measured: no stall or sink termination, no curriculum (full
-        ranges)."""
+        ranges), no training-only terrains."""
         return dataclasses.replace(self, stall_seconds=0.0, sink_depth=0.0,
-                                   curriculum=CurriculumConfig())
+                                   curriculum=CurriculumConfig(), train_terrains={})
 
 
 @functools.lru_cache(maxsize=8)

@@ -126,11 +126,21 @@ class InclineConfig:
     """Slope angle (degrees), drawn uniformly per episode."""
     downhill_probability: float = 0.0
     """Probability that the incline goes down instead of up."""
+    ramp_length: Range | None = None
+    """Length of each incline (m along the ground's x), drawn per incline; None: one incline to
+    the end of the terrain (the paper's). With a range, inclines alternate with level plateaus,
+    each incline with its own angle and direction: a terrain that has tops (and feet) of
+    inclines, as mixed terrain does."""
+    plateau_length: Range = (2.0, 5.0)
+    """Length of the level ground between two inclines (m), when ``ramp_length`` is set."""
 
     def __post_init__(self) -> None:
         _check_range("incline.angle_deg", self.angle_deg, 0.0, 60.0)
         _check(0 <= self.downhill_probability <= 1, "incline.downhill_probability",
                self.downhill_probability, "in [0, 1]")
+        if self.ramp_length is not None:
+            _check_range("incline.ramp_length", self.ramp_length, 0.1)
+        _check_range("incline.plateau_length", self.plateau_length, 0.0)
 
 
 @dataclass(frozen=True)
@@ -210,10 +220,27 @@ def _flat(rng: np.random.Generator, x: np.ndarray, cfg: FlatConfig) -> np.ndarra
     return np.zeros_like(x)
 
 
-def _incline(rng: np.random.Generator, x: np.ndarray, cfg: InclineConfig) -> np.ndarray:
+def _incline_gradient(rng: np.random.Generator, cfg: InclineConfig) -> float:
     angle = math.radians(rng.uniform(*cfg.angle_deg))
     sign = -1.0 if rng.uniform() < cfg.downhill_probability else 1.0
-    return sign * math.tan(angle) * (x - x[0])
+    return sign * math.tan(angle)
+
+
+def _incline(rng: np.random.Generator, x: np.ndarray, cfg: InclineConfig) -> np.ndarray:
+    if cfg.ramp_length is None:
+        return _incline_gradient(rng, cfg) * (x - x[0])
+    # inclines and plateaus in turn: each grid interval takes its piece's gradient, and the
+    # heights are their running sum, so the ground is continuous at every corner
+    dx = x[1] - x[0]
+    edges, gradients, end = [], [], x[0]
+    while end < x[-1]:
+        for length, gradient in ((cfg.ramp_length, None), (cfg.plateau_length, 0.0)):
+            end += _snap(rng.uniform(*length), dx)
+            edges.append(end)
+            gradients.append(_incline_gradient(rng, cfg) if gradient is None else gradient)
+    middles = 0.5 * (x[1:] + x[:-1])
+    per_interval = np.asarray(gradients)[np.searchsorted(np.asarray(edges), middles)]
+    return np.concatenate([[0.0], np.cumsum(per_interval * dx)])
 
 
 def _segments(rng: np.random.Generator, lengths: Range, span: float, dx: float,
