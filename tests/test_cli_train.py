@@ -390,3 +390,33 @@ def test_terrain_params_are_checked_against_the_task_given(tmp_path, capsys):
                  "env.terrain_params={downhill_probability: 1.0}", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "z_min" in err and not bad.exists()
+
+
+def test_eval_terrain_overrides_reach_the_terrain_and_the_report(run, capsys):
+    from plaid.cli import eval_env_config
+    from plaid.envs.vector import EnvConfig
+    from plaid.train.evaluate import Evaluator
+
+    # a 0-degree incline is level ground in every episode; the paper's is not
+    level = eval_env_config(EnvConfig(), "incline", ["angle_deg=[0, 0]"])
+    assert level.terrain == "incline" and level.terrain_params == {"angle_deg": [0, 0]}
+    for config, flat in ((level, True), (EnvConfig(), False)):
+        env = Evaluator(config, "incline", episodes=2, seconds=0.5).env
+        env.reset(seed=0)
+        assert all((p.heights == 0).all() for p in env.profiles) == flat
+    assert eval_env_config(level, "incline") is level  # no --terrain: the run's own
+    args = [str(run[0]), "--episodes", "1", "--seconds", "0.5", "--json", "--task", "incline"]
+    assert main(["eval", *args, "--terrain", "angle_deg=[0, 0]"]) == 0
+    assert json.loads(capsys.readouterr().out)["terrain_params"] == {"angle_deg": [0, 0]}
+    assert main(["eval", *args]) == 0
+    assert "terrain_params" not in json.loads(capsys.readouterr().out)
+
+
+@pytest.mark.parametrize("terrain, match", [
+    ("ramp_length=[5, 1]", "incline.ramp_length"),
+    ("angle=3", "angle_deg"),
+    ("ramp_length", "field=value"),
+])
+def test_eval_bad_terrain_field_is_a_clear_error(run, capsys, terrain, match):
+    assert main(["eval", str(run[0]), "--task", "incline", "--terrain", terrain, "--json"]) == 2
+    assert match in capsys.readouterr().err

@@ -143,6 +143,10 @@ def build_parser() -> argparse.ArgumentParser:
                           help="seed of the terrains and starts (default: %(default)s)")
     evaluate.add_argument("--which", choices=["best", "latest"], default="best",
                           help="checkpoint of a run directory (default: %(default)s)")
+    evaluate.add_argument("--terrain", metavar="FIELD=VALUE", action="append", default=[],
+                          help="override a field of the task's terrain config, e.g. --terrain "
+                               "ramp_length=[6,10] on incline (repeatable; default: the "
+                               "paper's ranges)")
     evaluate.add_argument("--json", action="store_true", help="print only the JSON line")
     evaluate.set_defaults(handler=_eval)
 
@@ -303,6 +307,24 @@ def _move_aside(out: Path) -> Path:
     return aside
 
 
+def eval_env_config(env_config, task: str, terrain: Sequence[str] = ()):
+    """The env config ``plaid eval`` measures ``task`` in: the run's, with ``terrain``'s
+    ``field=value`` items (YAML values) as the task's terrain overrides, if any."""
+    import dataclasses
+
+    from plaid.config import ConfigError, parse_yaml
+
+    if not terrain:
+        return env_config
+    params = {}
+    for item in terrain:
+        field, eq, raw = item.partition("=")
+        if not eq:
+            raise ConfigError(f"--terrain {item!r} must look like field=value")
+        params[field.strip()] = parse_yaml(raw, f"--terrain {item}")
+    return dataclasses.replace(env_config, terrain=task, terrain_params=params)
+
+
 def _eval(args: argparse.Namespace) -> int:
     from plaid.train.checkpoint import CheckpointError
     from plaid.train.evaluate import Evaluator
@@ -314,11 +336,14 @@ def _eval(args: argparse.Namespace) -> int:
         return fail("eval", str(err))
     task = args.task or config.task
     try:
-        evaluator = Evaluator(config.env_config, task, args.episodes, args.seconds, args.seed)
-    except ValueError as err:
+        env_config = eval_env_config(config.env_config, task, args.terrain)
+        evaluator = Evaluator(env_config, task, args.episodes, args.seconds, args.seed)
+    except ValueError as err:  # ConfigError included
         return fail("eval", str(err))
     result = evaluator(act)
     result["source"] = str(args.source)
+    if args.terrain:
+        result["terrain_params"] = env_config.terrain_params
     if not args.json:
         (s0, s1), (f0, f1) = result["success_ci"], result["fall_rate_ci"]
         print(f"{task}, {result['episodes']} episodes: success {result['success']:.2f} "
