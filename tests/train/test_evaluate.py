@@ -30,6 +30,7 @@ def test_success_distance_and_speed_of_constructed_episodes_by_hand():
         upright_seconds=[100.0, 100.0, 50.0, 80.0, 100.0],  # the fourth ran off the terrain
         episode_seconds=100.0, target_speed=1.0)
     assert m["successes"] == [True, False, False, True, False]
+    assert m["falls"] == [False, False, True, False, False]
     assert m["success"] == pytest.approx(0.4)
     assert m["fall_rate"] == pytest.approx(0.2)
     assert m["distance"] == pytest.approx((85 + 79.9 + 90 + 120 + 2) / 5)

@@ -65,7 +65,7 @@ def score_policy(stage_dir: Path, tasks, evaluation: StageEval, episodes: int | 
     for task, result in results.items():  # every task in one pass, as task by task
         scores[task] = {k: round(float(result[k]), 6) for k in SCORE_KEYS}
         scores[task].update({k: result[k] for k in ("episodes", "success_ci", "fall_rate_ci",
-                                                     "scores", "successes", "distances")})
+                                                     "scores", "successes", "falls", "distances")})
     return scores
 
 

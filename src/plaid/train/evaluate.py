@@ -62,6 +62,7 @@ def locomotion_measures(fell: np.ndarray, distance: np.ndarray, upright_seconds:
         "distance": float(distance.mean()),
         "speed": float((distance / np.maximum(upright_seconds, 1e-9)).mean()),
         "successes": [bool(v) for v in success],
+        "falls": [bool(v) for v in fell],
         "distances": [round(float(d), 3) for d in distance],
     }
 
