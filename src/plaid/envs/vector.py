@@ -329,6 +329,15 @@ class BipedVectorEnv(VectorEnv):
 
     # --- stepping ------------------------------------------------------------------------------
 
+    def reference_actions(self) -> np.ndarray:
+        """``(n, 11)``: the action that sets every env's PD targets to the clip's pose at its
+        current phase: that pose in [-1, 1] of each joint's range (absolute actions; clipped to
+        the box), or zero (residual actions)."""
+        if self.config.action_mode == "residual":
+            return np.zeros((self.num_envs, NUM_JOINTS))
+        ref, _, _ = self._gait_table.lookup(self.phase())
+        return np.clip((ref - self._ctrl_mid) / self._ctrl_half, -1.0, 1.0)
+
     def _targets(self, actions: np.ndarray) -> np.ndarray:
         if self.config.action_mode == "absolute":
             return self._ctrl_mid + self._ctrl_half * actions

@@ -78,6 +78,14 @@ class TrainConfig:
     dimension, before training (0: keep the init's). A distilled student inherits the experts'
     std, which shrinks over the stages (0.14 after four skills, against 0.33 for a flat
     expert), and so explores less on its next skill."""
+    clip_init_steps: int = 0
+    """A fresh policy (no ``init``) starts at the clip: before training, its mean is fitted to
+    the actions that target the clip's pose (``BipedVectorEnv.reference_actions``) on this many
+    env steps, gathered by acting with those actions plus noise (``plaid.train.clip_init``);
+    0: off. With absolute actions an untrained mean targets the middle of every joint's range;
+    fitted, it starts where a residual policy does."""
+    clip_init_epochs: int = 10
+    """Passes over the gathered steps in the clip fit."""
     tasks: tuple[str, ...] = ()
     """Several tasks at once: the envs are split across these terrains in turn (MultiTasker,
     distillation), and every evaluation scores each of them; empty: ``task`` alone."""
@@ -94,6 +102,12 @@ class TrainConfig:
         if not self.init_min_std >= 0:
             raise ValueError(f"init_min_std must be >= 0 (0: keep the init's std), got "
                              f"{self.init_min_std}")
+        if self.clip_init_steps < 0 or self.clip_init_epochs < 1:
+            raise ValueError(f"clip_init_steps must be >= 0 and clip_init_epochs >= 1, got "
+                             f"{self.clip_init_steps} and {self.clip_init_epochs}")
+        if self.clip_init_steps and (self.init or self.algo == "distill"):
+            raise ValueError("clip_init_steps fits a fresh policy; a run with an init "
+                             "(transfer learning) or a distillation starts from its networks")
         if not 0.0 <= self.stop_success <= 1.0:
             raise ValueError(f"stop_success must be in [0, 1], got {self.stop_success}")
         for name in ("num_envs", "total_steps", "eval_episodes", "checkpoint_every",

@@ -13,6 +13,7 @@ result is the same as if it had never stopped.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from pathlib import Path
@@ -27,13 +28,19 @@ from plaid.algos.distill import Distill
 from plaid.algos.ppo import PPO
 from plaid.config import differences, to_dict
 from plaid.envs.vector import BipedVectorEnv
+from plaid.io import atomic_write_text
 from plaid.networks import build_policy, build_value, from_spec, inject_terrain
 from plaid.task.reward import TERMS
 from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
                                     save_checkpoint)
+from plaid.train.clip_init import fit_to_clip
 from plaid.train.config import ALGOS, RUNTIME_FIELDS, TrainConfig  # noqa: F401 (re-exported)
 from plaid.train.evaluate import Evaluator, better
 from plaid.train.logger import RunLogger
+
+CLIP_FIT = "clip_fit.json"
+"""A run directory's record of its clip fit (``clip_init_steps``): errors before and after."""
+
 
 def make_algorithm(config: TrainConfig, policy, value) -> Algorithm:
     if config.algo == "ppo":
@@ -109,6 +116,10 @@ class Trainer:
                     policy.log_std.clamp_(min=math.log(config.init_min_std))
         else:
             policy, value = build_policy(config.net), build_value(config.net)
+        clip_fit = None
+        if data is None and config.clip_init_steps:  # a fresh policy, started at the clip
+            clip_fit = fit_to_clip(policy, value, self.env, config.clip_init_steps,
+                                   config.clip_init_epochs, config.seed)
         self.algo = make_algorithm(config, policy, value)
         # every task's evaluation episodes in one pass
         self.evaluator = Evaluator(env_cfg, config.all_tasks, config.eval_episodes,
@@ -152,6 +163,8 @@ class Trainer:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             (self.out_dir / "config.yaml").write_text(yaml.safe_dump(to_dict(config),
                                                                      sort_keys=False))
+            if clip_fit is not None:
+                atomic_write_text(self.out_dir / CLIP_FIT, json.dumps(clip_fit) + "\n")
         self.logger = RunLogger(self.out_dir, resume_step)
 
     # --- the loop ------------------------------------------------------------------------------
@@ -318,7 +331,13 @@ class Trainer:
             "best_score": self.best_score,
             "stopped": "learned" if self.learned else "budget",
             "run": str(self.out_dir),
+            **self.clip_fit(),
         }
+
+    def clip_fit(self) -> dict[str, Any]:
+        """The clip fit's errors (``clip_init_steps``), from the run directory; {} without."""
+        path = self.out_dir / CLIP_FIT
+        return json.loads(path.read_text()) if path.is_file() else {}
 
 
 class Interrupted(KeyboardInterrupt):
