@@ -91,8 +91,8 @@ class PTD(BufferedAlgorithm):
         self.num_envs = int(num_envs)
         # the network CACLA trains: the policy itself, or a copy that the policy averages
         self.actor = copy.deepcopy(policy) if config.actor_average > 0 else policy
-        self.actor_params = [p for n, p in self.actor.named_parameters() if n != "log_std"]
-        self._averaged = [p for n, p in policy.named_parameters() if n != "log_std"]
+        self.actor_params = self.actor.mean_parameters()
+        self._averaged = policy.mean_parameters()
         self.actor_optimizer = self._optimizer(self.actor_params, config.actor_lr)
         self.critic_optimizer = self._optimizer(list(value.parameters()), config.critic_lr)
         self.obs_dim = max(policy.obs_dim, value.obs_dim)

@@ -222,6 +222,10 @@ class GaussianPolicy(NormalizedModule):
     def learn_std(self) -> bool:
         return self.log_std.requires_grad
 
+    def mean_parameters(self) -> list[nn.Parameter]:
+        """The parameters of the mean action: every one but ``log_std``."""
+        return [p for name, p in self.named_parameters() if name != "log_std"]
+
     @property
     def std(self) -> Tensor:
         return self.log_std.exp()

@@ -46,8 +46,7 @@ def fit_to_clip(policy, value, env, steps: int, epochs: int, seed: int,
     x, y = (torch.from_numpy(a) for a in gather(env, steps, seed))
     policy.update_normalizer(x)
     value.update_normalizer(x)
-    params = [p for name, p in policy.named_parameters() if name != "log_std"]
-    optimizer = torch.optim.Adam(params, lr=lr)
+    optimizer = torch.optim.Adam(policy.mean_parameters(), lr=lr)
     generator = torch.Generator().manual_seed(seed)
 
     def error() -> float:

@@ -105,6 +105,7 @@ class Trainer:
                                   terrains_per_env=config.env_tasks() if config.tasks else None,
                                   num_threads=config.physics_threads, seed=config.seed)
         latest = self.ckpt_dir / "latest.pt"
+        clip_fit = None
         data = load_checkpoint(latest, require=("trainer", "algo", "env", "rng",
                                                 "policy_spec", "value_spec")) if resume else None
         if data is not None:  # the weights come from the checkpoint: only the shapes matter
@@ -116,10 +117,9 @@ class Trainer:
                     policy.log_std.clamp_(min=math.log(config.init_min_std))
         else:
             policy, value = build_policy(config.net), build_value(config.net)
-        clip_fit = None
-        if data is None and config.clip_init_steps:  # a fresh policy, started at the clip
-            clip_fit = fit_to_clip(policy, value, self.env, config.clip_init_steps,
-                                   config.clip_init_epochs, config.seed)
+            if config.clip_init_steps:  # a fresh policy, started at the clip
+                clip_fit = fit_to_clip(policy, value, self.env, config.clip_init_steps,
+                                       config.clip_init_epochs, config.seed)
         self.algo = make_algorithm(config, policy, value)
         # every task's evaluation episodes in one pass
         self.evaluator = Evaluator(env_cfg, config.all_tasks, config.eval_episodes,
