@@ -188,7 +188,8 @@ def test_the_leaf_fields_are_the_free_form_mappings_of_a_training_config():
                 found.add(f.name)
         return found
 
-    assert mappings(TrainConfig) == LEAF_FIELDS == {"experts", "terrain_params", "train_terrains"}
+    assert mappings(TrainConfig) == LEAF_FIELDS == {"experts", "task_weights", "terrain_params",
+                                                 "train_terrains"}
     assert is_leaf("terrain_params", {"a": 1}) and is_leaf("experts", {})
     assert is_leaf("train_terrains", {"incline": {"ramp_length": [6, 10]}})
     assert is_leaf("ppo", 3) and not is_leaf("ppo", {"lr": 1e-4})

@@ -29,7 +29,7 @@ from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
 T = TypeVar("T")
 
-LEAF_FIELDS = frozenset({"experts", "terrain_params", "train_terrains"})
+LEAF_FIELDS = frozenset({"experts", "task_weights", "terrain_params", "train_terrains"})
 """The config fields (at any depth) whose value is a free-form mapping, not a section of fields:
 a distillation's ``task -> expert``, a terrain's overrides and the training-only terrains.
 :func:`differences` compares them whole, and a mapping of overrides (an experiment's

@@ -32,3 +32,46 @@ def test_the_runner_reexports_the_config():
     assert runner.TrainConfig is config.TrainConfig
     assert runner.RUNTIME_FIELDS is config.RUNTIME_FIELDS and runner.ALGOS is config.ALGOS
     assert config.TrainConfig().ppo == runner.TrainConfig().ppo
+
+
+FIVE = ("flat", "incline", "steps", "slopes", "gaps")
+
+
+def test_equal_task_weights_give_the_tasks_in_turn():
+    from plaid.train.config import TrainConfig
+
+    plain = TrainConfig(tasks=FIVE, num_envs=12)
+    assert plain.env_tasks() == [FIVE[i % 5] for i in range(12)]
+    assert TrainConfig(tasks=FIVE, num_envs=12, task_weights={"gaps": 1.0}).env_tasks() \
+        == plain.env_tasks()
+
+
+def test_task_weights_share_the_envs_in_proportion():
+    from plaid.train.config import TrainConfig
+
+    # weights 2, 1: credit (2, 1) -> flat; (1, 2) -> incline; (3, 0) -> flat; (2, 1) -> flat ...
+    two_one = TrainConfig(tasks=("flat", "incline"), num_envs=6, task_weights={"flat": 2})
+    assert two_one.env_tasks() == ["flat", "incline", "flat"] * 2
+    # gaps at 2 of 6 weight units on 12 envs: 4 envs, the rest 2 each
+    envs = TrainConfig(tasks=FIVE, num_envs=12, task_weights={"gaps": 2}).env_tasks()
+    assert {t: envs.count(t) for t in FIVE} == {"flat": 2, "incline": 2, "steps": 2,
+                                                 "slopes": 2, "gaps": 4}
+    # a weight for a task the run does not have is ignored (one setting for every stage)
+    assert TrainConfig(task="flat", num_envs=3, task_weights={"gaps": 5}).env_tasks() \
+        == ["flat"] * 3
+
+
+def test_bad_task_weights_name_the_field():
+    import pytest
+
+    from plaid.train.config import TrainConfig
+
+    for weights, match in (({"gaps": 0}, "task_weights.gaps must be a number > 0"),
+                           ({"gaps": "2"}, "task_weights.gaps must be a number > 0"),
+                           ({"lava": 1}, "task_weights: unknown terrain 'lava'")):
+        with pytest.raises(ValueError, match=match):
+            TrainConfig(tasks=("flat", "gaps"), task_weights=weights)
+    with pytest.raises(ValueError, match="leave flat without an env on 4 envs"):
+        TrainConfig(tasks=("flat", "gaps"), num_envs=4, task_weights={"gaps": 100})
+    with pytest.raises(ValueError, match=r"num_envs \(2\) must be at least the number of tasks"):
+        TrainConfig(tasks=FIVE, num_envs=2)

@@ -89,6 +89,10 @@ class TrainConfig:
     tasks: tuple[str, ...] = ()
     """Several tasks at once: the envs are split across these terrains in turn (MultiTasker,
     distillation), and every evaluation scores each of them; empty: ``task`` alone."""
+    task_weights: dict = field(default_factory=dict)
+    """Several tasks: task -> its share of the envs, relative to the others (default 1 each).
+    Tasks that are not in ``tasks`` are ignored, so one setting can serve every stage of an
+    experiment. Evaluation scores every task alike, whatever its weight."""
     experts: dict = field(default_factory=dict)
     """algo distill: task -> run directory or checkpoint of that task's expert."""
     distill: DistillConfig = DistillConfig()
@@ -123,6 +127,20 @@ class TrainConfig:
             if missing:
                 raise ValueError(f"algo distill needs an expert for every task; experts lacks "
                                  f"{', '.join(missing)}")
+        for task, weight in self.task_weights.items():
+            try:
+                terrain_spec(task)
+            except ValueError as e:
+                raise ValueError(f"task_weights: {e}") from None
+            if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight > 0:
+                raise ValueError(f"task_weights.{task} must be a number > 0, got {weight!r}")
+        if len(self.all_tasks) > self.num_envs:
+            raise ValueError(f"num_envs ({self.num_envs}) must be at least the number of tasks "
+                             f"({len(self.all_tasks)})")
+        empty = sorted(set(self.all_tasks) - set(self.env_tasks()))
+        if empty:
+            raise ValueError(f"task_weights leave {', '.join(empty)} without an env on "
+                             f"{self.num_envs} envs; raise their weight or num_envs")
         if not 0.0 <= self.success_fraction <= 1.0:
             raise ValueError(f"success_fraction must be in [0, 1], got {self.success_fraction}")
         if not self.eval_seconds * self.env.control_hz >= 1:
@@ -149,6 +167,19 @@ class TrainConfig:
         return tuple(self.tasks) or (self.task,)
 
     def env_tasks(self) -> list[str]:
-        """The terrain of each env: the tasks in turn."""
+        """The terrain of each env: the tasks interleaved, each on a share of the envs in
+        proportion to its weight (``task_weights``; equal weights give the tasks in turn).
+
+        Smooth weighted round-robin: at each env every task gains its weight in credit, the task
+        with the most credit (the first of a tie) takes the env and pays the total weight."""
         tasks = self.all_tasks
-        return [tasks[i % len(tasks)] for i in range(self.num_envs)]
+        weights = [float(self.task_weights.get(t, 1.0)) for t in tasks]
+        total = sum(weights)
+        credit = [0.0] * len(tasks)
+        out = []
+        for _ in range(self.num_envs):
+            credit = [c + w for c, w in zip(credit, weights)]
+            k = max(range(len(tasks)), key=lambda j: credit[j])
+            credit[k] -= total
+            out.append(tasks[k])
+        return out
