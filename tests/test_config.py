@@ -1,5 +1,7 @@
 """Config loading: YAML and dotted overrides into frozen dataclasses, with clear errors."""
 
+import dataclasses
+
 import pytest
 
 from plaid.config import (ConfigError, apply_overrides, differences, dump_yaml, from_dict,
@@ -22,6 +24,23 @@ def test_round_trip_and_nested_values(tmp_path):
     assert cfg.reward.target_speed == 1.5 and cfg.reward.weights.pose == 0.5
     assert cfg.terrain_params == {"step_height": [0.1, 0.2]}
     assert from_dict(EnvConfig, to_dict(cfg)) == cfg
+
+
+def test_a_nested_mapping_starts_from_the_fields_default_not_its_class():
+    from plaid.train.config import TrainConfig
+
+    # TrainConfig.env is EnvConfig(episode_seconds=15.0, ...), EnvConfig's own default is 100 s
+    assert EnvConfig().episode_seconds == 100.0
+    cfg = from_dict(TrainConfig, {"env": {"stall_seconds": 2.0, "reward": {"target_speed": 1.5}}})
+    assert cfg.env.episode_seconds == 15.0 and cfg.env.stall_seconds == 2.0
+    assert cfg.env.reward.target_speed == 1.5
+    assert cfg.env.reward.weights == TrainConfig().env.reward.weights
+    assert cfg.env == TrainConfig(env=EnvConfig(
+        episode_seconds=15.0, action_mode="residual", stall_seconds=2.0,
+        reward=dataclasses.replace(EnvConfig().reward, target_speed=1.5))).env
+    # and a bad value inside it still names the field
+    with pytest.raises(ConfigError, match="env.grid.dx"):
+        from_dict(TrainConfig, {"env": {"grid": {"dx": "fine"}}})
 
 
 def test_overrides():

@@ -112,6 +112,17 @@ def _finite(value: Any, path: str) -> Any:
     return value
 
 
+def _field_default(cls: type, name: str) -> Any:
+    """The default value of the dataclass field ``name`` of ``cls`` (None when it has none)."""
+    for f in dataclasses.fields(cls):
+        if f.name == name:
+            if f.default is not dataclasses.MISSING:
+                return f.default
+            if f.default_factory is not dataclasses.MISSING:
+                return f.default_factory()
+    return None
+
+
 def _convert(value: Any, hint: Any, path: str) -> Any:
     origin = typing.get_origin(hint)
     if hint is Any:
@@ -168,8 +179,12 @@ def _convert(value: Any, hint: Any, path: str) -> Any:
     return _finite(value, path)
 
 
-def from_dict(cls: type[T], data: dict, path: str = "") -> T:
-    """An instance of the dataclass ``cls`` from ``data``; missing keys keep their defaults."""
+def from_dict(cls: type[T], data: dict, path: str = "", base: T | None = None) -> T:
+    """An instance of the dataclass ``cls`` from ``data``; missing keys keep their defaults.
+
+    The defaults are ``base``'s values when it is given, and otherwise the fields' own: so a
+    mapping for a nested config starts from the *field's* default, not its class's (``env:
+    {stall_seconds: 2}`` in a training config keeps ``TrainConfig.env``'s 15 s episodes)."""
     if not isinstance(data, dict):
         raise ConfigError(f"{path or cls.__name__}: expected a mapping, got {type(data).__name__}")
     prepare = getattr(cls, "prepare_dict", None)  # a class may derive fields before checks
@@ -183,9 +198,14 @@ def from_dict(cls: type[T], data: dict, path: str = "") -> T:
         if key not in names:
             raise ConfigError(f"unknown field {where!r}{_did_you_mean(key, names)}; "
                               f"the fields of {cls.__name__} are {', '.join(names)}")
-        values[key] = _convert(value, hints[key], where)
+        default = getattr(base, key) if base is not None else _field_default(cls, key)
+        if isinstance(value, dict) and dataclasses.is_dataclass(hints[key]) \
+                and isinstance(default, hints[key]):
+            values[key] = from_dict(hints[key], value, where, base=default)
+        else:
+            values[key] = _convert(value, hints[key], where)
     try:
-        return cls(**values)
+        return dataclasses.replace(base, **values) if base is not None else cls(**values)
     except ConfigError:
         raise
     except (ValueError, TypeError) as err:

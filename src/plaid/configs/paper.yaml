@@ -44,9 +44,9 @@ train:
   # gamma (0.95) and critic rate (1e-3); the paper's SGD with momentum 0.9 and epsilon-greedy
   # exploration (0.2 -> 0.1 over 100,000 gradient steps); plaid's actor rate 3e-3.
   env:
-    # A `train.env` mapping starts from EnvConfig's defaults (100 s episodes), not from
-    # TrainConfig's env: keep the trainer's 15 s training episodes (the released code capped
-    # them at 256 actions, 8.5 s; evaluations are 100 s either way).
+    # The trainer's 15 s training episodes (TrainConfig.env's, which a `train.env` mapping
+    # starts from; the released code capped them at 256 actions, 8.5 s; evaluations are 100 s
+    # either way).
     episode_seconds: 15.0
     action_mode: absolute
     # The released code's reward (TerrainRLSim's cScenarioExpImitate::CalcReward; FACTS.md,

@@ -16,11 +16,14 @@ stages:                       # some skills get other budgets
     env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
     env.curriculum.enabled: true
   tl_steps: {total_steps: 1600000}
-  tl_gaps:                    # 200 updates, exploring as a flat expert does: the distilled
-    total_steps: 1638400      # student's std (0.14) made a 0.78 gaps expert, 0.33 a 0.92 one
-    init_min_std: 0.33        # (60 episodes, docs/DECISIONS.md, "Gaps")
+  tl_gaps:                    # 300 updates, exploring as a flat expert does: the distilled
+    total_steps: 2457600      # student's std (0.14) made a 0.78 gaps expert, 0.33 a 0.92 one
+    init_min_std: 0.33        # (60 episodes, docs/DECISIONS.md, "Gaps"), still rising at 200
 train:
   num_envs: 64
+  env:                        # training inclines end (6-10 m, then 2-5 m level), as mixed
+    train_terrains:           # terrain's do; scoring keeps the paper's (DECISIONS.md,
+      incline: {ramp_length: [6, 10]}  # "Inclines that end")
   eval_every: 409600
   eval_episodes: 5
   distill: {anneal_updates: 15}
