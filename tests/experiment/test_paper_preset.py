@@ -78,8 +78,8 @@ def test_the_reward_weights_sum_to_one(paper):
 
 
 def test_the_env_is_the_trainers_but_for_actions_and_reward(paper):
-    # a train.env mapping starts from EnvConfig's defaults (100 s episodes): the preset must
-    # restore the trainer's 15 s training episodes, and change nothing else by accident
+    # a train.env mapping starts from the trainer's env (15 s episodes): the preset changes
+    # the actions and the reward, and nothing else by accident
     changed = differences(to_dict(TrainConfig().env), to_dict(paper.train.env))
     assert "action_mode" in changed
     assert all(k == "action_mode" or k.startswith("reward.") for k in changed), changed
@@ -89,8 +89,10 @@ def test_the_env_is_the_trainers_but_for_actions_and_reward(paper):
 def test_everything_else_is_the_plaid_presets(paper):
     plaid = load_experiment("plaid")
     changed = differences(to_dict(plaid.train), to_dict(paper.train))
-    assert all(k in ("algo", "env.action_mode") or k.startswith("env.reward.")
-               for k in changed), changed
+    assert all(k in ("algo", "env.action_mode", "env.train_terrains")
+               or k.startswith("env.reward.") for k in changed), changed
+    # the paper trains on its own terrains: plaid's inclines that end are plaid's
+    assert paper.train.env.train_terrains == {} and plaid.train.env.train_terrains
     assert paper.distill == plaid.distill and paper.evaluation == plaid.evaluation
     assert paper.train.distill == plaid.train.distill
     assert paper.stages == {}  # no per-stage rules (plaid's tl_incline curriculum left out)

@@ -24,7 +24,8 @@
 # No terrain curriculum and no stall termination, for tl_incline or anywhere: the paper had
 # neither (the `plaid` preset needs both to get the biped up the 20-25 degree incline: without
 # them its PPO experts stood at the foot of the slope, so this one may well too). No stopping
-# rule either: every stage trains to its budget, as in the paper.
+# rule either: every stage trains to its budget, as in the paper. And the paper's inclines:
+# the `plaid` preset's training inclines end (`env.train_terrains`), these do not.
 tasks: [flat, incline, steps, slopes, gaps]
 blind_tasks: [flat, incline]  # the paper's: blind nets for flat and incline (section 8.1),
                               # terrain inputs injected at the first distillation
