@@ -1,5 +1,5 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (about an hour). Budgets are env steps, fixed before the run, so a
+# sized for a 2-core laptop (55 minutes). Budgets are env steps, fixed before the run, so a
 # run gives the same result on any machine; docs/RESULTS.md has what each stage took on the
 # project's 2-core machine. One update is 64 envs x 128 steps = 8,192 env steps.
 tasks: [flat, incline, steps, slopes, gaps]
