@@ -95,7 +95,10 @@ def test_everything_else_is_the_plaid_presets(paper):
     assert paper.train.env.train_terrains == {} and plaid.train.env.train_terrains
     assert paper.distill == plaid.distill and paper.evaluation == plaid.evaluation
     assert paper.train.distill == plaid.train.distill
-    assert paper.stages == {}  # no per-stage rules (plaid's tl_incline curriculum left out)
+    # one per-stage rule: the fresh flat policy starts at the clip (plaid's tl_incline
+    # curriculum and stall termination are left out)
+    assert paper.stages == {"rl_flat": {"clip_init_steps": 32768}}
+    assert "rl_flat" not in plaid.stages
 
 
 def test_the_budgets_are_whole_ptd_updates_and_fit_an_hour(paper, jobs):

@@ -85,10 +85,11 @@ class PTDConfig:
     """sgd (with momentum, the paper's) or adam (the released code's)."""
     momentum: float = 0.9
     """SGD momentum (ignored by adam)."""
-    actor_lr: float = 3e-3
+    actor_lr: float = 1e-3
     """Learning rate of the policy. With SGD (momentum 0.9) the released code's 1e-4 (an Adam
     rate) barely moved the policy in 2 minutes on flat; 1e-3 and 3e-3 both learned, 3e-3 faster
-    (one seed each, see the module docstring)."""
+    but less steadily; with the averaged actor 1e-3 walked and kept its balance (one seed each,
+    docs/DECISIONS.md, "Positive-TD that keeps walking")."""
     critic_lr: float = 1e-3
     """Learning rate of the value function (the released code's; stable under SGD here)."""
     batch_size: int = 32
@@ -111,16 +112,18 @@ class PTDConfig:
     """Minibatch gradient steps per update."""
     warmup_steps: int = 2048
     """Transitions (all envs together) in the buffer before the first update."""
-    max_grad_norm: float = 0.0
-    """Gradient norm clip, per network (0: none)."""
+    max_grad_norm: float = 1.0
+    """Gradient norm clip, per network (0: none, the paper)."""
     update_threads: int = 1
     """PyTorch threads for the gradient steps (0: whatever the caller set). Minibatches of 32
     gain nothing from a second thread, and on a busy 2-core machine it made them 30x slower."""
-    actor_average: float = 0.0
+    actor_average: float = 0.999
     """Polyak factor of the acting policy (0: off, the paper). When > 0, CACLA trains a copy of
     the policy, and after each gradient step the policy that acts, is evaluated and is saved
     moves ``1 - actor_average`` of the way to it: an exponential average of the trained actor's
-    recent weights, over about ``1 / (1 - actor_average)`` gradient steps."""
+    recent weights, over about ``1 / (1 - actor_average)`` gradient steps. Without it the
+    policy fell on every terrain at some evaluation after it first walked; with 0.999 it never
+    fell more than once in 10 episodes (docs/DECISIONS.md)."""
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:

@@ -33,7 +33,7 @@ Choices made here, each a field of :class:`PTDConfig`:
   observations gathered since the previous update (the same data for both), before the gradient
   steps; the replay holds raw observations, so every minibatch is normalised with the statistics
   the networks are being trained under.
-* **Averaged actor** (``actor_average`` > 0, off by default): CACLA trains a copy of the
+* **Averaged actor** (``actor_average`` > 0, 0.999 by default): CACLA trains a copy of the
   policy, and the policy that acts, is evaluated and is saved is an exponential (Polyak) average
   of the copy's weights, updated after every gradient step. The update rule is the paper's; what
   acts is the average of the recent actors rather than the latest one.
@@ -42,9 +42,11 @@ Choices made here, each a field of :class:`PTDConfig`:
   momentum alone never moves the actor.
 
 Defaults: the released code's batch (32), replay (20,000), gamma (0.95) and critic rate (1e-3),
-the paper's optimiser (SGD, momentum 0.9) and exploration. The actor rate is this
-implementation's: 2-minute runs on flat (64 envs, 512 x 256 nets, seed 0, 20 s evaluations)
-reached a score of 0.04 (1e-4: no learning), 0.27-0.43 (1e-3) and 0.75 with no falls (3e-3).
+the paper's optimiser (SGD, momentum 0.9) and exploration. This implementation's: the actor
+rate (1e-3), a gradient clip (1.0) and the averaged actor (0.999). 2-minute runs on flat (64
+envs, 512 x 256 nets, seed 0, 20 s evaluations) reached a score of 0.04 (actor rate 1e-4: no
+learning), 0.27-0.43 (1e-3) and 0.75 with no falls (3e-3), but over 7-15 minutes only the
+averaged actor at 1e-3 kept walking (docs/DECISIONS.md, "Positive-TD that keeps walking").
 
 Training episodes: the released code caps them at 256 actions; that is the env's business
 (``env.episode_seconds``: 256 actions at 30 Hz are 8.53 s), not the learner's.

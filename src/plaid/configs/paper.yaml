@@ -43,7 +43,8 @@ train:
   distill: {anneal_updates: 15}
   # The PTD settings are PTDConfig's defaults: the released code's batch (32), replay (20,000),
   # gamma (0.95) and critic rate (1e-3); the paper's SGD with momentum 0.9 and epsilon-greedy
-  # exploration (0.2 -> 0.1 over 100,000 gradient steps); plaid's actor rate 3e-3.
+  # exploration (0.2 -> 0.1 over 100,000 gradient steps); plaid's actor rate 1e-3, gradient
+  # clip 1.0 and averaged actor (0.999), without which the policy did not keep walking.
   env:
     # The trainer's 15 s training episodes (TrainConfig.env's, which a `train.env` mapping
     # starts from; the released code capped them at 256 actions, 8.5 s; evaluations are 100 s
@@ -79,4 +80,8 @@ train:
                 root_height: 0.1, torque: 0.0}
       scales: {pose: 2.0, joint_velocity: 0.005, velocity: 1.0, end_effector: 40.0,
                root_height: 10.0}
+stages:
+  rl_flat:                    # the one fresh policy starts at the clip: its mean fitted to the
+    clip_init_steps: 32768    # clip's PD targets (MSE 0.25 -> 0.0002); so fitted, absolute
+                              # actions walked flat in 1.9 minutes (docs/DECISIONS.md)
 evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000}
