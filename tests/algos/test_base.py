@@ -27,7 +27,7 @@ def _learners() -> dict[str, Algorithm]:
     torch.manual_seed(0)
     return {
         "ppo": PPO(*_nets(), PPOConfig(num_steps=4), 2),
-        "ptd": PTD(*_nets(), PTDConfig(replay_size=64, batch_size=8), 2),
+        "ptd": PTD(*_nets(), PTDConfig(replay_size=64, batch_size=8, actor_average=0.0), 2),
         "distill": Distill(*_nets(), {"flat": _nets()}, ["flat", "flat"],
                            DistillConfig(num_steps=4, dataset_size=0), 2, seed=0),
     }

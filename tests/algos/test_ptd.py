@@ -22,6 +22,10 @@ ACTION_DIM = 11
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
+PLAIN = dict(actor_average=0.0, max_grad_norm=0.0)
+"""The paper's update as it is: no averaged actor, no gradient clip (plaid's defaults add both)."""
+
+
 def make(config: PTDConfig = PTDConfig(), num_envs: int = 4, seed: int = 0) -> PTD:
     torch.manual_seed(seed)
     return PTD(build_policy(TINY), build_value(TINY), config, num_envs)
@@ -57,7 +61,7 @@ def fake_step(algo: PTD, obs: np.ndarray, rng: np.random.Generator):
 
 def test_actor_moves_only_towards_explored_positive_td_actions():
     lr = 0.05
-    algo = make(PTDConfig(optimizer="sgd", momentum=0.0, actor_lr=lr, critic_lr=1e-3))
+    algo = make(PTDConfig(optimizer="sgd", momentum=0.0, actor_lr=lr, critic_lr=1e-3, **PLAIN))
     rng = np.random.default_rng(0)
     n = 12
     obs = rng.standard_normal((n, 54)).astype(np.float32)
@@ -103,7 +107,7 @@ def test_actor_moves_only_towards_explored_positive_td_actions():
 
 
 def test_actor_ignores_negative_td_and_unexplored_samples():
-    cfg = PTDConfig(optimizer="sgd", momentum=0.0, actor_lr=0.05)
+    cfg = PTDConfig(optimizer="sgd", momentum=0.0, actor_lr=0.05, **PLAIN)
     rng = np.random.default_rng(1)
     n = 10
     obs = rng.standard_normal((n, 54)).astype(np.float32)
@@ -124,7 +128,7 @@ def test_actor_ignores_negative_td_and_unexplored_samples():
 
 
 def test_no_actor_step_without_a_qualifying_sample():
-    algo = make(PTDConfig(optimizer="sgd", momentum=0.9, actor_lr=0.05))
+    algo = make(PTDConfig(optimizer="sgd", momentum=0.9, actor_lr=0.05, **PLAIN))
     obs = np.random.default_rng(2).standard_normal((6, 54)).astype(np.float32)
     before = [p.clone() for p in algo.policy.parameters()]
     with torch.no_grad():
@@ -139,8 +143,9 @@ def test_no_actor_step_without_a_qualifying_sample():
 def test_averaged_actor_is_a_polyak_average_of_the_trained_one():
     """With actor_average 0.75, the trained actor follows plain CACLA exactly, and the policy
     that acts is 0.75 of its previous weights plus 0.25 of the actor's, after every step."""
-    sgd = dict(optimizer="sgd", momentum=0.0, actor_lr=0.05)
-    plain, averaged = make(PTDConfig(**sgd)), make(PTDConfig(**sgd, actor_average=0.75))
+    sgd = dict(optimizer="sgd", momentum=0.0, actor_lr=0.05, max_grad_norm=0.0)
+    plain = make(PTDConfig(**sgd, actor_average=0.0))
+    averaged = make(PTDConfig(**sgd, actor_average=0.75))
     assert averaged.actor is not averaged.policy and plain.actor is plain.policy
     rng = np.random.default_rng(3)
     obs = rng.standard_normal((8, 54)).astype(np.float32)
@@ -172,7 +177,7 @@ def test_averaged_actor_is_a_polyak_average_of_the_trained_one():
 
 def test_critic_step_is_semi_gradient_td0():
     lr = 0.01
-    algo = make(PTDConfig(optimizer="sgd", momentum=0.0, critic_lr=lr, gamma=0.9))
+    algo = make(PTDConfig(optimizer="sgd", momentum=0.0, critic_lr=lr, gamma=0.9, **PLAIN))
     rng = np.random.default_rng(3)
     obs = rng.standard_normal((5, 54)).astype(np.float32)
     nxt = rng.standard_normal((5, 54)).astype(np.float32)
