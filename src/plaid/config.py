@@ -31,7 +31,8 @@ T = TypeVar("T")
 
 LEAF_FIELDS = frozenset({"experts", "task_weights", "terrain_params", "train_terrains"})
 """The config fields (at any depth) whose value is a free-form mapping, not a section of fields:
-a distillation's ``task -> expert``, a terrain's overrides and the training-only terrains.
+a distillation's ``task -> expert``, a multi-task run's ``task -> share of the envs``, a
+terrain's overrides and the training-only terrains.
 :func:`differences` compares them whole, and a mapping of overrides (an experiment's
 ``stages``) sets them whole."""
 
