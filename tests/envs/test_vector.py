@@ -11,7 +11,7 @@ from plaid.envs.vector import BipedVectorEnv, EnvConfig
 from plaid.physics.biped import BODIES, NUM_JOINTS
 from plaid.physics.terrain import make_config
 from plaid.task import observations as O
-from plaid.task.reward import RewardWeights
+from plaid.task.reward import RewardConfig, RewardWeights
 
 
 def tracking_actions(env: BipedVectorEnv) -> np.ndarray:
@@ -269,6 +269,24 @@ def test_train_terrains_apply_to_training_envs_of_their_kind_and_never_to_evalua
     climbing = slope > 0.3
     tops = np.flatnonzero(climbing[:-1] & np.isclose(slope[1:], 0.0))
     assert len(tops) >= 10  # 160 m of 6-10 m inclines and 2-5 m plateaus
+
+
+def test_evaluation_scores_the_reward_without_its_speed_gate():
+    reward = RewardConfig(target_speed=1.2, speed_gate=0.5)
+    cfg = EnvConfig(action_mode="residual", reward=reward, episode_seconds=1.0)
+    measured = cfg.for_evaluation()
+    assert measured.reward == RewardConfig(target_speed=1.2)
+    # the same steps pay the ungated reward in the measured env; the gated one pays less
+    rewards = {}
+    for name, config in (("gated", cfg), ("measured", measured),
+                         ("plain", EnvConfig(action_mode="residual",
+                                             reward=RewardConfig(target_speed=1.2),
+                                             episode_seconds=1.0))):
+        env = BipedVectorEnv(2, config, num_threads=1, seed=3)
+        env.reset(seed=3)
+        rewards[name] = np.array([env.step(np.zeros((2, 11)))[1] for _ in range(5)])
+    np.testing.assert_array_equal(rewards["measured"], rewards["plain"])
+    assert (rewards["gated"] < rewards["plain"]).all()
 
 
 def test_bad_actions_are_a_clear_error():

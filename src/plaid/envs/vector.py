@@ -144,9 +144,11 @@ class EnvConfig:
 
     def for_evaluation(self) -> "EnvConfig":
         """This task as it is measured: no stall or sink termination, no curriculum (full
-        ranges), no training-only terrains."""
+        ranges), no training-only terrains, and the reward without its speed gate, so that the
+        score is the imitation reward alone whatever shaping trained the policy."""
         return dataclasses.replace(self, stall_seconds=0.0, sink_depth=0.0,
-                                   curriculum=CurriculumConfig(), train_terrains={})
+                                   curriculum=CurriculumConfig(), train_terrains={},
+                                   reward=dataclasses.replace(self.reward, speed_gate=0.0))
 
 
 @functools.lru_cache(maxsize=8)
