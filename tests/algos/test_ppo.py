@@ -90,8 +90,10 @@ def test_update_returns_finite_documented_stats(trained):
     assert trained["algo"].updates == 1
 
 
-def test_first_minibatch_ratio_is_exactly_one(monkeypatch):
-    env, algo, obs = make()
+@pytest.mark.parametrize("dtype", ["float32", "bfloat16"])
+def test_first_minibatch_ratio_is_exactly_one(monkeypatch, dtype):
+    env, algo, obs = make(PPOConfig(num_steps=16, epochs=2, minibatch_size=32,
+                                    update_dtype=dtype))
     rollout(env, algo, obs)
     calls = []
     real = losses.ppo_policy_loss
@@ -119,6 +121,26 @@ def test_single_minibatch_single_epoch_reports_zero_kl():
     stats = algo.update()
     assert stats["approx_kl"] == pytest.approx(0.0, abs=1e-6)
     assert stats["clip_fraction"] == 0.0
+
+
+def test_bfloat16_update_moves_the_weights_as_the_float32_update_does():
+    """The same rollout, updated once each way from the same weights: bfloat16 products change
+    the step a little (not bit for bit) and not its direction."""
+    steps = {}
+    for dtype in ("float32", "bfloat16"):
+        env, algo, obs = make(PPOConfig(num_steps=16, epochs=2, minibatch_size=32,
+                                        update_dtype=dtype, max_kl=0.0))
+        rollout(env, algo, obs)
+        before = torch.cat([p.detach().flatten().clone() for p in algo.policy.parameters()])
+        torch.manual_seed(1)  # the same minibatches
+        algo.update()
+        after = torch.cat([p.detach().flatten() for p in algo.policy.parameters()])
+        steps[dtype] = after - before
+    full, half = steps["float32"], steps["bfloat16"]
+    assert not torch.equal(full, half)
+    cosine = float(full @ half / (full.norm() * half.norm()))
+    assert cosine > 0.95, cosine
+    assert float(half.norm() / full.norm()) == pytest.approx(1.0, abs=0.1)
 
 
 def test_truncated_steps_record_their_final_observations(trained):
@@ -263,7 +285,7 @@ def test_load_state_dict_clears_a_partial_rollout():
     ("num_steps", 0), ("epochs", 0), ("minibatch_size", -1), ("num_steps", 2.5),
     ("gamma", 1.5), ("gamma", -0.1), ("lam", 2.0),
     ("clip", 0.0), ("lr", -1e-3), ("desired_kl", 0.0),
-    ("lr_schedule", "cosine"),
+    ("lr_schedule", "cosine"), ("update_dtype", "float16"),
 ])
 def test_config_validation_names_the_field(field, value):
     with pytest.raises(ValueError, match=rf"ppo\.{field}"):

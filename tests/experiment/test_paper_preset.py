@@ -69,7 +69,9 @@ def test_every_stage_has_the_released_codes_reward(jobs):
         assert to_dict(reward.weights) == pytest.approx(CODE_WEIGHTS), job.stage.name
         scales = to_dict(reward.scales)
         assert {k: scales[k] for k in CODE_SCALES} == pytest.approx(CODE_SCALES), job.stage.name
-        assert reward.speed_gate == 0.0 and reward.target_speed == 1.0
+        # plaid's one change to it: the speed gate, for training only
+        assert reward.speed_gate == 0.5 and reward.target_speed == 1.0
+        assert job.config.env.for_evaluation().reward.speed_gate == 0.0
 
 
 def test_the_reward_weights_sum_to_one(paper):

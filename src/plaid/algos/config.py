@@ -13,6 +13,7 @@ from typing import Any
 LR_SCHEDULES = ("fixed", "adaptive")
 OPTIMIZERS = ("sgd", "adam")
 LOSSES = ("mse", "kl")
+UPDATE_DTYPES = ("float32", "bfloat16")
 
 
 def linear_anneal(start: float, end: float, step: int, steps: int) -> float:
@@ -59,6 +60,11 @@ class PPOConfig:
     """Weight of the entropy bonus."""
     normalize_advantages: bool = True
     """Standardise advantages in each minibatch."""
+    update_dtype: str = "float32"
+    """Precision of the update's forward and backward passes: float32, or bfloat16 (CPU
+    autocast: the layers' products in bfloat16, on the AMX units of CPUs that have them; the
+    weights, the optimiser, the advantages and the returns stay float32). Acting is float32
+    either way."""
 
     def __post_init__(self) -> None:
         for name in ("num_steps", "epochs", "minibatch_size"):
@@ -77,6 +83,9 @@ class PPOConfig:
                 raise ValueError(f"ppo.{name} must be >= 0, got {getattr(self, name)}")
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"ppo.lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
+        if self.update_dtype not in UPDATE_DTYPES:
+            raise ValueError(f"ppo.update_dtype {self.update_dtype!r} is not one of "
+                             f"{UPDATE_DTYPES}")
 
 
 @dataclass(frozen=True)

@@ -85,7 +85,8 @@ class PPO(Algorithm):
             next_values = values_all[1:].clone()
             for step, ids, final_obs in self._final:
                 next_values[step, torch.from_numpy(ids)] = self.value(torch.from_numpy(final_obs))
-            old_log_prob = self.policy.log_prob(flat_obs, actions)
+            with self._precision():  # as the epochs compute it: the first ratio is exactly 1
+                old_log_prob = self.policy.log_prob(flat_obs, actions)
             adv, returns = losses.gae(
                 torch.from_numpy(self._rewards), values_all[:t], next_values,
                 torch.from_numpy(self._terminated), torch.from_numpy(self._ended),
@@ -103,13 +104,15 @@ class PPO(Algorithm):
             perm = torch.randperm(size)
             for start in range(0, size - mb + 1, mb):
                 idx = perm[start:start + mb]
-                dist = self.policy.distribution(flat_obs[idx])
-                log_prob = dist.log_prob(actions[idx]).sum(-1)
+                with self._precision():
+                    dist = self.policy.distribution(flat_obs[idx])
+                    log_prob = dist.log_prob(actions[idx]).sum(-1)
+                    new_values = self.value(flat_obs[idx])
                 a = adv[idx]
                 if cfg.normalize_advantages:
                     a = (a - a.mean()) / (a.std() + 1e-8)
                 pl, ps = losses.ppo_policy_loss(log_prob, old_log_prob[idx], a, cfg.clip)
-                vl = losses.value_loss(self.value(flat_obs[idx]), returns[idx], old_values[idx],
+                vl = losses.value_loss(new_values.float(), returns[idx], old_values[idx],
                                        cfg.value_clip or None)
                 entropy = dist.entropy().sum(-1).mean()
                 loss = pl + vl - cfg.entropy_coef * entropy
@@ -148,6 +151,11 @@ class PPO(Algorithm):
         )
         check_finite(out, [k for k in out if k != "explained_variance"], "PPO")
         return out
+
+    def _precision(self) -> torch.autocast:
+        """The update's autocast: bfloat16 products when ``update_dtype`` is bfloat16."""
+        return torch.autocast("cpu", dtype=torch.bfloat16,
+                              enabled=self.config.update_dtype == "bfloat16")
 
     # --- persistence ---------------------------------------------------------------------------
 

@@ -1,7 +1,8 @@
 # The paper's system, not plaid's modernised one: the PLAiD curriculum over the five terrains
 # with the paper's learner (positive-TD / CACLA, `algo: ptd`, for every RL stage), absolute PD
 # targets (the paper's actions: each joint's range middle + half range x action, not the
-# clip's pose + a residual) and the released code's reward, sized for a 2-core machine:
+# clip's pose + a residual) and the released code's reward (times plaid's speed gate while
+# training, below), sized for a 2-core machine:
 #   plaid run --preset paper                  # into out/paper
 #   plaid experiment paper --out out/paper    # the same chain; --methods for the baselines
 # Everything else is the `plaid` preset's (networks, 64 envs, 15 s training episodes,
@@ -75,11 +76,20 @@ train:
     #   the clip's).
     # - torque: not in the code (the paper's text has an L2 torque penalty): weight 0, and its
     #   scale unused. Both give 0 reward on a fall, which ends the episode.
+    #
+    # One departure: the speed gate (plaid's; not in the paper or its code). Training rewards
+    # are multiplied by 1 - 0.5 + 0.5 min(v / 1 m/s, 1), v the forward centre-of-mass speed.
+    # Without it positive-TD kept its balance and lost its pace (slow walks of 70-82 m in
+    # 100 s, success 0, in a 15-minute run on flat); with it every evaluation after the first
+    # walk crossed all 10 terrains, residual (15 minutes) and absolute actions (20 minutes)
+    # alike (docs/DECISIONS.md, "Positive-TD that keeps walking"). Evaluations and the
+    # scores drop the gate (EnvConfig.for_evaluation): the score is the released reward's.
     reward:
       weights: {pose: 0.5, joint_velocity: 0.05, velocity: 0.2, end_effector: 0.15,
                 root_height: 0.1, torque: 0.0}
       scales: {pose: 2.0, joint_velocity: 0.005, velocity: 1.0, end_effector: 40.0,
                root_height: 10.0}
+      speed_gate: 0.5
 stages:
   rl_flat:                    # the one fresh policy starts at the clip: its mean fitted to the
     clip_init_steps: 32768    # clip's PD targets (MSE 0.25 -> 0.0002); so fitted, absolute

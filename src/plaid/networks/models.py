@@ -235,7 +235,7 @@ class GaussianPolicy(NormalizedModule):
         return self.net(self.normalize(obs))
 
     def distribution(self, obs: Tensor | np.ndarray) -> torch.distributions.Normal:
-        mean = self(obs)
+        mean = self(obs).float()  # float32 under a bfloat16 autocast too (PPO's update_dtype)
         return torch.distributions.Normal(mean, self.std.expand_as(mean))
 
     def log_prob(self, obs: Tensor | np.ndarray, actions: Tensor) -> Tensor:
