@@ -19,7 +19,8 @@
 # PPO stages do), about 3.6k/s with their evaluations and scoring. Estimate: rl_flat 2.05M steps
 # about 8 minutes, each transfer stage 1.64M about 8 minutes (32 for the four), the four
 # distillations with their scoring and the final 30-episode scoring about 14 (as in the main
-# job): about 55 minutes in all. Absolute actions learn more slowly per sample than residual
+# job): about 55 minutes in all; measured 48.6 (rl_flat 7.9, transfer stages 6.3-7.7, the
+# distillations 2.1-3.5 each; docs/RESULTS.md, "The paper's system"). Absolute actions learn more slowly per sample than residual
 # ones (PPO had not walked in 549k steps with them, docs/DECISIONS.md), hence flat's 2.05M.
 #
 # No terrain curriculum and no stall termination, for tl_incline or anywhere: the paper had
@@ -80,9 +81,10 @@ train:
     # One departure: the speed gate (plaid's; not in the paper or its code). Training rewards
     # are multiplied by 1 - 0.5 + 0.5 min(v / 1 m/s, 1), v the forward centre-of-mass speed.
     # Without it positive-TD kept its balance and lost its pace (slow walks of 70-82 m in
-    # 100 s, success 0, in a 15-minute run on flat); with it every evaluation after the first
-    # walk crossed all 10 terrains, residual (15 minutes) and absolute actions (20 minutes)
-    # alike (docs/DECISIONS.md, "Positive-TD that keeps walking"). Evaluations and the
+    # 100 s, success 0, in a 15-minute run on flat); with it, with residual actions, every
+    # evaluation after the first walk crossed all 10 terrains, and with absolute actions
+    # success held 0.8-1.0 for 11 minutes, about 3 times as long as without it, before falls
+    # came back (docs/DECISIONS.md, "Positive-TD that keeps walking"). Evaluations and the
     # scores drop the gate (EnvConfig.for_evaluation): the score is the released reward's.
     reward:
       weights: {pose: 0.5, joint_velocity: 0.05, velocity: 0.2, end_effector: 0.15,
