@@ -167,6 +167,8 @@ def test_labels_come_from_each_envs_task_expert():
     fake_rollout(algo, rng, steps=6)
     data = algo.dataset
     assert len(data) == 12
+    assert not data.expert_mean[:12].any()  # labelled at the update, in one batch per expert
+    algo.label_gathered()
     obs = torch.from_numpy(data.obs[:12])
     np.testing.assert_array_equal(data.task[:12], [0, 1] * 6)
     with torch.no_grad():
@@ -266,6 +268,26 @@ def test_mse_variant_does_not_touch_the_std():
     assert np.isfinite(stats["kl"]) and stats["action_mse"] > 0
 
 
+def test_bfloat16_update_moves_the_student_as_the_float32_update_does():
+    """The same rollout and labels, updated once each way from the same student: bfloat16
+    products change the step a little (not bit for bit) and not its direction."""
+    steps = {}
+    for dtype in ("float32", "bfloat16"):
+        algo = make(DistillConfig(num_steps=8, epochs=3, minibatch_size=16, lr=1e-3,
+                                  update_dtype=dtype, dataset_size=0), student_cfg=SIGHTED)
+        fake_rollout(algo, np.random.default_rng(0))
+        before = torch.cat([p.detach().flatten().clone() for p in algo.policy.parameters()])
+        stats = algo.update()
+        after = torch.cat([p.detach().flatten() for p in algo.policy.parameters()])
+        steps[dtype] = after - before
+        assert np.isfinite(stats["loss"])
+    full, half = steps["float32"], steps["bfloat16"]
+    assert not torch.equal(full, half)
+    cosine = float(full @ half / (full.norm() * half.norm()))
+    assert cosine > 0.95, cosine
+    assert float(half.norm() / full.norm()) == pytest.approx(1.0, abs=0.1)
+
+
 # --- the dataset -------------------------------------------------------------------------------
 
 def test_dataset_aggregates_the_newest_states_and_latest_rollout_mode_clears():
@@ -337,7 +359,7 @@ def test_state_dict_round_trip_reproduces_the_next_update_exactly():
     ("num_steps", 0), ("epochs", 0), ("minibatch_size", 2.5), ("lr", 0.0),
     ("beta_start", 1.5), ("beta_end", -0.1), ("anneal_updates", -1), ("noise_start", -0.1),
     ("noise_end", float("nan")), ("loss", "huber"), ("value_coef", -1.0),
-    ("dataset_size", -5), ("max_grad_norm", -1.0),
+    ("dataset_size", -5), ("max_grad_norm", -1.0), ("update_dtype", "float16"),
 ])
 def test_config_validation_names_the_field(field, value):
     with pytest.raises(ValueError, match=f"distill.{field}"):

@@ -166,6 +166,12 @@ class BufferedAlgorithm(Algorithm):
         self.store.load_state_dict(state[self.store_key])
 
 
+def update_precision(dtype: str) -> torch.autocast:
+    """The autocast an update runs under: bfloat16 products (CPU autocast) when ``dtype`` is
+    ``"bfloat16"``, plain float32 (a disabled autocast) when it is ``"float32"``."""
+    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=dtype == "bfloat16")
+
+
 def check_finite(stats: Mapping[str, float], keys: Iterable[str], learner: str) -> None:
     """Raise ``FloatingPointError`` (naming ``learner`` and showing every stat) if one of
     ``keys`` in ``stats`` is NaN or infinite: training would go on from garbage weights."""

@@ -25,6 +25,12 @@ def linear_anneal(start: float, end: float, step: int, steps: int) -> float:
     return float(start + (end - start) * frac)
 
 
+def check_update_dtype(value: Any, learner: str) -> None:
+    """``<learner>.update_dtype`` must be one of :data:`UPDATE_DTYPES`."""
+    if value not in UPDATE_DTYPES:
+        raise ValueError(f"{learner}.update_dtype {value!r} is not one of {UPDATE_DTYPES}")
+
+
 def _number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
@@ -83,9 +89,7 @@ class PPOConfig:
                 raise ValueError(f"ppo.{name} must be >= 0, got {getattr(self, name)}")
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"ppo.lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
-        if self.update_dtype not in UPDATE_DTYPES:
-            raise ValueError(f"ppo.update_dtype {self.update_dtype!r} is not one of "
-                             f"{UPDATE_DTYPES}")
+        check_update_dtype(self.update_dtype, "ppo")
 
 
 @dataclass(frozen=True)
@@ -198,12 +202,16 @@ class DistillConfig:
     """States the aggregate dataset holds (ring buffer of the newest); 0: the latest rollout."""
     max_grad_norm: float = 1.0
     """Gradient norm clip, per network (0: none)."""
+    update_dtype: str = "float32"
+    """Precision of the update's forward and backward passes, as ``ppo.update_dtype``: float32,
+    or bfloat16 (CPU autocast; weights, optimiser and the experts' labels stay float32)."""
 
     def __post_init__(self) -> None:
         for name in ("num_steps", "epochs", "minibatch_size"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"distill.{name} must be an integer >= 1, got {v!r}")
+        check_update_dtype(self.update_dtype, "distill")
         for name in ("anneal_updates", "dataset_size"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:

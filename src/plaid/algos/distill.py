@@ -12,18 +12,21 @@ which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new o
   ``noise_start`` to ``noise_end`` alongside it. The schedules are functions of :attr:`updates`
   (the number of :meth:`update` calls), so one rollout uses one value of each. Actions are
   returned unclipped (the env clips them to its box).
-* **Labels** are computed at act time, under ``no_grad``, by the expert of each env's task (the
-  expert is evaluated on the states of its own envs only) and stored with the state: the expert's
-  mean action and value. Experts are frozen, so labelling later would give the same numbers;
-  labelling once saves recomputing them over the aggregate dataset at every update.
+* **Labels** are the mean action and the value of the expert of each env's task, under
+  ``no_grad``, stored with the state. They are computed once, at the start of the update that
+  follows a rollout, for the rollout's states in one batch per expert (each expert on the states
+  of its own envs only): experts are frozen, so this gives the numbers labelling at act time
+  would, with one forward pass per expert and update instead of one per step, and never a
+  recomputation over the aggregate dataset. At act time an expert runs only on the states of
+  the envs that act with it.
 * **States** are the observations handed to ``act`` (the states someone acted in). The last
   state of an ended episode (``info["final_obs"]``, same-step autoreset) is acted in by no one
   and is not stored; rewards and episode ends play no part in distillation.
 * **Dataset**: DAgger aggregates. A ring buffer of the ``dataset_size`` most recent states
   (raw observation, task id, expert mean, expert value); ``dataset_size = 0`` keeps only the
   latest rollout.
-* **Update** (every ``num_steps`` env steps per env): the student's policy and value normalisers
-  take in the observations gathered since the last update; then ``epochs`` passes, each over a
+* **Update** (every ``num_steps`` env steps per env): the rollout's states are labelled, the
+  student's policy and value normalisers take in them; then ``epochs`` passes, each over a
   random draw without replacement of as many stored states as were gathered since the last update
   (the whole rollout when the dataset holds only it), in minibatches of ``minibatch_size`` (a
   last, partial minibatch is dropped). Each minibatch's loss is
@@ -34,7 +37,7 @@ which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new o
   or the closed-form ``KL(expert || student)`` of the two diagonal Gaussians, summed over the
   action dimensions and averaged over the minibatch (``loss="kl"``, the paper's future work;
   it also trains the student's ``log_std`` when that is learnable). One Adam optimiser, the
-  gradient norm clipped per network.
+  gradient norm clipped per network; the forward and backward passes in ``update_dtype``.
 * **Experts** are frozen on construction: ``requires_grad_(False)`` and ``eval()``; nothing here
   updates their normalisers. They are not part of :meth:`Distill.state_dict`: pass them again.
 * **Randomness** (who acts, the noise, the minibatches) comes from one numpy ``PCG64`` generator,
@@ -50,7 +53,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from plaid.algos.base import BufferedAlgorithm, check_finite
+from plaid.algos.base import BufferedAlgorithm, check_finite, update_precision
 from plaid.algos.buffers import RingBuffer, new_rng
 from plaid.algos.config import LOSSES, DistillConfig
 from plaid.algos.losses import distill_loss, gaussian_kl
@@ -170,14 +173,18 @@ class Distill(BufferedAlgorithm):
         if obs.shape[0] != self.num_envs:
             raise ValueError(f"act got {obs.shape[0]} observations for {self.num_envs} envs")
         obs_t = torch.from_numpy(obs)
-        expert_mean, expert_value = self.expert_labels(obs_t, self.env_task_ids)
         student_mean = self.policy(obs_t)
         use_expert = self.rng.random(self.num_envs) < self.beta
         noise = self.rng.standard_normal((self.num_envs, self.action_dim)).astype(np.float32)
-        student_action = student_mean.numpy() + self.noise * noise
-        actions = np.where(use_expert[:, None], expert_mean.numpy(), student_action)
-        self.dataset.add(obs=obs, task=self.env_task_ids, expert_mean=expert_mean.numpy(),
-                         expert_value=expert_value.numpy())
+        actions = student_mean.numpy() + self.noise * noise
+        if use_expert.any():
+            ids = np.flatnonzero(use_expert)
+            actions[ids] = self.expert_labels(obs_t[torch.from_numpy(ids)],
+                                              self.env_task_ids[ids])[0].numpy()
+        # labelled at the update (label_gathered): the experts are frozen
+        self.dataset.add(obs=obs, task=self.env_task_ids,
+                         expert_mean=np.zeros((self.num_envs, self.action_dim), np.float32),
+                         expert_value=np.zeros(self.num_envs, np.float32))
         self.expert_actions += int(use_expert.sum())
         self.last_expert_mask = use_expert
         self._pending = True
@@ -199,13 +206,24 @@ class Distill(BufferedAlgorithm):
     def losses(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         """The student's losses on ``batch`` (the dataset's fields as tensors)."""
         obs = batch["obs"]
-        mean = self.policy(obs)
-        return distill_loss(mean, self.policy.log_std.expand_as(mean), self.value(obs),
+        mean = self.policy(obs).float()  # float32 under a bfloat16 autocast too
+        return distill_loss(mean, self.policy.log_std.expand_as(mean), self.value(obs).float(),
                             batch["expert_mean"], self.expert_log_std[batch["task"]],
                             batch["expert_value"], self.config.loss, self.config.value_coef)
 
+    def label_gathered(self) -> None:
+        """Give the states gathered since the last update their experts' labels: each expert's
+        mean action and value on the states of its own envs, one batch per expert."""
+        rows = self.dataset.newest(self.new_since_update)
+        if len(rows):
+            data = self.dataset
+            mean, value = self.expert_labels(data.obs[rows], data.task[rows])
+            data.expert_mean[rows] = mean.numpy()
+            data.expert_value[rows] = value.numpy()
+
     def update(self) -> dict[str, float]:
         cfg = self.config
+        self.label_gathered()
         self.update_normalizers()
         size, per_pass = len(self.dataset), min(self.new_since_update, len(self.dataset))
         if per_pass == 0:
@@ -218,7 +236,8 @@ class Distill(BufferedAlgorithm):
             perm = self.rng.permutation(size)[:per_pass]
             for start in range(0, per_pass - mb + 1, mb):
                 batch = self.dataset.batch(perm[start:start + mb])
-                out = self.losses(batch)
+                with update_precision(cfg.update_dtype):
+                    out = self.losses(batch)
                 self.optimizer.zero_grad(set_to_none=True)
                 out["loss"].backward()
                 if cfg.max_grad_norm:

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from plaid.algos import losses
-from plaid.algos.base import Algorithm, check_finite
+from plaid.algos.base import Algorithm, check_finite, update_precision
 from plaid.algos.config import LR_SCHEDULES, PPOConfig
 
 __all__ = ["LR_SCHEDULES", "PPO", "PPOConfig"]
@@ -154,8 +154,7 @@ class PPO(Algorithm):
 
     def _precision(self) -> torch.autocast:
         """The update's autocast: bfloat16 products when ``update_dtype`` is bfloat16."""
-        return torch.autocast("cpu", dtype=torch.bfloat16,
-                              enabled=self.config.update_dtype == "bfloat16")
+        return update_precision(self.config.update_dtype)
 
     # --- persistence ---------------------------------------------------------------------------
 

@@ -46,6 +46,9 @@ class Budget:
             raise ValueError(f"minutes must be >= 0, got {self.minutes!r}")
 
 
+INTERMEDIATE_SCORING = ("all", "learned")
+
+
 @dataclass(frozen=True)
 class StageEval:
     """How every stage's policy is scored on every task (the task x stage matrix)."""
@@ -65,6 +68,12 @@ class StageEval:
     ``best`` checkpoint), so the reported scores are not the ones the choice was made on."""
     checkpoint: str = "best"
     """Which checkpoint of a stage is its policy (and the next stage's start): best or latest."""
+    intermediate: str = "all"
+    """What a stage that is not a chain's last is scored on: ``all`` the evaluation tasks (the
+    whole task x stage matrix, zero-shot cells included), or ``learned``: only the tasks it was
+    trained on (an expert its own task, a distillation every task so far), the cells that
+    forgetting and each expert's bar are computed from. A chain's final policy is always scored
+    on every task."""
 
     def __post_init__(self) -> None:
         for name in ("episodes", "final_episodes"):
@@ -77,6 +86,9 @@ class StageEval:
             raise ValueError(f"seconds must be > 0, got {self.seconds!r}")
         if self.checkpoint not in ("best", "latest"):
             raise ValueError(f"checkpoint must be 'best' or 'latest', got {self.checkpoint!r}")
+        if self.intermediate not in INTERMEDIATE_SCORING:
+            raise ValueError(f"intermediate must be one of {', '.join(INTERMEDIATE_SCORING)}, "
+                             f"got {self.intermediate!r}")
 
 
 @dataclass(frozen=True)

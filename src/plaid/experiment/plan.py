@@ -93,6 +93,7 @@ class StageJob:
     config: TrainConfig
     depends: tuple[Path, ...]
     eval_tasks: tuple[str, ...]
+    """The tasks its policy is scored on (``StageEval.intermediate``; every one when final)."""
     final: bool = False
     """The last stage of a chain: its policy is scored on ``StageEval.final_episodes``."""
 
@@ -172,11 +173,12 @@ def chain_jobs(method: str, seed: int, config: ExperimentConfig, out: Path) -> l
         key = stage_key(train, stage, keys)
         keys[stage.name] = key
         used = ([stage.init] if stage.init else []) + [s for _, s in stage.experts]
+        scored = config.eval_tasks if config.evaluation.intermediate == "all" else stage.tasks
         jobs[stage.name] = StageJob(stage, seed, key, out / "stages" / f"{stage.name}-s{seed}-{key}",
                                     train, tuple(dict.fromkeys(jobs[n].dir for n in used)),
-                                    config.eval_tasks)
-    last = jobs[stage.name]
-    jobs[stage.name] = dataclasses.replace(last, final=True)
+                                    tuple(scored))
+    last = jobs[stage.name]  # the final policy: every task
+    jobs[stage.name] = dataclasses.replace(last, final=True, eval_tasks=config.eval_tasks)
     return list(jobs.values())
 
 

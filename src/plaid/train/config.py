@@ -46,7 +46,10 @@ class TrainConfig:
     eval_every: int = 250_000
     """Env steps between evaluations (0: only at the end)."""
     eval_episodes: int = 10
-    """Episodes per evaluation, each on its own fixed terrain."""
+    """Episodes per evaluation, each on its own fixed terrain. 0: no evaluation at all, not
+    even at the end, and ``best`` is the final weights (for a stage whose policy is scored
+    right after, as an experiment's are: a distillation, whose one evaluation at the end would
+    choose nothing)."""
     eval_seconds: float = 100.0
     """Length of an evaluation episode (s)."""
     eval_seed: int = 1000
@@ -114,10 +117,16 @@ class TrainConfig:
                              "(transfer learning) or a distillation starts from its networks")
         if not 0.0 <= self.stop_success <= 1.0:
             raise ValueError(f"stop_success must be in [0, 1], got {self.stop_success}")
-        for name in ("num_envs", "total_steps", "eval_episodes", "checkpoint_every",
-                     "torch_threads", "stop_patience"):
+        for name in ("num_envs", "total_steps", "checkpoint_every", "torch_threads",
+                     "stop_patience"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if isinstance(self.eval_episodes, bool) or not isinstance(self.eval_episodes, int) \
+                or self.eval_episodes < 0:
+            raise ValueError(f"eval_episodes must be an integer >= 0 (0: no evaluation), got "
+                             f"{self.eval_episodes!r}")
+        if self.stop_success and not self.eval_episodes:
+            raise ValueError("stop_success needs training evaluations; eval_episodes is 0")
         if self.minutes < 0 or self.eval_every < 0:
             raise ValueError("minutes and eval_every must be >= 0")
         for task in self.tasks:

@@ -124,12 +124,14 @@ class Trainer:
         # every task's evaluation episodes in one pass
         self.evaluator = Evaluator(env_cfg, config.all_tasks, config.eval_episodes,
                                    config.eval_seconds, config.eval_seed,
-                                   config.physics_threads, config.success_fraction)
+                                   config.physics_threads, config.success_fraction) \
+            if config.eval_episodes else None
         self.steps = 0
         self.updates = 0
         self.train_seconds = 0.0
         self.eval_seconds = 0.0
-        self.next_eval = config.eval_every if config.eval_every else None
+        self.next_eval = config.eval_every if config.eval_every and config.eval_episodes \
+            else None
         self.next_checkpoint = config.checkpoint_every
         self.best_score = -math.inf
         self.best_success = -math.inf
@@ -246,7 +248,9 @@ class Trainer:
                     raise Interrupted(stop.signal, self.steps, self.out_dir)
                 chunk_start = time.perf_counter()
             self.obs = obs
-            if self.last_eval is None or self.last_eval["steps"] != self.steps:
+            if self.evaluator is None:  # no evaluations: the final weights are the best
+                self._save("best")
+            elif self.last_eval is None or self.last_eval["steps"] != self.steps:
                 self._evaluate()
             self._save("latest")
         finally:
