@@ -364,3 +364,23 @@ def test_state_dict_round_trip_reproduces_the_next_update_exactly():
 def test_config_validation_names_the_field(field, value):
     with pytest.raises(ValueError, match=f"distill.{field}"):
         DistillConfig(**{field: value})
+
+
+def test_learning_rate_decays_linearly_to_zero_when_asked():
+    cfg = DistillConfig(lr=4e-4, lr_decay_updates=4)
+    assert [cfg.lr_at(u) for u in (0, 1, 2, 3, 4, 9)] == pytest.approx(
+        [4e-4, 3e-4, 2e-4, 1e-4, 0.0, 0.0])
+    assert DistillConfig(lr=4e-4).lr_at(1000) == 4e-4  # constant by default
+    algo = make(DistillConfig(num_steps=2, epochs=1, minibatch_size=4, lr=4e-4,
+                              lr_decay_updates=2, dataset_size=0))
+    rng = np.random.default_rng(0)
+    seen = []
+    for _ in range(3):
+        fake_rollout(algo, rng)
+        before = snapshot(algo.policy)
+        seen.append(algo.update()["lr"])
+    assert seen == pytest.approx([4e-4, 2e-4, 0.0])
+    after = snapshot(algo.policy)  # a zero rate moves no weight (the normaliser still learns)
+    assert all(torch.equal(before[k], after[k]) for k in before if "normalizer" not in k)
+    with pytest.raises(ValueError, match="distill.lr_decay_updates"):
+        DistillConfig(lr_decay_updates=-1)

@@ -160,3 +160,25 @@ def test_a_stage_killed_before_its_first_checkpoint_starts_again(tmp_path):
     rows = (job.dir / "progress.csv").read_text().splitlines()
     assert rows[0].startswith("steps") and len(rows) == 3  # two updates, from scratch
     assert read_result(job.dir)["summary"]["steps"] == STEPS * 2
+
+
+def test_learned_scoring_and_distillations_without_evaluation_run_and_report(tmp_path):
+    from plaid.experiment.report import write_report
+
+    config = tiny(evaluation={**TINY["evaluation"], "intermediate": "learned"},
+                  stages={"distill_incline": {"eval_episodes": 0}})
+    grid = build_grid(config, tmp_path, ["plaid"], [0])
+    outcome = run_grid(grid, progress=False, log=lambda _: None)
+    assert outcome.ok
+    dirs = {d.name.split("-")[0]: d for d in (tmp_path / "stages").iterdir()}
+    by_stage = {name: read_result(d) for name, d in dirs.items()}
+    assert set(by_stage["rl_flat"]["scores"]) == {"flat"}
+    assert set(by_stage["tl_incline"]["scores"]) == {"incline"}
+    final = by_stage["distill_incline"]
+    assert set(final["scores"]) == {"flat", "incline", "mixed"}
+    assert all(s["episodes"] == 3 for s in final["scores"].values())
+    # the distillation was never evaluated while it trained; its scoring is its only measure
+    assert final["summary"]["eval_minutes"] == 0.0 and final["summary"]["success"] is None
+    assert (dirs["distill_incline"] / "checkpoints" / "best.pt").is_file()
+    report = write_report(tmp_path)
+    assert report.is_file()

@@ -105,8 +105,25 @@ def test_identical_stages_share_a_directory_and_different_ones_do_not(tmp_path):
         plaid["tl_steps"].dir / "checkpoints" / "best.pt")
 
 
+def test_intermediate_stages_are_scored_on_every_task_or_on_what_they_learned(tmp_path):
+    every = {j.stage.name: j for j in chain_jobs("plaid", 0, FIVE, tmp_path)}
+    assert all(j.eval_tasks == FIVE.eval_tasks for j in every.values())
+    learned = from_dict(ExperimentConfig, {"evaluation": {"intermediate": "learned"}})
+    jobs = {j.stage.name: j for j in chain_jobs("plaid", 0, learned, tmp_path)}
+    assert jobs["rl_flat"].eval_tasks == ("flat",)
+    assert jobs["tl_incline"].eval_tasks == ("incline",)  # an expert: its own task
+    assert jobs["distill_steps"].eval_tasks == ("flat", "incline", "steps")  # every task so far
+    final = jobs["distill_gaps"]
+    assert final.final and final.eval_tasks == FIVE.eval_tasks  # mixed too
+    # TL-Only's last stage is final there: every task; what is scored is not in the key
+    tl_only = {j.stage.name: j for j in chain_jobs("tl-only", 0, learned, tmp_path)}
+    assert tl_only["tl_gaps"].final and tl_only["tl_gaps"].eval_tasks == FIVE.eval_tasks
+    assert [j.key for j in jobs.values()] == [j.key for j in every.values()]
+
+
 @pytest.mark.parametrize("data, match", [
     ({"tasks": ["flat", "lava"]}, "lava"),
+    ({"evaluation": {"intermediate": "some"}}, "intermediate must be one of all, learned"),
     ({"tasks": ["flat", "mixed"]}, "zero-shot"),
     ({"tasks": ["flat", "flat"]}, "repeat"),
     ({"tasks": []}, "at least one task"),

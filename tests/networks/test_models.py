@@ -171,6 +171,33 @@ def test_sighted_net_equals_the_papers_formula():
     torch.testing.assert_close(c[:, k, j], relu(expect))
 
 
+def test_sighted_net_convolves_by_one_matrix_product_with_the_convs_gradients():
+    torch.manual_seed(4)
+    net = SightedNet(5, 7, 2, hidden=(4,), conv_filters=2, conv_width=3, terrain_dense=6)
+    for p in net.parameters():
+        torch.nn.init.normal_(p)
+    w = net.conv.weight.detach()
+    m = net.conv_matrix().detach()
+    assert m.shape == (7, 2 * 5)  # 7 heights -> 2 filters x 5 positions, filter-major
+    # column (filter 1, position 2) holds filter 1's taps at heights 2, 3, 4 and zeros elsewhere
+    expected = torch.zeros(7)
+    expected[2:5] = w[1, 0]
+    torch.testing.assert_close(m[:, 1 * 5 + 2], expected, rtol=0, atol=0)
+    # same features and same gradients as Conv1d
+    ter = torch.randn(6, 7)
+    ref = torch.nn.functional.conv1d(ter[:, None, :], net.conv.weight, net.conv.bias)
+    (ref.flatten(1) ** 2).sum().backward()
+    want = [net.conv.weight.grad.clone(), net.conv.bias.grad.clone()]
+    net.zero_grad()
+    got = torch.addmm(net.conv.bias.repeat_interleave(5), ter, net.conv_matrix())
+    torch.testing.assert_close(got, ref.flatten(1))
+    (got ** 2).sum().backward()
+    torch.testing.assert_close(net.conv.weight.grad, want[0])
+    torch.testing.assert_close(net.conv.bias.grad, want[1])
+    # the index buffers are not weights: checkpoints hold the Conv1d's parameters only
+    assert not any(k.startswith("_conv") for k in net.state_dict())
+
+
 def test_parameter_counts_are_the_papers():
     blind = BlindNet(54, 11)
     assert num_parameters(blind) == 54 * 512 + 512 + 512 * 256 + 256 + 256 * 11 + 11
@@ -490,3 +517,28 @@ def test_value_function_rejects_wrong_net():
         ValueFunction(BlindNet(54, 2), 54)
     with pytest.raises(ValueError, match="obs_dim"):
         GaussianPolicy(BlindNet(54, 2), 104, 2)
+
+
+def test_cached_normalisation_and_convolution_follow_every_change_of_their_tensors():
+    torch.manual_seed(6)
+    norm = RunningNorm(3)
+    x = torch.randn(5, 3)
+    norm.update(torch.randn(20, 3) * 2 + 1)
+    first = norm(x)
+    torch.testing.assert_close(first, ((x - norm.mean.float()) * norm.scale().float()).clamp(-10, 10))
+    norm.update(torch.randn(20, 3) * 5 - 3)  # the statistics moved: so does the output
+    assert not torch.allclose(norm(x), first)
+    other = RunningNorm(3)
+    other.load_state_dict(norm.state_dict())
+    norm.mean.add_(1.0)  # an in-place edit, as input injection makes
+    torch.testing.assert_close(norm(x), ((x - norm.mean.float()) * norm.scale().float()).clamp(-10, 10))
+    torch.testing.assert_close(other(x), ((x - other.mean.float()) * other.scale().float()).clamp(-10, 10))
+
+    net = SightedNet(5, 7, 2, hidden=(4,), conv_filters=2, conv_width=3, terrain_dense=6)
+    obs = torch.randn(3, 12)
+    with torch.no_grad():
+        before = net(obs)
+        net.conv.weight.mul_(2.0)  # as an optimiser step does
+        after = net(obs)
+    assert not torch.allclose(before, after)
+    torch.testing.assert_close(after, net(obs))  # with autograd: built afresh, the same

@@ -578,3 +578,19 @@ def test_a_checkpoint_is_also_written_by_the_clock(tmp_path):
     latest = [u for which, u in saves if which == "latest"]
     assert latest[:-1] == list(range(1, 7)) and latest[-1] == 6  # each update, then the end
     assert runner.RUNTIME_FIELDS.count("checkpoint_seconds") == 1  # it changes no result
+
+
+def test_eval_episodes_zero_evaluates_nothing_and_keeps_the_final_weights_as_best(tmp_path):
+    config = dataclasses.replace(TINY, eval_episodes=0)  # eval_every is still set: ignored
+    trainer = Trainer(config, tmp_path / "run")
+    assert trainer.evaluator is None
+    summary = trainer.run(progress=False)
+    assert summary["steps"] == TINY.total_steps and summary["eval_minutes"] == 0.0
+    assert summary["success"] is None and summary["stopped"] == "budget"
+    assert not (tmp_path / "run" / "eval.csv").exists() or \
+        not read_csv(tmp_path / "run" / "eval.csv")
+    assert_same_weights(weights(tmp_path / "run", "best"), weights(tmp_path / "run", "latest"))
+    with pytest.raises(ValueError, match="eval_episodes must be an integer >= 0"):
+        dataclasses.replace(TINY, eval_episodes=-1)
+    with pytest.raises(ValueError, match="stop_success needs training evaluations"):
+        dataclasses.replace(TINY, eval_episodes=0, stop_success=0.9)

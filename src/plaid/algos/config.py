@@ -205,6 +205,10 @@ class DistillConfig:
     update_dtype: str = "float32"
     """Precision of the update's forward and backward passes, as ``ppo.update_dtype``: float32,
     or bfloat16 (CPU autocast; weights, optimiser and the experts' labels stay float32)."""
+    lr_decay_updates: int = 0
+    """Updates over which the learning rate falls linearly from ``lr`` towards 0 (update ``u``
+    uses ``lr * (1 - u / lr_decay_updates)``, then 0); 0: constant. Set to the stage's number
+    of updates, the student ends where its last steps are small."""
 
     def __post_init__(self) -> None:
         for name in ("num_steps", "epochs", "minibatch_size"):
@@ -212,7 +216,7 @@ class DistillConfig:
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"distill.{name} must be an integer >= 1, got {v!r}")
         check_update_dtype(self.update_dtype, "distill")
-        for name in ("anneal_updates", "dataset_size"):
+        for name in ("anneal_updates", "dataset_size", "lr_decay_updates"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"distill.{name} must be an integer >= 0, got {v!r}")
@@ -228,6 +232,12 @@ class DistillConfig:
                 raise ValueError(f"distill.{name} must be a finite number >= 0, got {v!r}")
         if self.loss not in LOSSES:
             raise ValueError(f"distill.loss {self.loss!r} is not one of {LOSSES}")
+
+    def lr_at(self, updates: int) -> float:
+        """The learning rate of the update after ``updates`` updates."""
+        if not self.lr_decay_updates:
+            return float(self.lr)
+        return linear_anneal(self.lr, 0.0, updates, self.lr_decay_updates)
 
     def beta(self, updates: int) -> float:
         """Probability of acting with the expert after ``updates`` updates."""

@@ -37,7 +37,8 @@ which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new o
   or the closed-form ``KL(expert || student)`` of the two diagonal Gaussians, summed over the
   action dimensions and averaged over the minibatch (``loss="kl"``, the paper's future work;
   it also trains the student's ``log_std`` when that is learnable). One Adam optimiser, the
-  gradient norm clipped per network; the forward and backward passes in ``update_dtype``.
+  gradient norm clipped per network; the forward and backward passes in ``update_dtype``; the
+  learning rate constant or, with ``lr_decay_updates``, falling linearly to 0.
 * **Experts** are frozen on construction: ``requires_grad_(False)`` and ``eval()``; nothing here
   updates their normalisers. They are not part of :meth:`Distill.state_dict`: pass them again.
 * **Randomness** (who acts, the noise, the minibatches) comes from one numpy ``PCG64`` generator,
@@ -229,6 +230,9 @@ class Distill(BufferedAlgorithm):
         if per_pass == 0:
             per_pass = size
         mb = min(cfg.minibatch_size, per_pass)
+        lr = cfg.lr_at(self.updates)
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
         rows: dict[str, list[float]] = {"loss": [], "action_mse": [], "value_mse": [], "kl": []}
         task_sq = np.zeros(len(self.tasks))
         task_n = np.zeros(len(self.tasks))
@@ -257,6 +261,7 @@ class Distill(BufferedAlgorithm):
             if task_n[k]:
                 stats[f"action_mse_{task}"] = float(task_sq[k] / task_n[k])
         stats.update(
+            lr=lr,
             beta=self.beta,  # the values the rollout just learned from was gathered under
             noise=self.noise,
             expert_fraction=self.expert_actions / gathered if gathered else float("nan"),

@@ -128,7 +128,20 @@ class SightedNet(nn.Module):
         self.activation = activation
         self.act = _activation(activation)
         self.conv = nn.Conv1d(1, self.conv_filters, self.conv_width)
-        conv_out = self.conv_filters * (self.terrain_dim - self.conv_width + 1)
+        positions = self.terrain_dim - self.conv_width + 1
+        conv_out = self.conv_filters * positions
+        # The convolution as one matrix product: heights (n, terrain_dim) @ (terrain_dim,
+        # conv_out), the matrix filled from the conv's weights at (position + tap, filter *
+        # positions + position) each forward, so that the weights (and checkpoints) stay the
+        # Conv1d's. One GEMM is faster than Conv1d on the CPU, most of all in bfloat16 and for
+        # small batches, and gives the same sums up to rounding. Not saved with the weights.
+        f, p, k = torch.meshgrid(torch.arange(self.conv_filters), torch.arange(positions),
+                                 torch.arange(self.conv_width), indexing="ij")
+        self.register_buffer("_conv_rows", (p + k).flatten(), persistent=False)
+        self.register_buffer("_conv_cols", (f * positions + p).flatten(), persistent=False)
+        self.register_buffer("_conv_taps", (f * self.conv_width + k).flatten(),
+                             persistent=False)
+        self._conv_out = conv_out
         self.terrain_fc = nn.Linear(conv_out, self.terrain_dense)
         sizes = (self.char_dim, *self.hidden)
         self.layers = nn.ModuleList(nn.Linear(a + self.terrain_dense, b)
@@ -142,11 +155,33 @@ class SightedNet(nn.Module):
     def input_dim(self) -> int:
         return self.char_dim + self.terrain_dim
 
+    def conv_matrix(self) -> Tensor:
+        """The convolution's weights as a ``(terrain_dim, conv_filters * positions)`` matrix:
+        ``heights @ conv_matrix() + bias`` is ``conv(heights)`` flattened filter-major."""
+        weight = self.conv.weight.reshape(-1)[self._conv_taps]
+        matrix = weight.new_zeros(self.terrain_dim, self._conv_out)
+        return matrix.index_put((self._conv_rows, self._conv_cols), weight)
+
+    def _conv_affine(self) -> tuple[Tensor, Tensor]:
+        """The convolution's bias (one per output) and :meth:`conv_matrix`; without autograd
+        (acting, evaluating) kept until the conv's weights change (their version counters key
+        it), with autograd built afresh so that gradients reach the weights."""
+        w, b = self.conv.weight, self.conv.bias
+        positions = self.terrain_dim - self.conv_width + 1
+        if torch.is_grad_enabled():
+            return b.repeat_interleave(positions), self.conv_matrix()
+        key = (id(w), w._version, id(b), b._version)
+        cache = getattr(self, "_conv_cache", None)
+        if cache is None or cache[0] != key:
+            cache = self._conv_cache = (key, b.repeat_interleave(positions), self.conv_matrix())
+        return cache[1], cache[2]
+
     def terrain_features(self, terrain: Tensor) -> Tensor:
         """``f`` ``(..., terrain_dense)`` from the heights ``(..., terrain_dim)``."""
         lead = terrain.shape[:-1]
-        c = self.act(self.conv(terrain.reshape(-1, 1, self.terrain_dim)))
-        return self.act(self.terrain_fc(c.flatten(1))).reshape(*lead, self.terrain_dense)
+        bias, matrix = self._conv_affine()
+        c = self.act(torch.addmm(bias, terrain.reshape(-1, self.terrain_dim), matrix))
+        return self.act(self.terrain_fc(c)).reshape(*lead, self.terrain_dense)
 
     def forward(self, x: Tensor) -> Tensor:
         x = _as_obs(x, self.input_dim, "SightedNet")

@@ -77,9 +77,19 @@ class RunningNorm(nn.Module):
         return torch.where(self.var > self.min_var, inv, torch.ones_like(inv))
 
     def forward(self, x: Tensor) -> Tensor:
-        mean = self.mean.to(x.dtype)
-        scale = self.scale().to(x.dtype)
+        mean, scale = self._affine(x.dtype)
         return ((x - mean) * scale).clamp(-self.clip, self.clip)
+
+    def _affine(self, dtype: torch.dtype) -> tuple[Tensor, Tensor]:
+        """``mean`` and :meth:`scale` in ``dtype``, kept until the statistics change: every
+        write to them (``update``, ``load_state_dict``, any in-place edit) bumps their tensors'
+        version counters, which key the cache (a policy step's normalisation was a tenth of
+        its time)."""
+        key = (id(self.mean), self.mean._version, id(self.var), self.var._version, dtype)
+        cache = getattr(self, "_cache", None)
+        if cache is None or cache[0] != key:
+            cache = self._cache = (key, self.mean.to(dtype), self.scale().to(dtype))
+        return cache[1], cache[2]
 
     def spec(self) -> dict:
         """The constructor arguments (the statistics live in ``state_dict()``)."""

@@ -19,6 +19,7 @@ import dataclasses
 from typing import Callable, Sequence
 
 import numpy as np
+import torch
 
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
 from plaid.task.reward import TERMS
@@ -110,7 +111,20 @@ class Evaluator:
         return self.evaluate(policy, record)[self.task]
 
     def evaluate(self, policy: Policy, record: bool = False) -> dict[str, dict]:
-        """Run every episode of every task at once; task -> its result."""
+        """Run every episode of every task at once; task -> its result.
+
+        PyTorch runs on one thread meanwhile (the caller's setting is restored after): a
+        second PyTorch thread spins against ``mujoco.batch``'s threads between the policy's
+        small products, which made scoring 1.3x slower (docs/DECISIONS.md), and one thread
+        makes an evaluation's numbers the same whatever the caller's thread count."""
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            return self._evaluate(policy, record)
+        finally:
+            torch.set_num_threads(threads)
+
+    def _evaluate(self, policy: Policy, record: bool) -> dict[str, dict]:
         env = self.env
         n, blocks = env.num_envs, [slice(i * self.episodes, (i + 1) * self.episodes)
                                    for i in range(len(self.tasks))]

@@ -1,0 +1,42 @@
+"""benchmarks/transfer_sweep.py: variants parsed as written, and the learned criterion by hand."""
+
+import argparse
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def sweep():
+    sys.path.insert(0, str(BENCHMARKS))  # the script imports its sibling _report
+    try:
+        spec = importlib.util.spec_from_file_location("transfer_sweep",
+                                                      BENCHMARKS / "transfer_sweep.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    return module
+
+
+def test_variants_parse_into_a_name_and_overrides(sweep):
+    assert sweep.parse_variant("base:") == ("base", [])
+    assert sweep.parse_variant("fast:ppo.lr=1e-3,num_envs=128") == \
+        ("fast", ["ppo.lr=1e-3", "num_envs=128"])
+    for bad in ("noname", ":ppo.lr=1"):
+        with pytest.raises(argparse.ArgumentTypeError, match="NAME:key=value"):
+            sweep.parse_variant(bad)
+
+
+def test_learned_needs_few_falls_and_success_or_distance(sweep):
+    by_success = argparse.Namespace(success=0.9, falls=0.1, distance=None)
+    by_distance = argparse.Namespace(success=0.9, falls=0.1, distance=60.0)
+    point = {"success": 0.9, "fall_rate": 0.1, "distance": 59.9}
+    assert sweep.met(point, by_success) and not sweep.met(point, by_distance)
+    assert sweep.met({**point, "distance": 60.0, "success": 0.0}, by_distance)
+    assert not sweep.met({**point, "fall_rate": 0.2}, by_success)
+    assert not sweep.met({**point, "success": 0.8}, by_success)
