@@ -4,6 +4,8 @@ Scores the policy of ``--run`` (a run or stage directory, or a checkpoint) on th
 evaluation tasks, ``--episodes`` 100 s episodes each, twice in the same process: one
 ``Evaluator`` per task in turn (how stages were scored before), then one ``Evaluator`` over all
 the tasks at once. Reports both wall clocks, their ratio, and whether every number agrees.
+With ``--threads-too`` the one pass runs again with PyTorch on 2 threads (the trainer's, which
+scoring used before issue 10): both wall clocks and their ratio.
 
     python benchmarks/scoring.py --run out/plaid/stages/distill_gaps-s0-<key> --json
 """
@@ -29,6 +31,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--seconds", type=float, default=100.0)
     parser.add_argument("--seed", type=int, default=2000)
+    parser.add_argument("--threads-too", action="store_true",
+                        help="also time the one pass with PyTorch on 2 threads")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
@@ -44,6 +48,15 @@ def main() -> None:
     start = time.perf_counter()
     batched = Evaluator(env_config, tasks, args.episodes, args.seconds, args.seed).evaluate(act)
     together = time.perf_counter() - start
+    threads = {}
+    if args.threads_too:
+        start = time.perf_counter()
+        two = Evaluator(env_config, tasks, args.episodes, args.seconds, args.seed,
+                        torch_threads=2).evaluate(act)
+        on_two = time.perf_counter() - start
+        threads = {"batched_minutes_2_threads": round(on_two / 60.0, 3),
+                   "one_thread_speedup": round(on_two / together, 3),
+                   "success_2_threads": {t: r["success"] for t, r in two.items()}}
     emit({
         "run": args.run,
         "tasks": list(tasks),
@@ -54,6 +67,7 @@ def main() -> None:
         "speedup": round(sequential / together, 3),
         "same_results": one_by_one == batched,
         "success": {t: r["success"] for t, r in batched.items()},
+        **threads,
     }, args.json)
 
 

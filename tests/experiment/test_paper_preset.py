@@ -91,16 +91,22 @@ def test_the_env_is_the_trainers_but_for_actions_and_reward(paper):
 def test_everything_else_is_the_plaid_presets(paper):
     plaid = load_experiment("plaid")
     changed = differences(to_dict(plaid.train), to_dict(paper.train))
-    assert all(k in ("algo", "env.action_mode", "env.train_terrains")
-               or k.startswith("env.reward.") for k in changed), changed
+    # PPO's settings are unused by a PTD learner; the paper has no stopping rule
+    assert all(k in ("algo", "env.action_mode", "env.train_terrains", "stop_success")
+               or k.startswith(("env.reward.", "ppo.")) for k in changed), changed
+    assert paper.train.stop_success == 0.0
     # the paper trains on its own terrains: plaid's inclines that end are plaid's
     assert paper.train.env.train_terrains == {} and plaid.train.env.train_terrains
     assert paper.distill == plaid.distill and paper.evaluation == plaid.evaluation
     assert paper.train.distill == plaid.train.distill
     # one per-stage rule: the fresh flat policy starts at the clip (plaid's tl_incline
     # curriculum and stall termination are left out)
-    assert paper.stages == {"rl_flat": {"clip_init_steps": 32768}}
+    assert paper.stages.pop("rl_flat") == {"clip_init_steps": 32768}
     assert "rl_flat" not in plaid.stages
+    # the distillations are the plaid preset's (not evaluated while they train)
+    assert paper.stages == {k: {"eval_episodes": 0} for k in plaid.stages
+                            if k.startswith("distill_")}
+    assert all(plaid.stages[k]["eval_episodes"] == 0 for k in paper.stages)
 
 
 def test_the_budgets_are_whole_ptd_updates_and_fit_an_hour(paper, jobs):

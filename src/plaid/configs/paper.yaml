@@ -42,7 +42,7 @@ train:
   num_envs: 64
   eval_every: 409600          # 400 PTD updates
   eval_episodes: 5
-  distill: {anneal_updates: 15}
+  distill: {anneal_updates: 15, update_dtype: bfloat16}
   # The PTD settings are PTDConfig's defaults: the released code's batch (32), replay (20,000),
   # gamma (0.95) and critic rate (1e-3); the paper's SGD with momentum 0.9 and epsilon-greedy
   # exploration (0.2 -> 0.1 over 100,000 gradient steps); plaid's actor rate 1e-3, gradient
@@ -96,4 +96,9 @@ stages:
   rl_flat:                    # the one fresh policy starts at the clip: its mean fitted to the
     clip_init_steps: 32768    # clip's PD targets (MSE 0.25 -> 0.0002); so fitted, absolute
                               # actions walked flat in 1.9 minutes (docs/DECISIONS.md)
-evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000}
+  # the `plaid` preset's distillations: scored right after they end, not evaluated meanwhile
+  distill_incline: {eval_episodes: 0}
+  distill_steps: {eval_episodes: 0}
+  distill_slopes: {eval_episodes: 0}
+  distill_gaps: {eval_episodes: 0}
+evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: learned}

@@ -1,30 +1,40 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (55 minutes). Budgets are env steps, fixed before the run, so a
-# run gives the same result on any machine; docs/RESULTS.md has what each stage took on the
+# sized for a 2-core laptop (about 35 minutes). Budgets are env steps, fixed before the run, so
+# a run gives the same result on any machine; docs/RESULTS.md has what each stage took on the
 # project's 2-core machine. One update is 64 envs x 128 steps = 8,192 env steps.
 tasks: [flat, incline, steps, slopes, gaps]
 blind_tasks: [flat]           # the paper learns incline blind too; ours sees (docs/DECISIONS.md)
 methods: [plaid]
 seeds: [0]
-first: {steps: 500000}        # flat from scratch (it crosses flat ground after about 200k)
+first: {steps: 409600}        # flat from scratch (it crosses flat ground after about 200k)
 transfer: {steps: 1000000}    # each new skill by transfer learning ...
 multitask: {steps: 1000000}
 distill: {steps: 300000}      # ... then every skill so far distilled into one policy
-stages:                       # some skills get other budgets
-  tl_incline:                 # 20-25 degrees: only a terrain curriculum gets the biped up it
-    total_steps: 2000000
+stages:                       # some skills get other budgets; a transfer stage ends sooner when
+  tl_incline:                 # it has learned (stop_success below)
+    total_steps: 2000000      # 20-25 degrees: only a terrain curriculum gets the biped up it
     env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
     env.curriculum.enabled: true
-  tl_steps: {total_steps: 1600000}
+  tl_steps: {total_steps: 1638400}
+  tl_slopes: {total_steps: 819200}
   tl_gaps:                    # 300 updates, exploring as a flat expert does: the distilled
     total_steps: 2457600      # student's std (0.14) made a 0.78 gaps expert, 0.33 a 0.92 one
     init_min_std: 0.33        # (60 episodes, docs/DECISIONS.md, "Gaps"), still rising at 200
+  # a distillation is scored right after it ends: an evaluation while it trains chooses nothing
+  distill_incline: {eval_episodes: 0, stop_success: 0}
+  distill_steps: {eval_episodes: 0, stop_success: 0}
+  distill_slopes: {eval_episodes: 0, stop_success: 0}
+  distill_gaps: {eval_episodes: 0, stop_success: 0}
 train:
   num_envs: 64
+  ppo: {update_dtype: bfloat16}   # the update's products in bfloat16 (docs/DECISIONS.md)
+  stop_success: 0.9           # learned: two training evaluations in a row cross 0.9 of theirs
   env:                        # training inclines end (6-10 m, then 2-5 m level), as mixed
     train_terrains:           # terrain's do; scoring keeps the paper's (DECISIONS.md,
       incline: {ramp_length: [6, 10]}  # "Inclines that end")
   eval_every: 409600
   eval_episodes: 5
-  distill: {anneal_updates: 15}
-evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000}
+  distill: {anneal_updates: 15, update_dtype: bfloat16}
+# every stage's policy scored on the tasks it learned (10 episodes), the final one on all six
+# and mixed (30 episodes): docs/DECISIONS.md, "The main job in about half the time"
+evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: learned}

@@ -80,7 +80,7 @@ class Evaluator:
 
     def __init__(self, env_config: EnvConfig, task: str | Sequence[str], episodes: int = 10,
                  seconds: float = 100.0, seed: int = 1000, num_threads: int = 0,
-                 success_fraction: float = SUCCESS_FRACTION):
+                 success_fraction: float = SUCCESS_FRACTION, torch_threads: int = 1):
         if episodes < 1:
             raise ValueError(f"episodes must be >= 1, got {episodes}")
         if round(seconds * env_config.control_hz) < 1:
@@ -101,6 +101,8 @@ class Evaluator:
                                   num_threads=num_threads, seed=seed,
                                   seed_keys=list(range(episodes)) * len(self.tasks))
         self.seed = seed
+        self.torch_threads = int(torch_threads)
+        """PyTorch threads while evaluating (1: see :meth:`evaluate`)."""
         self.task = self.tasks[0]
         self.episodes = episodes
 
@@ -113,12 +115,12 @@ class Evaluator:
     def evaluate(self, policy: Policy, record: bool = False) -> dict[str, dict]:
         """Run every episode of every task at once; task -> its result.
 
-        PyTorch runs on one thread meanwhile (the caller's setting is restored after): a
-        second PyTorch thread spins against ``mujoco.batch``'s threads between the policy's
-        small products, which made scoring 1.3x slower (docs/DECISIONS.md), and one thread
-        makes an evaluation's numbers the same whatever the caller's thread count."""
+        PyTorch runs on ``torch_threads`` (1) meanwhile, the caller's setting restored after:
+        a second PyTorch thread spins against ``mujoco.batch``'s threads between the policy's
+        small products, which made scoring 1.3x slower (docs/DECISIONS.md), and a fixed count
+        makes an evaluation's numbers the same whatever the caller's."""
         threads = torch.get_num_threads()
-        torch.set_num_threads(1)
+        torch.set_num_threads(self.torch_threads)
         try:
             return self._evaluate(policy, record)
         finally:
