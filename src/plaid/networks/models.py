@@ -141,7 +141,7 @@ class SightedNet(nn.Module):
         self.register_buffer("_conv_cols", (f * positions + p).flatten(), persistent=False)
         self.register_buffer("_conv_taps", (f * self.conv_width + k).flatten(),
                              persistent=False)
-        self._conv_out = conv_out
+        self._conv_out, self._conv_positions = conv_out, positions
         self.terrain_fc = nn.Linear(conv_out, self.terrain_dense)
         sizes = (self.char_dim, *self.hidden)
         self.layers = nn.ModuleList(nn.Linear(a + self.terrain_dense, b)
@@ -167,7 +167,7 @@ class SightedNet(nn.Module):
         (acting, evaluating) kept until the conv's weights change (their version counters key
         it), with autograd built afresh so that gradients reach the weights."""
         w, b = self.conv.weight, self.conv.bias
-        positions = self.terrain_dim - self.conv_width + 1
+        positions = self._conv_positions
         if torch.is_grad_enabled():
             return b.repeat_interleave(positions), self.conv_matrix()
         key = (id(w), w._version, id(b), b._version)
