@@ -1,55 +1,123 @@
 """End-to-end training throughput against the env's physics floor, measured in the same run.
 
-Runs the default PPO trainer (64 envs, the paper's networks) for ``--updates`` updates without
-evaluation and reports its env steps per second (rollouts and updates together), the share of
-time in each part, and the bare ``mujoco.batch`` physics floor of the same models measured right
-after (``benchmarks/env_throughput.py``'s replay method). ``ratio`` = training / floor.
+Runs a PPO stage's trainer for ``--updates`` updates without evaluation and reports its env
+steps per second (rollouts and updates together), the share of time in each part, and the
+physics floor: the training's own states (every ``--probe-every``-th step's), stepped by a bare
+``mujoco.batch`` of the same models with the same controls while the training runs (its time
+left out of the training's). ``ratio`` = training / floor.
+
+The trainer is the main job's by default: ``--preset plaid``'s ``--stage`` (its first, flat from
+scratch with a blind net; a transfer stage such as ``tl_steps`` gets a sighted net, fresh
+weights of the same shapes); ``--preset none`` is ``TrainConfig()``'s defaults.
 
     python benchmarks/train_throughput.py --json
+    python benchmarks/train_throughput.py --stage tl_steps --json
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
+import math
 import tempfile
 import time
-from pathlib import Path
 
-import torch
+import mujoco
+import mujoco.batch
 
-from plaid.config import apply_overrides
+from plaid.config import ConfigError, apply_overrides
+from plaid.experiment.config import load_experiment
+from plaid.experiment.plan import plan, stage_config
 from plaid.train.runner import TrainConfig, Trainer
 
 from _report import emit
 
 
-def _env_benchmark():
-    path = Path(__file__).with_name("env_throughput.py")
-    spec = importlib.util.spec_from_file_location("env_throughput", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+class FloorProbe:
+    """The physics floor of the training's own states, measured while it trains: every
+    ``every``-th physics step of the env, a bare ``mujoco.batch.Batch`` of the same models
+    steps the same state with the same controls first (the same substeps and stage), timed.
+    Measured in the same seconds as the training, so a noisy machine slows both alike."""
+
+    def __init__(self, physics, every: int):
+        if every < 1:
+            raise ValueError(f"--probe-every must be >= 1, got {every}")
+        self.physics, self.every = physics, every
+        batch = physics.batch
+        self.bare = mujoco.batch.Batch(physics.models[0], physics.num_envs, batch.nthread,
+                                       persistent=True)
+        self._ctrl = self.bare.bind("ctrl")
+        self.calls = self.probes = 0
+        self.seconds = 0.0  # the bare steps
+        self.overhead = 0.0  # everything the probe added to the training's wall clock
+        step = physics.step
+
+        def probed(substeps, ids=None):
+            self.calls += 1
+            if self.calls % self.every == 0:
+                t0 = time.perf_counter()
+                self.bare.set_models(physics.models)
+                self.bare.state[:] = batch.state
+                self._ctrl[:] = physics.ctrl
+                t1 = time.perf_counter()
+                self.bare.step(ids, nstep=substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+                t2 = time.perf_counter()
+                self.seconds += t2 - t1
+                self.overhead += t2 - t0
+                self.probes += 1
+            return step(substeps, ids)
+
+        physics.step = probed
+
+    @property
+    def steps_per_s(self) -> float:
+        """Env steps per second of the bare physics (NaN before the first probe)."""
+        return self.probes * self.physics.num_envs / self.seconds if self.seconds else math.nan
+
+    def physics_share(self, steps: int, seconds: float) -> float:
+        """The share of ``seconds`` that ``steps`` env steps take at the floor's rate."""
+        return steps / self.steps_per_s / seconds
+
+
+def base_config(preset: str, stage: str | None) -> tuple[str, TrainConfig]:
+    """The name and training config of ``stage`` of ``preset``'s plaid chain (no start, no
+    experts)."""
+    if preset == "none":
+        if stage:
+            raise ConfigError("--stage needs a --preset")
+        return "defaults", TrainConfig()
+    experiment = load_experiment(preset)
+    stages = {s.name: s for s in plan("plaid", experiment)}
+    name = stage or next(iter(stages))
+    if name not in stages or stages[name].kind == "distill":
+        rl = [n for n, s in stages.items() if s.kind != "distill"]
+        raise ConfigError(f"--stage {name!r}: not an RL stage of {preset} ({', '.join(rl)})")
+    return name, stage_config(stages[name], 0, experiment)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=int, default=12)
+    parser.add_argument("--preset", default="plaid", help="a preset or YAML file, or none")
+    parser.add_argument("--stage", default=None, help="an RL stage of the preset's chain")
     parser.add_argument("--set", dest="overrides", action="append", default=[])
+    parser.add_argument("--probe-every", type=int, default=8,
+                        help="the floor steps every this many env steps' states bare")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
-    base = TrainConfig()
-    config = apply_overrides(dataclasses.replace(base, eval_every=0,
-                                                 checkpoint_every=10**6), args.overrides)
+    stage, base = base_config(args.preset, args.stage)
+    config = apply_overrides(dataclasses.replace(base, eval_every=0, eval_episodes=0,
+                                                 stop_success=0.0, checkpoint_every=10**6),
+                             args.overrides)
     per_update = config.num_envs * config.ppo.num_steps
     config = dataclasses.replace(config, total_steps=per_update * args.updates)
     trainer = Trainer(config, tempfile.mkdtemp(prefix="train_throughput_"))
     trainer._evaluate = lambda: {}  # no evaluation
 
-    # time the parts: wrap the env step and the update
+    # time the parts: wrap the env step and the update; the probe's time is the floor's
     parts = {"env": 0.0, "update": 0.0}
+    probe = FloorProbe(trainer.env.physics, args.probe_every)
     env_step, update = trainer.env.step, trainer.algo.update
 
     def timed(name, fn):
@@ -64,19 +132,21 @@ def main() -> None:
     trainer.algo.update = timed("update", update)
     start = time.perf_counter()
     summary = trainer.run(progress=False)
-    total = time.perf_counter() - start
-    torch.set_num_threads(1)
-    floor = _env_benchmark().measure(config.num_envs, config.task, config.env.substeps,
-                                     blocks=10, steps=10, threads=config.physics_threads)
+    total = time.perf_counter() - start - probe.overhead
+    env_time = parts["env"] - probe.overhead
+    train_rate = summary["steps"] / total
     result = {
+        "preset": args.preset, "stage": stage, "algo": config.algo,
+        "net": config.net.kind, "update_dtype": config.ppo.update_dtype,
         "num_envs": config.num_envs,
-        "train_steps_per_s": summary["steps_per_s"],
-        "physics_floor_steps_per_s": floor["physics_floor_steps_per_s"],
-        "env_steps_per_s_same_run": floor["env_steps_per_s"],
-        "ratio": summary["steps_per_s"] / floor["physics_floor_steps_per_s"],
-        "share_env": parts["env"] / total,
+        "train_steps_per_s": round(train_rate, 1),
+        "physics_floor_steps_per_s": round(probe.steps_per_s, 1),
+        "ratio": train_rate / probe.steps_per_s,
+        "floor_probes": probe.probes,
+        "share_env": env_time / total,
+        "share_physics": probe.physics_share(summary["steps"], total),
         "share_update": parts["update"] / total,
-        "share_other": 1.0 - (parts["env"] + parts["update"]) / total,
+        "share_other": 1.0 - (env_time + parts["update"]) / total,
         "updates": summary["updates"],
         "samples_per_update": per_update,
         "hidden": list(config.net.hidden),

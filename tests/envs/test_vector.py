@@ -341,3 +341,30 @@ def test_a_state_saved_at_a_reset_continues_exactly():
         want, got = env.step(a), other.step(a)
         for w, g in zip(want[:4], got[:4]):
             np.testing.assert_array_equal(g, w)
+
+
+def test_without_autoreset_an_ended_env_stays_as_it_ended_and_the_rest_go_on():
+    def run(autoreset):
+        env = BipedVectorEnv(2, seed=0, autoreset=autoreset)
+        env.reset(seed=0)
+        qpos = env.physics.qpos
+        qpos[0, 1], qpos[0, 2] = -0.6, 1.5  # env 0 lies on its back: it falls at once
+        env.batch.forward([0])
+        return env, [env.step(tracking_actions(env)) for _ in range(12)]
+
+    env, steps = run(autoreset=False)
+    _, reset_steps = run(autoreset=True)
+    end = next(t for t, s in enumerate(steps) if s[2][0])
+    assert end < 11 and steps[end][4]["episode"]["_r"].tolist() == [True, False]
+    state = env.physics.state[0].copy()
+    for t in range(end + 1, 12):
+        obs, reward, terminated, truncated, _ = steps[t]
+        assert reward[0] == 0.0 and not terminated[0] and not truncated[0]
+        np.testing.assert_array_equal(obs[0], steps[end][0][0])  # its last observation
+    np.testing.assert_array_equal(env.physics.state[0], state)
+    assert env._steps[0] == end + 1
+    for (obs, reward, *_), (obs_r, reward_r, *_) in zip(steps, reset_steps):
+        np.testing.assert_array_equal(obs[1], obs_r[1])  # env 1 as with autoreset
+        assert reward[1] == reward_r[1]
+    env.reset(seed=0)
+    assert not env._ended.any() and env.step(tracking_actions(env))[1][0] > 0.0

@@ -13,6 +13,8 @@ import yaml
 from plaid.config import from_dict
 from plaid.experiment.config import METHODS, ExperimentConfig
 from plaid.experiment.grid import build_grid, run_grid
+from plaid.experiment.manifest import load_grid
+from plaid.experiment.measures import summary
 from plaid.experiment.stage import read_result
 
 STEPS = 4 * 16  # env steps per update of the tiny config
@@ -162,10 +164,13 @@ def test_a_stage_killed_before_its_first_checkpoint_starts_again(tmp_path):
     assert read_result(job.dir)["summary"]["steps"] == STEPS * 2
 
 
-def test_learned_scoring_and_distillations_without_evaluation_run_and_report(tmp_path):
+@pytest.mark.parametrize("intermediate", ["learned", "experts"])
+def test_intermediate_scoring_and_distillations_without_evaluation_run_and_report(
+        tmp_path, intermediate):
     from plaid.experiment.report import write_report
 
-    config = tiny(evaluation={**TINY["evaluation"], "intermediate": "learned"},
+    config = tiny(tasks=["flat", "incline", "steps"],
+                  evaluation={**TINY["evaluation"], "intermediate": intermediate},
                   stages={"distill_incline": {"eval_episodes": 0}})
     grid = build_grid(config, tmp_path, ["plaid"], [0])
     outcome = run_grid(grid, progress=False, log=lambda _: None)
@@ -174,11 +179,15 @@ def test_learned_scoring_and_distillations_without_evaluation_run_and_report(tmp
     by_stage = {name: read_result(d) for name, d in dirs.items()}
     assert set(by_stage["rl_flat"]["scores"]) == {"flat"}
     assert set(by_stage["tl_incline"]["scores"]) == {"incline"}
-    final = by_stage["distill_incline"]
-    assert set(final["scores"]) == {"flat", "incline", "mixed"}
+    assert set(by_stage["tl_steps"]["scores"]) == {"steps"}
+    middle = by_stage["distill_incline"]  # a distillation between: learned scores it, experts not
+    assert set(middle["scores"]) == ({"flat", "incline"} if intermediate == "learned" else set())
+    final = by_stage["distill_steps"]
+    assert set(final["scores"]) == {"flat", "incline", "steps", "mixed"}
     assert all(s["episodes"] == 3 for s in final["scores"].values())
     # the distillation was never evaluated while it trained; its scoring is its only measure
-    assert final["summary"]["eval_minutes"] == 0.0 and final["summary"]["success"] is None
+    assert middle["summary"]["eval_minutes"] == 0.0 and middle["summary"]["success"] is None
     assert (dirs["distill_incline"] / "checkpoints" / "best.pt").is_file()
     report = write_report(tmp_path)
     assert report.is_file()
+    assert summary(load_grid(tmp_path), "plaid")["forgetting"]["incline"] is not None

@@ -102,7 +102,9 @@ def test_everything_else_is_the_plaid_presets(paper):
     # one per-stage rule: the fresh flat policy starts at the clip (plaid's tl_incline
     # curriculum and stall termination are left out)
     assert paper.stages.pop("rl_flat") == {"clip_init_steps": 32768}
-    assert "rl_flat" not in plaid.stages
+    # plaid's rl_flat budget is one evaluation long, so its scoring stands for it; the paper's
+    # is five times as long and keeps its evaluations
+    assert plaid.stages["rl_flat"] == {"eval_episodes": 0, "stop_success": 0}
     # the distillations are the plaid preset's (not evaluated while they train)
     assert paper.stages == {k: {"eval_episodes": 0} for k in plaid.stages
                             if k.startswith("distill_")}

@@ -105,7 +105,7 @@ def test_identical_stages_share_a_directory_and_different_ones_do_not(tmp_path):
         plaid["tl_steps"].dir / "checkpoints" / "best.pt")
 
 
-def test_intermediate_stages_are_scored_on_every_task_or_on_what_they_learned(tmp_path):
+def test_intermediate_stages_are_scored_on_every_task_what_they_learned_or_new(tmp_path):
     every = {j.stage.name: j for j in chain_jobs("plaid", 0, FIVE, tmp_path)}
     assert all(j.eval_tasks == FIVE.eval_tasks for j in every.values())
     learned = from_dict(ExperimentConfig, {"evaluation": {"intermediate": "learned"}})
@@ -119,11 +119,17 @@ def test_intermediate_stages_are_scored_on_every_task_or_on_what_they_learned(tm
     tl_only = {j.stage.name: j for j in chain_jobs("tl-only", 0, learned, tmp_path)}
     assert tl_only["tl_gaps"].final and tl_only["tl_gaps"].eval_tasks == FIVE.eval_tasks
     assert [j.key for j in jobs.values()] == [j.key for j in every.values()]
+    experts = from_dict(ExperimentConfig, {"evaluation": {"intermediate": "experts"}})
+    jobs = {j.stage.name: j for j in chain_jobs("plaid", 0, experts, tmp_path)}
+    assert jobs["rl_flat"].eval_tasks == ("flat",) and jobs["tl_steps"].eval_tasks == ("steps",)
+    assert jobs["distill_steps"].eval_tasks == ()  # forgetting needs no distillation between
+    assert jobs["distill_gaps"].eval_tasks == FIVE.eval_tasks
+    assert [j.key for j in jobs.values()] == [j.key for j in every.values()]
 
 
 @pytest.mark.parametrize("data, match", [
     ({"tasks": ["flat", "lava"]}, "lava"),
-    ({"evaluation": {"intermediate": "some"}}, "intermediate must be one of all, learned"),
+    ({"evaluation": {"intermediate": "some"}}, "intermediate must be one of all, learned, experts"),
     ({"tasks": ["flat", "mixed"]}, "zero-shot"),
     ({"tasks": ["flat", "flat"]}, "repeat"),
     ({"tasks": []}, "at least one task"),

@@ -542,3 +542,26 @@ def test_cached_normalisation_and_convolution_follow_every_change_of_their_tenso
         after = net(obs)
     assert not torch.allclose(before, after)
     torch.testing.assert_close(after, net(obs))  # with autograd: built afresh, the same
+
+
+@pytest.mark.parametrize("kind, activation", [("blind", "relu"), ("sighted", "relu"),
+                                              ("sighted", "tanh"), ("blind", "elu")])
+def test_a_frozen_policy_gives_the_policys_numbers_and_keeps_its_weights(kind, activation):
+    torch.manual_seed(3)
+    policy = build_policy(NetConfig(kind=kind, hidden=(16, 8), activation=activation))
+    policy.update_normalizer(torch.randn(50, 104) * 2.0 + 1.0)
+    obs = np.random.default_rng(0).normal(size=(7, 104)).astype(np.float32) * 3.0
+    act = policy.frozen()
+    with torch.no_grad():
+        expected = policy(torch.as_tensor(obs)).numpy()
+    assert act(obs).dtype == np.float32
+    np.testing.assert_array_equal(act(obs), expected)
+    np.testing.assert_array_equal(act(obs.astype(np.float64)), expected)
+    with torch.no_grad():  # later changes do not reach the frozen copy
+        for p in policy.parameters():
+            p.add_(1.0)
+        policy.update_normalizer(torch.randn(50, 104))
+    np.testing.assert_array_equal(act(obs), expected)
+    with pytest.raises(ValueError, match="observations"):
+        act(obs[:, :40])
+

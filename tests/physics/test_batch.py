@@ -55,3 +55,18 @@ def test_a_failure_is_reported_and_made_finite(physics):
     failed = physics.step(1)
     assert failed.tolist() == [True, False, True]
     assert np.isfinite(physics.qpos).all() and np.isfinite(physics.qvel).all()
+
+
+def test_stepping_some_envs_leaves_the_others_as_they_were(physics):
+    before = physics.state.copy()
+    alone = BatchPhysics(build_model(GRID, substeps=4), 1, num_threads=1)
+    alone.reset(np.arange(1))
+    alone.state[:] = before[1:2]
+    alone.ctrl[:] = physics.ctrl[1:2]
+    alone.forward()
+    alone.start_warning_counts()
+    failed = physics.step(3, np.array([1]))
+    assert not failed.any() and not alone.step(3).any()
+    np.testing.assert_array_equal(physics.state[[0, 2]], before[[0, 2]])
+    np.testing.assert_array_equal(physics.state[1], alone.state[0])  # as if alone
+    assert not np.array_equal(physics.state[1], before[1])

@@ -39,8 +39,9 @@ def _number(v: Any) -> bool:
 class PPOConfig:
     num_steps: int = 128
     """Env steps per env in each rollout (64 envs: 8192 samples per update)."""
-    epochs: int = 5
-    """Passes over each rollout."""
+    epochs: int = 3
+    """Passes over each rollout: 3 learnt flat in as many samples as 5 and the transfer stages
+    in fewer, in 0.6-0.8x the minutes (docs/DECISIONS.md, "Three PPO epochs")."""
     minibatch_size: int = 2048
     """Samples per gradient step."""
     gamma: float = 0.95

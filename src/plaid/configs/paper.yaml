@@ -12,7 +12,7 @@
 #
 # Budgets. One PTD update is 16 steps x 64 envs = 1,024 env steps with 16 gradient steps of 32
 # samples: 128 small gradient steps (4,096 samples) per 8,192 env steps, where PPO's update
-# passes 5 epochs over all 8,192 (about a quarter of its time, docs/BENCHMARKS.md). So PTD
+# passed 5 epochs over all 8,192 (its default then; about a quarter of its time). So PTD
 # steps the env about 1.2x as fast as PPO: measured 4.7k and 5.3k train env steps/s on flat
 # (blind net, quiet machine, 2026-12-16, runs of docs/BENCHMARKS.md's "positive-TD" section)
 # against PPO's 4k; the sighted stages on terrain go about 25 % slower (as the main job's
@@ -101,4 +101,4 @@ stages:
   distill_steps: {eval_episodes: 0}
   distill_slopes: {eval_episodes: 0}
   distill_gaps: {eval_episodes: 0}
-evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: learned}
+evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: experts}

@@ -1,5 +1,5 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (about 35 minutes). Budgets are env steps, fixed before the run, so
+# sized for a 2-core laptop (about 30 minutes). Budgets are env steps, fixed before the run, so
 # a run gives the same result on any machine; docs/RESULTS.md has what each stage took on the
 # project's 2-core machine. One update is 64 envs x 128 steps = 8,192 env steps.
 tasks: [flat, incline, steps, slopes, gaps]
@@ -11,12 +11,17 @@ transfer: {steps: 1000000}    # each new skill by transfer learning ...
 multitask: {steps: 1000000}
 distill: {steps: 300000}      # ... then every skill so far distilled into one policy
 stages:                       # some skills get other budgets; a transfer stage ends sooner when
+  rl_flat: {eval_episodes: 0, stop_success: 0}  # its budget is one evaluation: scoring is it
   tl_incline:                 # it has learned (stop_success below)
     total_steps: 2000000      # 20-25 degrees: only a terrain curriculum gets the biped up it
     env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
     env.curriculum.enabled: true
+    eval_episodes: 0          # no incline succeeds at 80 m in 100 s, so nothing stops it, and
+    stop_success: 0           # its evaluations only ever chose the last weights (2 runs)
   tl_steps: {total_steps: 1638400}
-  tl_slopes: {total_steps: 819200}
+  tl_slopes:                  # the steps student already crosses slopes: two evaluations of a
+    total_steps: 819200       # quarter of the budget each can end it at 409,600
+    eval_every: 204800
   tl_gaps:                    # 300 updates, exploring as a flat expert does: the distilled
     total_steps: 2457600      # student's std (0.14) made a 0.78 gaps expert, 0.33 a 0.92 one
     init_min_std: 0.33        # (60 episodes, docs/DECISIONS.md, "Gaps"), still rising at 200
@@ -35,6 +40,8 @@ train:
   eval_every: 409600
   eval_episodes: 5
   distill: {anneal_updates: 15, update_dtype: bfloat16}
-# every stage's policy scored on the tasks it learned (10 episodes), the final one on all six
-# and mixed (30 episodes): docs/DECISIONS.md, "The main job in about half the time"
-evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: learned}
+# each expert scored on its own task (10 episodes), the final policy on all six and mixed (30
+# episodes): the cells of the forgetting table and the bars. The distillations between are not
+# scored (`intermediate: learned` scores them too, 0.8 minutes more): docs/DECISIONS.md, "The
+# main job in 30 minutes"
+evaluation: {episodes: 10, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: experts}

@@ -3,7 +3,9 @@
 :class:`BipedVectorEnv` follows Gymnasium's ``VectorEnv`` API with same-step autoreset: when an
 episode ends, ``step`` returns the first observation of the next episode, and the last
 observation of the one that ended is in ``info["final_obs"]`` (rows where
-``info["_final_obs"]`` is true).
+``info["_final_obs"]`` is true). With ``autoreset=False`` (evaluation) an env whose episode has
+ended stays as it ended until :meth:`reset`: it is no longer stepped (its physics costs nothing),
+and it returns its last observation, reward 0 and neither terminated nor truncated.
 
 Every env has its own ``MjModel``, so each has its own terrain height field; a new terrain is
 drawn from the env's own seeded generator at every reset. Episodes start at a random phase of
@@ -173,12 +175,17 @@ class BipedVectorEnv(VectorEnv):
         num_threads: int = 0,
         seed: int | None = None,
         seed_keys: Sequence[int] | None = None,
+        autoreset: bool = True,
     ):
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         self.num_envs = int(num_envs)
         if seed_keys is not None and len(seed_keys) != self.num_envs:
             raise ValueError(f"seed_keys has {len(seed_keys)} entries for {num_envs} envs")
+        self.autoreset = bool(autoreset)
+        """Whether an ended episode is followed by the next at once (training) or the env stays
+        as it ended until :meth:`reset` (evaluation)."""
+        self._ended = np.zeros(self.num_envs, dtype=bool)
         self._seed_keys = tuple(range(self.num_envs)) if seed_keys is None else tuple(seed_keys)
         """Env i draws from ``SeedSequence(seed).spawn(...)``'s child ``seed_keys[i]`` (default
         i): envs with the same key and seed get the same terrains and starts in any batch."""
@@ -254,6 +261,7 @@ class BipedVectorEnv(VectorEnv):
         if seed is not None:
             self._seed(seed)
         self.physics_errors = 0
+        self._ended[:] = False
         self._reset_envs(np.arange(self.num_envs))
         return self._obs.astype(np.float32), {}
 
@@ -358,9 +366,11 @@ class BipedVectorEnv(VectorEnv):
             raise ValueError("actions must be finite; got NaN or inf")
         physics = self.physics
         physics.ctrl[:] = self._targets(np.clip(actions, -1.0, 1.0))
-        failed = physics.step(self.config.substeps)
-        self._steps += 1
-        fallen = physics.fallen()
+        active = ~self._ended  # all True with autoreset
+        stepped = None if active.all() else np.flatnonzero(active)
+        failed = physics.step(self.config.substeps, stepped) & active
+        self._steps += active
+        fallen = physics.fallen() & active
 
         pos, body_vel, com_vel = physics.body_kinematics()
         self._observe(slice(None), pos, body_vel)
@@ -380,11 +390,12 @@ class BipedVectorEnv(VectorEnv):
         sink = sunk(pos[:, self._feet], self._surface, grid.x_min, grid.dx,
                     self.config.sink_depth) \
             & ~fallen & ~failed & ~stall
-        terminated = fallen | failed | stall | sink
-        reward = np.where(terminated, 0.0, total_reward(self.config.reward, terms, com_forward))
+        terminated = (fallen | failed | stall | sink) & active
+        reward = np.where(terminated | ~active, 0.0,
+                          total_reward(self.config.reward, terms, com_forward))
         self._returns += reward
         end_of_terrain = x > grid.length - obs_layout.TERRAIN_AHEAD - 1.0
-        truncated = ~terminated & (
+        truncated = ~terminated & active & (
             (self._steps >= self.config.max_episode_steps) | end_of_terrain
         )
         done = terminated | truncated
@@ -398,14 +409,17 @@ class BipedVectorEnv(VectorEnv):
         info["x"] = x.copy()  # root x at the end of the step, before any reset
         out_obs = obs.astype(np.float32)
         if done.any():
-            ids = np.flatnonzero(done)
-            info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
-            info["_final_obs"] = done
             info["episode"] = {
                 "r": np.where(done, self._returns, 0.0),
                 "l": np.where(done, self._steps, 0),
                 "_r": done,
             }
+        if done.any() and not self.autoreset:
+            self._ended |= done
+        elif done.any():
+            ids = np.flatnonzero(done)
+            info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
+            info["_final_obs"] = done
             if self.config.curriculum.enabled:
                 self.levels[ids] = next_levels(
                     self.config.curriculum, self.levels[ids], terminated[ids], x[ids],
@@ -445,6 +459,7 @@ class BipedVectorEnv(VectorEnv):
             "kinds": [p.kind for p in self.profiles],
             "rngs": [r.bit_generator.state for r in self._rngs],
             "physics_errors": self.physics_errors,
+            "ended": torch.from_numpy(self._ended.copy()),
         }
 
     def set_state(self, state: dict[str, Any]) -> np.ndarray:
@@ -475,6 +490,7 @@ class BipedVectorEnv(VectorEnv):
         for rng, rng_state in zip(self._rngs, state["rngs"]):
             rng.bit_generator.state = rng_state
         self.physics_errors = int(state["physics_errors"])
+        self._ended[:] = state["ended"].numpy() if "ended" in state else False
         self.physics.forward()
         self.physics.start_warning_counts()
         if "obs" in state:  # an env reset at the last step observes the clip's table, not this

@@ -46,7 +46,7 @@ class Budget:
             raise ValueError(f"minutes must be >= 0, got {self.minutes!r}")
 
 
-INTERMEDIATE_SCORING = ("all", "learned")
+INTERMEDIATE_SCORING = ("all", "learned", "experts")
 
 
 @dataclass(frozen=True)
@@ -70,10 +70,11 @@ class StageEval:
     """Which checkpoint of a stage is its policy (and the next stage's start): best or latest."""
     intermediate: str = "all"
     """What a stage that is not a chain's last is scored on: ``all`` the evaluation tasks (the
-    whole task x stage matrix, zero-shot cells included), or ``learned``: only the tasks it was
-    trained on (an expert its own task, a distillation every task so far), the cells that
-    forgetting and each expert's bar are computed from. A chain's final policy is always scored
-    on every task."""
+    whole task x stage matrix, zero-shot cells included); ``learned``: only the tasks it was
+    trained on (an expert its own task, a distillation every task so far); or ``experts``: only
+    the cells that forgetting and each expert's bar are computed from, each stage that learns a
+    new task on that task (the stages between, distillations, are not scored). A chain's final
+    policy is always scored on every task."""
 
     def __post_init__(self) -> None:
         for name in ("episodes", "final_episodes"):

@@ -158,6 +158,16 @@ def stage_key(config: TrainConfig, stage: Stage, upstream: dict[str, str]) -> st
     return hashlib.sha256(blob.encode()).hexdigest()[:10]
 
 
+def _intermediate_tasks(stage: Stage, config: ExperimentConfig) -> tuple[str, ...]:
+    """What ``stage`` is scored on when it is not a chain's last (``StageEval.intermediate``)."""
+    mode = config.evaluation.intermediate
+    if mode == "all":
+        return tuple(config.eval_tasks)
+    if mode == "learned":
+        return tuple(stage.tasks)
+    return (stage.new_task,) if stage.new_task is not None else ()
+
+
 def chain_jobs(method: str, seed: int, config: ExperimentConfig, out: Path) -> list[StageJob]:
     """The jobs of one (method, seed) chain, with their directories under ``out/stages``."""
     checkpoint = config.evaluation.checkpoint
@@ -173,7 +183,7 @@ def chain_jobs(method: str, seed: int, config: ExperimentConfig, out: Path) -> l
         key = stage_key(train, stage, keys)
         keys[stage.name] = key
         used = ([stage.init] if stage.init else []) + [s for _, s in stage.experts]
-        scored = config.eval_tasks if config.evaluation.intermediate == "all" else stage.tasks
+        scored = _intermediate_tasks(stage, config)
         jobs[stage.name] = StageJob(stage, seed, key, out / "stages" / f"{stage.name}-s{seed}-{key}",
                                     train, tuple(dict.fromkeys(jobs[n].dir for n in used)),
                                     tuple(scored))

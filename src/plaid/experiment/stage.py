@@ -56,6 +56,8 @@ def score_policy(stage_dir: Path, tasks, evaluation: StageEval, episodes: int | 
                  num_threads: int = 0) -> dict[str, dict[str, Any]]:
     """Success, falls, distance, speed and the paper's score of a stage's policy on each task,
     on ``episodes`` (default ``evaluation.episodes``) terrains from ``evaluation.seed``."""
+    if not tasks:  # a stage that is not scored (StageEval.intermediate)
+        return {}
     act, train = load_policy(stage_dir, evaluation.checkpoint)
     env_config = dataclasses.replace(train.env_config, terrain_params={})
     episodes = episodes or evaluation.episodes

@@ -20,11 +20,12 @@ RNG: seed it (``torch.manual_seed``) before building for reproducible nets.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch
 from torch import Tensor, nn
+from torch.nn import functional as F
 
 from plaid.networks.config import ACTIVATION_NAMES, NET_KINDS, NetConfig, hidden_sizes
 from plaid.networks.normalizer import RunningNorm
@@ -32,6 +33,9 @@ from plaid.task.observations import CHARACTER_SIZE, OBS_SIZE, TERRAIN_SAMPLES
 
 ACTIVATIONS: dict[str, type[nn.Module]] = dict(
     zip(ACTIVATION_NAMES, (nn.ReLU, nn.Tanh, nn.ELU), strict=True))
+FUNCTIONS: dict[str, Callable[[Tensor], Tensor]] = dict(
+    zip(ACTIVATION_NAMES, (F.relu, torch.tanh, F.elu), strict=True))
+"""Each activation as the function its module calls (the same numbers, no module dispatch)."""
 HIDDEN_GAIN = math.sqrt(2.0)
 POLICY_OUTPUT_GAIN = 0.01
 VALUE_OUTPUT_GAIN = 1.0
@@ -48,6 +52,12 @@ def _activation(name: str) -> nn.Module:
 def _init_layer(layer: nn.Module, gain: float) -> None:
     nn.init.orthogonal_(layer.weight, gain=gain)
     nn.init.zeros_(layer.bias)
+
+
+def _frozen(layer: nn.Linear) -> tuple[Tensor, Tensor]:
+    """A copy of a linear layer's (bias, weight transposed): ``torch.addmm(b, x, wt)`` is
+    ``layer(x)`` for a batch ``x`` ``(n, in)``, the product ``F.linear`` itself computes."""
+    return layer.bias.detach().clone(), layer.weight.detach().clone().t()
 
 
 def _as_obs(obs: Tensor | np.ndarray, dim: int, who: str) -> Tensor:
@@ -90,6 +100,21 @@ class BlindNet(nn.Module):
         for layer in self.layers:
             h = self.act(layer(h))
         return self.out(h)
+
+    def frozen(self) -> Callable[[Tensor], Tensor]:
+        """:meth:`forward` on a batch ``(n, >= obs_dim)``, without autograd, on a copy of the
+        weights as they are now (see :meth:`GaussianPolicy.frozen`)."""
+        act, layers, (ob, ow) = FUNCTIONS[self.activation], [_frozen(l) for l in self.layers], \
+            _frozen(self.out)
+        dim = self.obs_dim
+
+        def forward(x: Tensor) -> Tensor:
+            h = x[:, :dim]
+            for b, w in layers:
+                h = act(torch.addmm(b, h, w))
+            return torch.addmm(ob, h, ow)
+
+        return forward
 
     def spec(self) -> dict:
         return {"kind": self.kind, "obs_dim": self.obs_dim, "out_dim": self.out_dim,
@@ -191,6 +216,25 @@ class SightedNet(nn.Module):
             h = self.act(layer(torch.cat([h, f], dim=-1)))
         return self.out(h)
 
+    def frozen(self) -> Callable[[Tensor], Tensor]:
+        """:meth:`forward` on a batch ``(n, >= input_dim)``, without autograd, on a copy of the
+        weights as they are now (see :meth:`GaussianPolicy.frozen`)."""
+        act = FUNCTIONS[self.activation]
+        with torch.no_grad():
+            conv_b, conv_m = (t.clone() for t in self._conv_affine())
+        fc_b, fc_w = _frozen(self.terrain_fc)
+        layers, (ob, ow) = [_frozen(l) for l in self.layers], _frozen(self.out)
+        char, end = self.char_dim, self.input_dim
+
+        def forward(x: Tensor) -> Tensor:
+            f = act(torch.addmm(fc_b, act(torch.addmm(conv_b, x[:, char:end], conv_m)), fc_w))
+            h = x[:, :char]
+            for b, w in layers:
+                h = act(torch.addmm(b, torch.cat([h, f], dim=-1), w))
+            return torch.addmm(ob, h, ow)
+
+        return forward
+
     def spec(self) -> dict:
         return {"kind": self.kind, "char_dim": self.char_dim, "terrain_dim": self.terrain_dim,
                 "out_dim": self.out_dim, "hidden": list(self.hidden),
@@ -268,6 +312,30 @@ class GaussianPolicy(NormalizedModule):
     def forward(self, obs: Tensor | np.ndarray) -> Tensor:
         """The mean action ``(..., action_dim)``."""
         return self.net(self.normalize(obs))
+
+    def frozen(self) -> Callable[[np.ndarray], np.ndarray]:
+        """The mean action as a plain function of a batch of observations, numpy ``(n, >=
+        obs_dim)`` -> float32 ``(n, action_dim)``, on a copy of the weights and normaliser as
+        they are now (later updates do not reach it): for evaluation. The same products as
+        ``self(obs)``, so the same numbers (tested), without the modules' dispatch, autograd
+        and checks, which were half the time of a small batch's call (docs/DECISIONS.md)."""
+        mean_of, dim = self._frozen_mean(), self.obs_dim
+
+        @torch.no_grad()
+        def act(obs: np.ndarray) -> np.ndarray:
+            x = torch.as_tensor(obs, dtype=torch.float32)
+            if x.ndim != 2 or x.shape[1] < dim:
+                raise ValueError(f"the policy needs observations (n, >= {dim}); got shape "
+                                 f"{tuple(x.shape)}")
+            return mean_of(x).numpy()
+
+        return act
+
+    def _frozen_mean(self) -> Callable[[Tensor], Tensor]:
+        with torch.no_grad():
+            mean, scale = (t.clone() for t in self.normalizer._affine(torch.float32))
+        clip, dim, net = self.normalizer.clip, self.obs_dim, self.net.frozen()
+        return lambda x: net(((x[:, :dim] - mean) * scale).clamp(-clip, clip))
 
     def distribution(self, obs: Tensor | np.ndarray) -> torch.distributions.Normal:
         mean = self(obs).float()  # float32 under a bfloat16 autocast too (PPO's update_dtype)

@@ -81,14 +81,15 @@ class BatchPhysics:
 
     # --- stepping ------------------------------------------------------------------------------
 
-    def step(self, substeps: int) -> np.ndarray:
-        """``substeps`` physics steps of every env with the current controls. Returns which envs
-        failed: a MuJoCo error or a new warning, a non-finite state, or a joint or root speed
-        above ``max_joint_speed``. A failed env's state is made finite (velocities 0) so that
-        queries stay finite; it needs a reset."""
+    def step(self, substeps: int, ids: np.ndarray | None = None) -> np.ndarray:
+        """``substeps`` physics steps of every env (or of ``ids`` only: the others keep their
+        state) with the current controls. Returns which envs failed: a MuJoCo error or a new
+        warning, a non-finite state, or a joint or root speed above ``max_joint_speed``. A
+        failed env's state is made finite (velocities 0) so that queries stay finite; it needs
+        a reset."""
         failed = np.zeros(self.num_envs, dtype=bool)
         try:
-            self.batch.step(nstep=substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            self.batch.step(ids, nstep=substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
         except mujoco.batch.SimulationError as err:
             failed[err.ids] = True
         qpos, qvel = self.qpos, self.qvel

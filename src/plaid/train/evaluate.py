@@ -1,7 +1,9 @@
 """Evaluation: does the biped cross the terrain? And the paper's score beside it.
 
 Each episode runs on its own terrain from a fixed seed, all in parallel, with the policy's mean
-action, on the task's full ranges (no curriculum level, no stall termination). Per task:
+action, on the task's full ranges (no curriculum level, no stall termination); an episode that
+has ended is stepped no more (the env's ``autoreset=False``), so falls cost nothing after. Per
+task:
 
 * ``success``: the fraction of episodes that covered at least ``success_fraction`` of the
   distance the target speed covers in the episode (80 m in 100 s at 1 m/s) without falling,
@@ -99,7 +101,8 @@ class Evaluator:
         self.env = BipedVectorEnv(episodes * len(self.tasks), config,
                                   terrains_per_env=[t for t in self.tasks for _ in range(episodes)],
                                   num_threads=num_threads, seed=seed,
-                                  seed_keys=list(range(episodes)) * len(self.tasks))
+                                  seed_keys=list(range(episodes)) * len(self.tasks),
+                                  autoreset=False)
         self.seed = seed
         self.torch_threads = int(torch_threads)
         """PyTorch threads while evaluating (1: see :meth:`evaluate`)."""
@@ -140,7 +143,7 @@ class Evaluator:
         x_start = env.qpos()[:, 0].copy()
         x_end = x_start.copy()
         trajectory = [env.qpos()] if record else None
-        profiles = list(env.profiles)  # an env that ends is given a new terrain at once
+        profiles = list(env.profiles)
         for _ in range(max_steps):
             actions = np.concatenate([policy(obs[b]) for b in blocks]) if len(blocks) > 1 \
                 else policy(obs)

@@ -84,13 +84,7 @@ def load_policy(source: str | Path, which: str = "best"):
     policy = from_spec(data["policy_spec"])
     policy.load_state_dict(data["algo"]["policy"])
     policy.eval()
-    config = from_dict(TrainConfig, data["trainer"]["config"])
-
-    @torch.no_grad()
-    def act(obs):
-        return policy(torch.as_tensor(obs, dtype=torch.float32)).numpy()
-
-    return act, config
+    return policy.frozen(), from_dict(TrainConfig, data["trainer"]["config"])
 
 
 class Trainer:
@@ -263,7 +257,7 @@ class Trainer:
 
     def _evaluate(self) -> dict:
         start = time.perf_counter()
-        results = self.evaluator.evaluate(self.algo.act_deterministic)
+        results = self.evaluator.evaluate(self.algo.frozen_policy())
         if len(results) == 1:
             result = next(iter(results.values()))
         else:  # the mean over tasks, and each task's own numbers
