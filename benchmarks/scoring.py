@@ -5,7 +5,10 @@ evaluation tasks, ``--episodes`` 100 s episodes each, twice in the same process:
 ``Evaluator`` per task in turn (how stages were scored before), then one ``Evaluator`` over all
 the tasks at once. Reports both wall clocks, their ratio, and whether every number agrees.
 With ``--threads-too`` the one pass runs again with PyTorch on 2 threads (the trainer's, which
-scoring used before issue 10): both wall clocks and their ratio.
+scoring used before issue 10): both wall clocks and their ratio. With ``--module-too`` it runs
+again with the policy called as a module (``policy(obs)``, how evaluations called it before the
+frozen copy, ``GaussianPolicy.frozen``): both wall clocks, their ratio, and whether the numbers
+agree.
 
     python benchmarks/scoring.py --run out/plaid/stages/distill_gaps-s0-<key> --json
 """
@@ -20,7 +23,7 @@ import torch
 
 from plaid.physics.terrain import PAPER_TERRAINS
 from plaid.train.evaluate import Evaluator
-from plaid.train.runner import load_policy
+from plaid.train.runner import load_policy, load_policy_module
 
 from _report import emit
 
@@ -33,6 +36,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=2000)
     parser.add_argument("--threads-too", action="store_true",
                         help="also time the one pass with PyTorch on 2 threads")
+    parser.add_argument("--module-too", action="store_true",
+                        help="also time the one pass with the policy called as a module")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
@@ -57,6 +62,21 @@ def main() -> None:
         threads = {"batched_minutes_2_threads": round(on_two / 60.0, 3),
                    "one_thread_speedup": round(on_two / together, 3),
                    "success_2_threads": {t: r["success"] for t, r in two.items()}}
+    module = {}
+    if args.module_too:
+        policy, _ = load_policy_module(args.run)
+
+        @torch.no_grad()
+        def call(obs):
+            return policy(torch.as_tensor(obs, dtype=torch.float32)).numpy()
+
+        start = time.perf_counter()
+        as_module = Evaluator(env_config, tasks, args.episodes, args.seconds,
+                              args.seed).evaluate(call)
+        module_time = time.perf_counter() - start
+        module = {"batched_minutes_module": round(module_time / 60.0, 3),
+                  "frozen_speedup": round(module_time / together, 3),
+                  "same_results_module": as_module == batched}
     emit({
         "run": args.run,
         "tasks": list(tasks),
@@ -68,6 +88,7 @@ def main() -> None:
         "same_results": one_by_one == batched,
         "success": {t: r["success"] for t, r in batched.items()},
         **threads,
+        **module,
     }, args.json)
 
 

@@ -74,10 +74,6 @@ class FloorProbe:
         """Env steps per second of the bare physics (NaN before the first probe)."""
         return self.probes * self.physics.num_envs / self.seconds if self.seconds else math.nan
 
-    def physics_share(self, steps: int, seconds: float) -> float:
-        """The share of ``seconds`` that ``steps`` env steps take at the floor's rate."""
-        return steps / self.steps_per_s / seconds
-
 
 def base_config(preset: str, stage: str | None) -> tuple[str, TrainConfig]:
     """The name and training config of ``stage`` of ``preset``'s plaid chain (no start, no
@@ -144,7 +140,6 @@ def main() -> None:
         "ratio": train_rate / probe.steps_per_s,
         "floor_probes": probe.probes,
         "share_env": env_time / total,
-        "share_physics": probe.physics_share(summary["steps"], total),
         "share_update": parts["update"] / total,
         "share_other": 1.0 - (env_time + parts["update"]) / total,
         "updates": summary["updates"],

@@ -29,7 +29,10 @@ stages:                       # some skills get other budgets; a transfer stage 
   distill_incline: {eval_episodes: 0, stop_success: 0}
   distill_steps: {eval_episodes: 0, stop_success: 0}
   distill_slopes: {eval_episodes: 0, stop_success: 0}
-  distill_gaps: {eval_episodes: 0, stop_success: 0}
+  distill_gaps:               # the final policy: 10 epochs over each rollout, not 5 (3 seeds of
+    eval_episodes: 0          # it from the same experts: incline 60.0-60.5 m against 57.8-61.1,
+    stop_success: 0           # mixed falls 13-20 % against 13-30 %, gaps alike; 1.3x its
+    distill.epochs: 10        # training time: docs/DECISIONS.md, "The main job in 30 minutes")
 train:
   num_envs: 64
   ppo: {update_dtype: bfloat16}   # the update's products in bfloat16 (docs/DECISIONS.md)

@@ -75,16 +75,22 @@ def load_networks(source: str | Path, kind: str | None = None):
     return policy, value, data
 
 
-def load_policy(source: str | Path, which: str = "best"):
-    """The deterministic policy (numpy observations -> mean actions) of a run or checkpoint,
-    and the config it was trained with."""
+def load_policy_module(source: str | Path, which: str = "best"):
+    """The policy module (in eval mode) of a run or checkpoint, and the config it was trained
+    with."""
     from plaid.config import from_dict
 
     data = load_checkpoint(resolve(source, which), require=("policy_spec", "algo", "trainer"))
     policy = from_spec(data["policy_spec"])
     policy.load_state_dict(data["algo"]["policy"])
-    policy.eval()
-    return policy.frozen(), from_dict(TrainConfig, data["trainer"]["config"])
+    return policy.eval(), from_dict(TrainConfig, data["trainer"]["config"])
+
+
+def load_policy(source: str | Path, which: str = "best"):
+    """The deterministic policy (numpy observations -> mean actions) of a run or checkpoint,
+    and the config it was trained with."""
+    policy, config = load_policy_module(source, which)
+    return policy.frozen(), config
 
 
 class Trainer:

@@ -1,0 +1,67 @@
+"""benchmarks/train_throughput.py: the trainer it measures, and its floor probe on real physics."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from plaid.config import ConfigError
+from plaid.physics.batch import BatchPhysics
+from plaid.physics.biped import build_model
+from plaid.physics.terrain import TerrainGrid
+
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    sys.path.insert(0, str(BENCHMARKS))  # the script imports its sibling _report
+    try:
+        spec = importlib.util.spec_from_file_location("train_throughput",
+                                                      BENCHMARKS / "train_throughput.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    return module
+
+
+def test_the_trainer_measured_is_the_main_jobs_stage_or_the_defaults(bench):
+    name, config = bench.base_config("plaid", None)
+    assert name == "rl_flat" and config.task == "flat" and config.net.kind == "blind"
+    assert config.ppo.update_dtype == "bfloat16" and not config.init  # the preset's, no start
+    name, config = bench.base_config("plaid", "tl_steps")
+    assert config.task == "steps" and config.net.kind == "sighted" and not config.init
+    assert bench.base_config("none", None)[0] == "defaults"
+    with pytest.raises(ConfigError, match="distill_steps.*not an RL stage"):
+        bench.base_config("plaid", "distill_steps")
+    with pytest.raises(ConfigError, match="--stage needs a --preset"):
+        bench.base_config("none", "rl_flat")
+
+
+def test_the_probe_steps_a_copy_and_leaves_the_training_its_own(bench):
+    physics = BatchPhysics(build_model(TerrainGrid(length=10.0, flat_start=1.0), substeps=2), 2,
+                           num_threads=1)
+    physics.reset(np.arange(2))
+    physics.qvel[:, 0] = [0.2, 0.6]
+    physics.start_warning_counts()
+    twin = BatchPhysics(build_model(TerrainGrid(length=10.0, flat_start=1.0), substeps=2), 2,
+                        num_threads=1)
+    twin.reset(np.arange(2))
+    twin.state[:] = physics.state
+    twin.forward()
+    twin.start_warning_counts()
+    probe = bench.FloorProbe(physics, every=2)
+    for _ in range(4):
+        physics.step(2)
+        twin.step(2)
+    assert probe.calls == 4 and probe.probes == 2
+    np.testing.assert_array_equal(physics.state, twin.state)  # the training's own steps
+    # the last probe stepped the state before the 4th step, with its controls: the same step
+    np.testing.assert_array_equal(probe.bare.state, physics.state)
+    assert probe.seconds > 0 and probe.overhead >= probe.seconds
+    assert probe.steps_per_s == pytest.approx(2 * 2 / probe.seconds)
+    with pytest.raises(ValueError, match="probe-every"):
+        bench.FloorProbe(physics, every=0)
