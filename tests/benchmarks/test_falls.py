@@ -1,31 +1,20 @@
 """benchmarks/falls.py: the ground around a fall, classified on constructed terrains by hand,
 and the falls of a constructed recorded evaluation."""
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 GRID = TerrainGrid(behind=2.0, length=20.0)
 XS = GRID.x
 
 
 @pytest.fixture(scope="module")
-def falls():
-    sys.path.insert(0, str(BENCHMARKS))  # the script imports its sibling _report
-    try:
-        spec = importlib.util.spec_from_file_location("falls", BENCHMARKS / "falls.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCHMARKS))
-    return module
+def falls(benchmark_script):
+    return benchmark_script("falls")
 
 
 def ramp(start: float, end: float, degrees: float) -> np.ndarray:

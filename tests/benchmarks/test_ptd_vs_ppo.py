@@ -1,22 +1,14 @@
 """benchmarks/ptd_vs_ppo.py without training: the curve summary on hand-computed rows, the run
 configs, the argument checks, the table and the figure."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 from plaid.config import ConfigError
 
-PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "ptd_vs_ppo.py"
-
 
 @pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location("ptd_vs_ppo", PATH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bench(benchmark_script):
+    return benchmark_script("ptd_vs_ppo")
 
 
 def rows(*points):

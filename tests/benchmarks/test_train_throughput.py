@@ -1,9 +1,5 @@
 """benchmarks/train_throughput.py: the trainer it measures, and its floor probe on real physics."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -12,20 +8,10 @@ from plaid.physics.batch import BatchPhysics
 from plaid.physics.biped import build_model
 from plaid.physics.terrain import TerrainGrid
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
-
 
 @pytest.fixture(scope="module")
-def bench():
-    sys.path.insert(0, str(BENCHMARKS))  # the script imports its sibling _report
-    try:
-        spec = importlib.util.spec_from_file_location("train_throughput",
-                                                      BENCHMARKS / "train_throughput.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCHMARKS))
-    return module
+def bench(benchmark_script):
+    return benchmark_script("train_throughput")
 
 
 def test_the_trainer_measured_is_the_main_jobs_stage_or_the_defaults(bench):

@@ -1,26 +1,13 @@
 """benchmarks/transfer_sweep.py: variants parsed as written, and the learned criterion by hand."""
 
 import argparse
-import importlib.util
-import sys
-from pathlib import Path
 
 import pytest
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
-
 
 @pytest.fixture(scope="module")
-def sweep():
-    sys.path.insert(0, str(BENCHMARKS))  # the script imports its sibling _report
-    try:
-        spec = importlib.util.spec_from_file_location("transfer_sweep",
-                                                      BENCHMARKS / "transfer_sweep.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCHMARKS))
-    return module
+def sweep(benchmark_script):
+    return benchmark_script("transfer_sweep")
 
 
 def test_variants_parse_into_a_name_and_overrides(sweep):
