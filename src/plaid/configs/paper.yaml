@@ -97,6 +97,7 @@ stages:
     clip_init_steps: 32768    # clip's PD targets (MSE 0.25 -> 0.0002); so fitted, absolute
                               # actions walked flat in 1.9 minutes (docs/DECISIONS.md)
   # the `plaid` preset's distillations: scored right after they end, not evaluated meanwhile
+  # (plaid's last one passes 10 epochs over each rollout, measured after this preset's run)
   distill_incline: {eval_episodes: 0}
   distill_steps: {eval_episodes: 0}
   distill_slopes: {eval_episodes: 0}
