@@ -36,3 +36,16 @@ def test_band_interpolates_onto_a_common_step_grid() -> None:
     assert xs.tolist() == [0.0, 5.0, 10.0]
     assert mean == pytest.approx([0.0, 0.75, 1.0])
     assert std[1] == pytest.approx(np.std([0.5, 1.0], ddof=1)) and math.isnan(std[2])
+
+
+def test_figure2_says_where_a_task_was_never_evaluated(out: Path) -> None:
+    import dataclasses
+
+    grid = load_grid(out)  # a third task that no stage has learned: nothing evaluated it
+    fig = figures.figure2(dataclasses.replace(grid, tasks=[*grid.tasks, "steps"]))
+    panels = {ax.get_title(): ax for ax in fig.axes}
+    assert [t.get_text() for t in panels["learning steps"].texts] == [
+        "no training evaluations\n(eval_episodes: 0)"]
+    assert panels["learning steps"].get_legend() is None and not panels["learning steps"].lines
+    assert panels["learning incline"].lines and not panels["learning incline"].texts
+    figures.plt.close(fig)

@@ -165,6 +165,13 @@ def _track_curves(grid: GridView, track: Track) -> list[Curve]:
 
 def plot_figure2(grid: GridView, path: Path) -> Path | None:
     """Figure 2: learning each new task, per method."""
+    fig = figure2(grid)
+    return None if fig is None else _save(fig, path)
+
+
+def figure2(grid: GridView) -> plt.Figure | None:
+    """:func:`plot_figure2`'s figure, or None where no task has a curve. A task whose stages
+    were never evaluated while training (``eval_episodes: 0``) gets a panel that says so."""
     tasks = grid.tasks[1:]
     panels = {task: [(track, methods, curves) for track, methods in _tracks(grid, task).items()
                      if (curves := _track_curves(grid, track))] for task in tasks}
@@ -179,8 +186,12 @@ def plot_figure2(grid: GridView, path: Path) -> Path | None:
         ax.set(title=f"learning {task}", xlabel="env steps", ylabel=f"score on {task}",
                ylim=(0, 1))
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    return _save(fig, path)
+        if panels[task]:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no training evaluations\n(eval_episodes: 0)", ha="center",
+                    va="center", transform=ax.transAxes, color="0.4")
+    return fig
 
 
 def _distill_stages(grid: GridView) -> dict[tuple[tuple[int, StageEntry], ...], list[str]]:
