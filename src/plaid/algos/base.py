@@ -74,11 +74,6 @@ class Algorithm(ABC):
         mean = self.policy(torch.as_tensor(obs, dtype=torch.float32))
         return mean.numpy()
 
-    def frozen_policy(self):
-        """:meth:`act_deterministic` on a copy of the policy as it is now (an evaluation's: the
-        same numbers at about half the cost of a small batch, ``GaussianPolicy.frozen``)."""
-        return self.policy.frozen()
-
     # --- shared plumbing -----------------------------------------------------------------------
 
     def zero_counters(self) -> None:

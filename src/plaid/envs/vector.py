@@ -414,20 +414,27 @@ class BipedVectorEnv(VectorEnv):
                 "l": np.where(done, self._steps, 0),
                 "_r": done,
             }
-        if done.any() and not self.autoreset:
-            self._ended |= done
-        elif done.any():
-            ids = np.flatnonzero(done)
-            info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
-            info["_final_obs"] = done
-            if self.config.curriculum.enabled:
-                self.levels[ids] = next_levels(
-                    self.config.curriculum, self.levels[ids], terminated[ids], x[ids],
-                    self._steps[ids] * self.config.control_dt, self.config.reward.target_speed)
-            self._reset_envs(ids)
-            out_obs[ids] = self._obs[ids]
+            if self.autoreset:
+                self._next_episodes(done, terminated, x, out_obs, info)
+            else:
+                self._ended |= done
         info["level"] = self.levels.copy()
         return out_obs, reward, terminated, truncated, info
+
+    def _next_episodes(self, done: np.ndarray, terminated: np.ndarray, x: np.ndarray,
+                       out_obs: np.ndarray, info: dict[str, Any]) -> None:
+        """Same-step autoreset: the ended envs' last observations into ``info``, their next
+        curriculum levels, new episodes, and those episodes' first observations into
+        ``out_obs``."""
+        ids = np.flatnonzero(done)
+        info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
+        info["_final_obs"] = done
+        if self.config.curriculum.enabled:
+            self.levels[ids] = next_levels(
+                self.config.curriculum, self.levels[ids], terminated[ids], x[ids],
+                self._steps[ids] * self.config.control_dt, self.config.reward.target_speed)
+        self._reset_envs(ids)
+        out_obs[ids] = self._obs[ids]
 
     def _clip_lookup(self, phase: np.ndarray) -> np.ndarray:
         """The clip's bodies at ``phase``, ``(n, 12, 4)``: (x, z) relative to the root, (vx, vz)."""

@@ -183,10 +183,9 @@ def chain_jobs(method: str, seed: int, config: ExperimentConfig, out: Path) -> l
         key = stage_key(train, stage, keys)
         keys[stage.name] = key
         used = ([stage.init] if stage.init else []) + [s for _, s in stage.experts]
-        scored = _intermediate_tasks(stage, config)
         jobs[stage.name] = StageJob(stage, seed, key, out / "stages" / f"{stage.name}-s{seed}-{key}",
                                     train, tuple(dict.fromkeys(jobs[n].dir for n in used)),
-                                    tuple(scored))
+                                    _intermediate_tasks(stage, config))
     last = jobs[stage.name]  # the final policy: every task
     jobs[stage.name] = dataclasses.replace(last, final=True, eval_tasks=config.eval_tasks)
     return list(jobs.values())

@@ -319,7 +319,9 @@ class GaussianPolicy(NormalizedModule):
         they are now (later updates do not reach it): for evaluation. The same products as
         ``self(obs)``, so the same numbers (tested), without the modules' dispatch, autograd
         and checks, which were half the time of a small batch's call (docs/DECISIONS.md)."""
-        mean_of, dim = self._frozen_mean(), self.obs_dim
+        with torch.no_grad():
+            mean, scale = (t.clone() for t in self.normalizer._affine(torch.float32))
+        clip, dim, net = self.normalizer.clip, self.obs_dim, self.net.frozen()
 
         @torch.no_grad()
         def act(obs: np.ndarray) -> np.ndarray:
@@ -327,15 +329,9 @@ class GaussianPolicy(NormalizedModule):
             if x.ndim != 2 or x.shape[1] < dim:
                 raise ValueError(f"the policy needs observations (n, >= {dim}); got shape "
                                  f"{tuple(x.shape)}")
-            return mean_of(x).numpy()
+            return net(((x[:, :dim] - mean) * scale).clamp(-clip, clip)).numpy()
 
         return act
-
-    def _frozen_mean(self) -> Callable[[Tensor], Tensor]:
-        with torch.no_grad():
-            mean, scale = (t.clone() for t in self.normalizer._affine(torch.float32))
-        clip, dim, net = self.normalizer.clip, self.obs_dim, self.net.frozen()
-        return lambda x: net(((x[:, :dim] - mean) * scale).clamp(-clip, clip))
 
     def distribution(self, obs: Tensor | np.ndarray) -> torch.distributions.Normal:
         mean = self(obs).float()  # float32 under a bfloat16 autocast too (PPO's update_dtype)

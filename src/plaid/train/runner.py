@@ -263,7 +263,7 @@ class Trainer:
 
     def _evaluate(self) -> dict:
         start = time.perf_counter()
-        results = self.evaluator.evaluate(self.algo.frozen_policy())
+        results = self.evaluator.evaluate(self.algo.policy.frozen())
         if len(results) == 1:
             result = next(iter(results.values()))
         else:  # the mean over tasks, and each task's own numbers
