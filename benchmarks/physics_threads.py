@@ -43,7 +43,8 @@ def record_states(num_envs: int, steps: int, seed: int) -> tuple[list, np.ndarra
     for k in range(steps):
         states[k] = env.batch.state
         env.step(rng.uniform(-0.3, 0.3, (num_envs, 11)))
-        ctrls[k] = env.physics.ctrl  # the controls this step ran with
+        ctrls[k] = env.physics.ctrl  # this step's PD targets (an env that reset at it: its
+        # new episode's first, which is work of the same kind for the timing)
     return env.models, states, ctrls
 
 
@@ -60,6 +61,7 @@ class Stepper:
             batch = mujoco.batch.Batch(models[part][0], n, threads, persistent=True)
             batch.set_models(models[part])
             self.batches.append(batch)
+        self.ctrls = [batch.bind("ctrl") for batch in self.batches]
         self.substeps = substeps
         self.pool = ThreadPoolExecutor(groups - 1) if groups > 1 else None  # kept: no start-up
 
@@ -67,9 +69,9 @@ class Stepper:
         self.batches[g].step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
 
     def timed_step(self, state: np.ndarray, ctrl: np.ndarray) -> float:
-        for batch, part in zip(self.batches, self.parts):
+        for batch, bound, part in zip(self.batches, self.ctrls, self.parts):
             batch.state[:] = state[part]
-            batch.bind("ctrl")[:] = ctrl[part]
+            bound[:] = ctrl[part]
         start = time.perf_counter()
         if len(self.batches) == 1:
             self._step(0)

@@ -26,4 +26,4 @@ def test_split_batches_from_two_python_threads_step_what_one_batch_does(bench):
     after_two = np.concatenate([b.state for b in two.batches])
     np.testing.assert_array_equal(after_one, after_two)
     assert not np.array_equal(after_one, states[1])  # it stepped
-    assert [p for p in two.parts] == [slice(0, 2), slice(2, 4)]
+    assert two.parts == [slice(0, 2), slice(2, 4)]
