@@ -75,9 +75,10 @@ def add_commands(commands) -> None:
     run = commands.add_parser(
         "run", help="the main job (`make run`): the full PLAiD curriculum, then the report",
         description="Learn flat, incline, steps, slopes and gaps one after the other with "
-                    "PLAiD (preset 'plaid', about an hour on 2 cores; preset 'quick' takes a "
-                    "few minutes), score every stage on every task and on mixed terrain, "
-                    "render the final policy on mixed terrain and write the report. Stopped, "
+                    "PLAiD (preset 'plaid', about 30 minutes on 2 cores; preset 'quick' takes a "
+                    "few minutes), score the stages the preset's evaluation.intermediate names "
+                    "and the final policy on every task and on mixed terrain, render the final "
+                    "policy on mixed terrain and write the report. Stopped, "
                     "the same command resumes. The last line is a JSON summary.",
     )
     run.add_argument("--preset", default="plaid",
