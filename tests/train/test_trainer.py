@@ -29,6 +29,7 @@ from plaid.train import runner
 from plaid.train.checkpoint import (FORMAT, VERSION, CheckpointError, load_checkpoint, resolve,
                                     save_checkpoint)
 from plaid.train.evaluate import Evaluator
+from plaid.train.config import evaluation_seed
 from plaid.train.runner import TrainConfig, Trainer, load_networks
 
 STEPS_PER_UPDATE = 4 * 16
@@ -509,6 +510,8 @@ def test_evaluator_same_seed_same_result():
     assert ra == rb == ra2
     rc = Evaluator(EVAL_ENV, "steps", 2, 1.0, seed=6, num_threads=1)(zeros)
     assert rc["scores"] != ra["scores"]
+    # a seed for one call gives that seed's terrains, and the next call is back on its own
+    assert a.evaluate(zeros, seed=6)["steps"] == rc and a(zeros) == ra
 
 
 def test_evaluator_records_trajectories():
@@ -522,8 +525,10 @@ class _Scripted:
 
     def __init__(self, results):
         self.results = list(results)
+        self.seeds = []
 
-    def evaluate(self, policy):
+    def evaluate(self, policy, seed=None):
+        self.seeds.append(seed)
         success, score = self.results.pop(0)
         return {"flat": {"task": "flat", "episodes": 2, "success": success, "score": score,
                          "fall_rate": 0.0, "distance": 1.0, "speed": 1.0, "seconds": 0.5,
@@ -564,6 +569,42 @@ def test_a_run_stops_when_its_skill_is_learned_and_says_so(tmp_path):
     trainer = Trainer(plain, tmp_path / "plain")
     trainer.evaluator = _Scripted([(1.0, 0.5)] * 6)
     assert trainer.run(progress=False)["stopped"] == "budget"
+
+
+def test_each_training_evaluation_has_its_own_terrains_and_resume_goes_on_counting(tmp_path):
+    config = dataclasses.replace(TINY, total_steps=STEPS_PER_UPDATE * 3, eval_every=STEPS_PER_UPDATE,
+                                 checkpoint_every=STEPS_PER_UPDATE, eval_seed=77)
+    assert config.eval_terrains == "fresh"  # the default
+    trainer = Trainer(config, tmp_path / "run")
+    trainer.evaluator = _Scripted([(0.5, 0.5)] * 3)
+    trainer.run(progress=False)
+    fresh = [evaluation_seed(77, k) for k in range(3)]
+    assert trainer.evaluator.seeds == fresh and fresh[0] == 77 and len(set(fresh)) == 3
+    assert [int(r["seed"]) for r in read_csv(tmp_path / "run" / "eval.csv")] == fresh
+    # resumed from its checkpoint, the run's next evaluation is the fourth, on the fourth's seed
+    resumed = Trainer(config, tmp_path / "run", resume=True)
+    assert resumed.evaluations == 3
+    resumed.evaluator = _Scripted([(0.5, 0.5)])
+    assert resumed._evaluate()["seed"] == evaluation_seed(77, 3)
+    # fixed: every evaluation on eval_seed's terrains
+    fixed = dataclasses.replace(config, eval_terrains="fixed")
+    trainer = Trainer(fixed, tmp_path / "fixed")
+    trainer.evaluator = _Scripted([(0.5, 0.5)] * 3)
+    trainer.run(progress=False)
+    assert trainer.evaluator.seeds == [77, 77, 77]
+
+
+def test_evaluation_seeds_are_distinct_and_never_a_small_seed():
+    seeds = [evaluation_seed(1000, k) for k in range(100)]
+    assert seeds[0] == 1000 and len(set(seeds)) == 100
+    assert all(s >= 2**16 for s in seeds[1:])  # never a scoring seed such as 2000 or 3000
+    assert seeds == [evaluation_seed(1000, k) for k in range(100)]  # the same every time
+    assert evaluation_seed(1001, 1) != seeds[1]
+
+
+def test_eval_terrains_must_be_fresh_or_fixed():
+    with pytest.raises(ValueError, match="eval_terrains must be one of fresh, fixed, got 'new'"):
+        dataclasses.replace(TINY, eval_terrains="new")
 
 
 def test_a_checkpoint_is_also_written_by_the_clock(tmp_path):

@@ -8,12 +8,28 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from plaid.algos.config import DistillConfig, PPOConfig, PTDConfig
 from plaid.envs.vector import EnvConfig
 from plaid.networks.config import NetConfig
 from plaid.physics.terrain import terrain_spec
 
 ALGOS = ("ppo", "ptd", "cacla", "distill")
+
+EVAL_TERRAINS = ("fresh", "fixed")
+"""What :attr:`TrainConfig.eval_terrains` allows."""
+
+
+def evaluation_seed(seed: int, index: int) -> int:
+    """The terrain seed of training evaluation ``index`` (0-based) under ``eval_terrains:
+    fresh``: ``seed`` itself for the first, then a 32-bit seed drawn from ``(seed, index)`` (a
+    small integer such as a scoring seed one time in millions at most; the tests check the
+    first hundred)."""
+    if index == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
+
 
 RUNTIME_FIELDS = ("torch_threads", "physics_threads", "checkpoint_seconds")
 """Fields that change how fast a run goes, not what it computes: a run may resume with others."""
@@ -54,6 +70,12 @@ class TrainConfig:
     """Length of an evaluation episode (s)."""
     eval_seed: int = 1000
     """Seed of the evaluation terrains and starts."""
+    eval_terrains: str = "fresh"
+    """``fresh``: each training evaluation on its own terrains (the first on ``eval_seed``'s,
+    the k-th on :func:`evaluation_seed` ``(eval_seed, k)``'s), so that ``stop_patience``
+    evaluations in a row are that many times ``eval_episodes`` distinct terrains; ``fixed``:
+    every evaluation on ``eval_seed``'s (the same few terrains, which a lucky policy can cross
+    twice in a row)."""
     success_fraction: float = 0.8
     """An evaluation episode succeeds when it covers this fraction of target_speed x its
     length without falling. The ``best`` checkpoint has the highest success, the paper's score
@@ -115,6 +137,9 @@ class TrainConfig:
         if self.clip_init_steps and (self.init or self.algo == "distill"):
             raise ValueError("clip_init_steps fits a fresh policy; a run with an init "
                              "(transfer learning) or a distillation starts from its networks")
+        if self.eval_terrains not in EVAL_TERRAINS:
+            raise ValueError(f"eval_terrains must be one of {', '.join(EVAL_TERRAINS)}, got "
+                             f"{self.eval_terrains!r}")
         if not 0.0 <= self.stop_success <= 1.0:
             raise ValueError(f"stop_success must be in [0, 1], got {self.stop_success}")
         for name in ("num_envs", "total_steps", "checkpoint_every", "torch_threads",

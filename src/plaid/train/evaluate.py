@@ -115,8 +115,10 @@ class Evaluator:
             raise ValueError(f"this evaluator has {len(self.tasks)} tasks; use evaluate()")
         return self.evaluate(policy, record)[self.task]
 
-    def evaluate(self, policy: Policy, record: bool = False) -> dict[str, dict]:
-        """Run every episode of every task at once; task -> its result.
+    def evaluate(self, policy: Policy, record: bool = False,
+                 seed: int | None = None) -> dict[str, dict]:
+        """Run every episode of every task at once; task -> its result. ``seed`` gives the
+        terrains and starts (default: the evaluator's own seed).
 
         PyTorch runs on ``torch_threads`` (1) meanwhile, the caller's setting restored after:
         a second PyTorch thread spins against ``mujoco.batch``'s threads between the policy's
@@ -125,15 +127,15 @@ class Evaluator:
         threads = torch.get_num_threads()
         torch.set_num_threads(self.torch_threads)
         try:
-            return self._evaluate(policy, record)
+            return self._evaluate(policy, record, self.seed if seed is None else int(seed))
         finally:
             torch.set_num_threads(threads)
 
-    def _evaluate(self, policy: Policy, record: bool) -> dict[str, dict]:
+    def _evaluate(self, policy: Policy, record: bool, seed: int) -> dict[str, dict]:
         env = self.env
         n, blocks = env.num_envs, [slice(i * self.episodes, (i + 1) * self.episodes)
                                    for i in range(len(self.tasks))]
-        obs, _ = env.reset(seed=self.seed)
+        obs, _ = env.reset(seed=seed)
         max_steps = env.config.max_episode_steps
         alive = np.ones(n, dtype=bool)
         total = np.zeros(n)

@@ -34,7 +34,8 @@ from plaid.task.reward import TERMS
 from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
                                     save_checkpoint)
 from plaid.train.clip_init import fit_to_clip
-from plaid.train.config import ALGOS, RUNTIME_FIELDS, TrainConfig  # noqa: F401 (re-exported)
+from plaid.train.config import (ALGOS, RUNTIME_FIELDS, TrainConfig,  # noqa: F401 (re-exported)
+                                evaluation_seed)
 from plaid.train.evaluate import Evaluator, better
 from plaid.train.logger import RunLogger
 
@@ -137,6 +138,8 @@ class Trainer:
         self.best_success = -math.inf
         self.learned_streak = 0
         """Training evaluations in a row that reached ``stop_success``."""
+        self.evaluations = 0
+        """Training evaluations done (the next one's index, for ``eval_terrains: fresh``)."""
         self.last_eval: dict | None = None
         self.episode_stats = _EpisodeStats()
         resume_step = None
@@ -157,6 +160,7 @@ class Trainer:
             self.best_score = float(t["best_score"])
             self.best_success = float(t["best_success"])
             self.learned_streak = int(t["learned_streak"])
+            self.evaluations = int(t["evaluations"])
             self.last_eval = t.get("last_eval")
             torch.set_rng_state(data["rng"]["torch"])
             resume_step = self.steps
@@ -263,7 +267,11 @@ class Trainer:
 
     def _evaluate(self) -> dict:
         start = time.perf_counter()
-        results = self.evaluator.evaluate(self.algo.policy.frozen())
+        c = self.config
+        seed = evaluation_seed(c.eval_seed, self.evaluations) if c.eval_terrains == "fresh" \
+            else c.eval_seed
+        results = self.evaluator.evaluate(self.algo.policy.frozen(), seed=seed)
+        self.evaluations += 1
         if len(results) == 1:
             result = next(iter(results.values()))
         else:  # the mean over tasks, and each task's own numbers
@@ -277,6 +285,7 @@ class Trainer:
         self.eval_seconds += time.perf_counter() - start
         result["steps"] = self.steps
         result["minutes"] = self.train_seconds / 60.0
+        result["seed"] = seed
         self.last_eval = result
         row = {k: v for k, v in result.items() if isinstance(v, (int, float))}
         row.update({f"term_{k}": v for k, v in result["terms"].items()})
@@ -311,6 +320,7 @@ class Trainer:
                 "best_score": self.best_score,
                 "best_success": self.best_success,
                 "learned_streak": self.learned_streak,
+                "evaluations": self.evaluations,
                 "last_eval": None if self.last_eval is None else {
                     k: v for k, v in self.last_eval.items() if k not in ("trajectory", "profiles")},
             },
