@@ -13,7 +13,7 @@ from plaid.experiment.manifest import load_grid
 from plaid.experiment.measures import final_scores, forgetting, matrix, summary
 from plaid.experiment.paper import TABLE1_RELATIVE_CHANGE
 
-from .experiment_dir import EVAL_TASKS, out  # noqa: F401 (out: a fixture)
+from .experiment_dir import EVAL_TASKS, out, stage_dir  # noqa: F401 (out: a fixture)
 
 
 def test_final_scores_are_table_2_over_finished_seeds(out: Path) -> None:
@@ -50,6 +50,30 @@ def test_forgetting_is_relative_change_from_the_first_stage_that_learned_the_tas
     multi = forgetting(grid, "multitasker")
     assert multi["flat"] == pytest.approx([(0.85 - 0.9) / 0.9])
     assert multi["incline"] == pytest.approx([0.0])
+
+
+def _with_episodes(out: Path, stage: str, seed: int, task: str, scores: list[float],
+                   successes: list[bool]) -> None:
+    path = out / stage_dir(stage, seed) / "result.json"
+    result = json.loads(path.read_text())
+    result["scores"][task].update(scores=scores, successes=successes, score=float(np.mean(scores)),
+                                  success=float(np.mean(successes)))
+    path.write_text(json.dumps(result))
+
+
+def test_the_change_against_the_expert_is_on_the_expert_s_terrains(out: Path) -> None:
+    # seed 0's incline expert scored on 2 terrains, the final policy on 4 whose first 2 are
+    # the expert's: the change is on those 2 (the other two are harder for any policy)
+    _with_episodes(out, "tl_incline", 0, "incline", [0.8, 0.6], [True, True])
+    _with_episodes(out, "distill_incline", 0, "incline", [0.7, 0.6, 0.2, 0.1],
+                   [True, False, False, False])
+    grid = load_grid(out)
+    assert forgetting(grid, "plaid")["incline"][0] == pytest.approx((0.65 - 0.7) / 0.7)
+    success = summary(grid, "plaid", seed=0)
+    assert success["success_change"]["incline"] == pytest.approx(0.5 - 1.0)
+    assert success["success"]["incline"] == pytest.approx(0.25)  # the final's own: all 4
+    # seed 1 has no per-episode lists: the means, as before
+    assert forgetting(grid, "plaid")["incline"][1] == pytest.approx((0.54 - 0.6) / 0.6)
 
 
 def test_matrix_is_each_stage_on_each_eval_task_mean_over_seeds(out: Path) -> None:

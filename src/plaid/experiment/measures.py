@@ -25,12 +25,34 @@ MEASURES = ("success", "score")
 """What a table or matrix can show: the locomotion measure, and the paper's."""
 
 
+EPISODE_LISTS = {"score": "scores", "success": "successes", "distance": "distances",
+                 "fall_rate": "falls"}
+"""Where a stage's scoring keeps each measure per episode (episode ``k`` on the ``k``-th terrain
+and start of the scoring seed, whatever the number of episodes)."""
+
+
 def _score(result: dict[str, Any] | None, task: str, measure: str = "score") -> float | None:
     """A finished stage's ``measure`` (score, success, distance, fall_rate) on a task, or None."""
     if result is None:
         return None
     value = result.get("scores", {}).get(task, {}).get(measure)
     return None if value is None else float(value)
+
+
+def _paired(final: dict[str, Any] | None, expert: dict[str, Any] | None, task: str,
+            measure: str) -> tuple[float, float] | None:
+    """The final policy's and the expert's ``measure`` on the terrains both were scored on: the
+    first ``n`` episodes of each, ``n`` the fewer of their episodes (the final policy is scored
+    on more terrains than an expert, and the first of them are the expert's). None where a
+    result has no per-episode list."""
+    lists = []
+    for result in (final, expert):
+        values = (result or {}).get("scores", {}).get(task, {}).get(EPISODE_LISTS[measure])
+        if not values:
+            return None
+        lists.append(values)
+    n = min(len(v) for v in lists)
+    return float(np.mean(lists[0][:n], dtype=float)), float(np.mean(lists[1][:n], dtype=float))
 
 
 def expert_stage(chain: list[StageEntry], task: str) -> StageEntry | None:
@@ -55,7 +77,9 @@ def forgetting_by_seed(grid: GridView, method: str, measure: str = "score"
                         ) -> dict[int, dict[str, float]]:
     """seed -> task -> the change of ``measure``, final against expert, where both have
     finished: relative, (final - expert) / expert (expert > 0), for the score; a difference,
-    final - expert, for success."""
+    final - expert, for success. Paired: both on the same terrains, the expert's (the first
+    episodes of the final policy's scoring; :func:`_paired`), so that the change is the
+    policy's and not the terrains' (the first 10 incline terrains are 5 m easier than 30)."""
     by_seed = {}
     for seed in grid.seeds:
         chain = grid.chain(method, seed)
@@ -63,8 +87,11 @@ def forgetting_by_seed(grid: GridView, method: str, measure: str = "score"
         changes = {}
         for task in grid.tasks:
             expert = expert_stage(chain, task)
-            new = _score(final, task, measure)
-            old = _score(grid.result(expert), task, measure) if expert is not None else None
+            if expert is None:
+                continue
+            pair = _paired(final, grid.result(expert), task, measure)
+            new, old = pair if pair is not None else (
+                _score(final, task, measure), _score(grid.result(expert), task, measure))
             if new is None or old is None:
                 continue
             if measure != "score":

@@ -34,9 +34,11 @@ Definitions:
 - **Table 1** (forgetting): per task, the relative change (final - expert) / expert of the
   task's score, and its average over tasks; mean ± std over seeds. Negative means forgotten,
   0 no change, -1 forgotten completely, as in the paper's Table 1. A seed counts for a task once
-  both its final policy and that task's expert have finished.
+  both its final policy and that task's expert have finished. Paired: both are measured on the
+  terrains the expert was scored on, which are the first of the final policy's (same scoring
+  seed), so a change is the policy's, not the terrains'.
 - **success table**: the final policy's success per task (Table 2's twin), and the change of
-  success, final - expert (Table 1's twin, a difference of fractions).
+  success, final - expert on the expert's terrains (Table 1's twin, a difference of fractions).
 - **matrix**: per method, each stage of the chain (rows) scored on every evaluation task
   (columns, including the zero-shot ``mixed``), mean over the seeds where the stage finished;
   one matrix of success and one of the score.
@@ -288,7 +290,8 @@ def _markdown(grid: GridView, report_dir: Path, figures: dict[str, Path | None],
         "## Status", "", *_status(grid), "",
         "## Success: does the final policy cross each terrain?", "",
         "The fraction of evaluation episodes that covered 80 % of the target distance without "
-        "falling, then the change against each task's expert (final - expert).", "",
+        "falling, then the change against each task's expert (final - expert, both on the "
+        "expert's scoring terrains).", "",
         *_success_table(grid), "",
         "## Table 2: the final policy's score (the paper's measure)", "", *_table2(grid), "",
         "## Table 1: relative change of each task's score, final vs expert (forgetting)", "",
