@@ -36,7 +36,8 @@ stages:                       # some skills get other budgets; a transfer stage 
 train:
   num_envs: 64
   ppo: {update_dtype: bfloat16}   # the update's products in bfloat16 (docs/DECISIONS.md)
-  stop_success: 0.9           # learned: two training evaluations in a row cross 0.9 of theirs
+  stop_success: 0.9           # learned: two training evaluations in a row cross 0.9 of theirs,
+                              # each on its own terrains (eval_terrains: fresh, the default)
   env:                        # training inclines end (6-10 m, then 2-5 m level), as mixed
     train_terrains:           # terrain's do; scoring keeps the paper's (DECISIONS.md,
       incline: {ramp_length: [6, 10]}  # "Inclines that end")
