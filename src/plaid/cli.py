@@ -257,11 +257,11 @@ def _train_config(args: argparse.Namespace):
     --resume), then --config, then the flags, then --set. With --resume, settings that change
     what the run computes are an error: a run continues with its own config."""
     from plaid.config import ConfigError, apply_overrides, differences, load_yaml, to_dict
-    from plaid.train.config import RUNTIME_FIELDS, TrainConfig
+    from plaid.train.config import RUNTIME_FIELDS, WRITTEN_BEFORE, TrainConfig
 
-    def load(path: Path, what: str) -> TrainConfig:
+    def load(path: Path, what: str, missing: dict | None = None) -> TrainConfig:
         try:
-            return load_yaml(path, TrainConfig)
+            return load_yaml(path, TrainConfig, missing)
         except ConfigError as err:
             raise ConfigError(f"{what} {path}: {err}") from None
 
@@ -274,7 +274,7 @@ def _train_config(args: argparse.Namespace):
     saved_path = args.out / "config.yaml"
     if not saved_path.is_file():
         raise ConfigError(f"--resume: {args.out} has no config.yaml (not a run)")
-    saved = load(saved_path, "--resume:")
+    saved = load(saved_path, "--resume:", WRITTEN_BEFORE)  # the run's own, as it was written
     base = load(args.config, "--config") if args.config is not None else saved
     config = apply_overrides(base, args.overrides, flags)
     changed = [k for k in differences(to_dict(saved), to_dict(config))

@@ -228,14 +228,15 @@ def to_dict(config: Any) -> dict:
     return plain(config)
 
 
-def load_yaml(path: str | Path, cls: type[T]) -> T:
+def load_yaml(path: str | Path, cls: type[T], missing: dict | None = None) -> T:
     """Read a YAML 1.2 file into the dataclass ``cls``; an unreadable file, malformed YAML and
-    bad fields raise ``ConfigError`` (naming the field, not the file)."""
+    bad fields raise ``ConfigError`` (naming the field, not the file). ``missing``: values for
+    top-level fields the file does not name (instead of the fields' defaults)."""
     data = read_yaml(path)
     if not isinstance(data, dict):
         raise ConfigError(f"expected a mapping of {cls.__name__} fields, "
                           f"got {type(data).__name__}")
-    return from_dict(cls, data, "")
+    return from_dict(cls, {**(missing or {}), **data}, "")
 
 
 def differences(a: dict, b: dict, prefix: str = "") -> list[str]:

@@ -380,6 +380,27 @@ def test_resume_with_a_changed_config_on_the_command_line(tiny_run, tmp_path, ca
     assert "eval_episodes" in err and "different config" in err
 
 
+def test_a_run_written_before_eval_terrains_resumes_with_fixed_terrains(tiny_run, tmp_path):
+    # a run of the code before the field: no eval_terrains in its config.yaml or checkpoint,
+    # no evaluation count in its trainer state; every evaluation was on eval_seed's terrains
+    run = tmp_path / "old"
+    shutil.copytree(tiny_run[0], run)
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    del saved["eval_terrains"]
+    (run / "config.yaml").write_text(yaml.safe_dump(saved, sort_keys=False))
+    path = run / "checkpoints" / "latest.pt"
+    data = load_checkpoint(path)
+    del data["trainer"]["config"]["eval_terrains"], data["trainer"]["evaluations"]
+    save_checkpoint(path, data)
+    old = dataclasses.replace(TINY, eval_terrains="fixed")
+    trainer = Trainer(old, run, resume=True)
+    assert trainer.evaluations == 0 and trainer.config.eval_terrains == "fixed"
+    with pytest.raises(CheckpointError, match="eval_terrains"):  # not what it was written with
+        Trainer(TINY, run, resume=True)
+    assert main(["train", "--out", str(run), "--resume", "--no-progress"]) == 0
+    assert yaml.safe_load((run / "config.yaml").read_text()) == saved  # its config untouched
+
+
 def test_resolve_prefers_best_then_latest(tiny_run, tmp_path):
     run = tmp_path / "copy"
     shutil.copytree(tiny_run[0], run)

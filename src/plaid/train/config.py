@@ -31,6 +31,18 @@ def evaluation_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
 
 
+WRITTEN_BEFORE: dict[str, object] = {"eval_terrains": "fixed"}
+"""Fields added since runs were first written, with the value that does what a run written
+before the field did: a run's saved config that lacks one is read with it (:func:`as_written`),
+so that it resumes as it started."""
+
+
+def as_written(data: dict) -> dict:
+    """A saved run's config dict (``config.yaml``, a checkpoint's) with the fields it predates
+    filled in with :data:`WRITTEN_BEFORE`'s values."""
+    return {**WRITTEN_BEFORE, **data}
+
+
 RUNTIME_FIELDS = ("torch_threads", "physics_threads", "checkpoint_seconds")
 """Fields that change how fast a run goes, not what it computes: a run may resume with others."""
 

@@ -35,7 +35,7 @@ from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
                                     save_checkpoint)
 from plaid.train.clip_init import fit_to_clip
 from plaid.train.config import (ALGOS, RUNTIME_FIELDS, TrainConfig,  # noqa: F401 (re-exported)
-                                evaluation_seed)
+                                as_written, evaluation_seed)
 from plaid.train.evaluate import Evaluator, better
 from plaid.train.logger import RunLogger
 
@@ -144,7 +144,8 @@ class Trainer:
         self.episode_stats = _EpisodeStats()
         resume_step = None
         if data is not None:
-            changed = [k for k in differences(data["trainer"]["config"], to_dict(config))
+            changed = [k for k in differences(as_written(data["trainer"]["config"]),
+                                              to_dict(config))
                        if k not in RUNTIME_FIELDS]
             if changed:
                 raise CheckpointError(f"{latest} was written with a different config "
@@ -160,7 +161,7 @@ class Trainer:
             self.best_score = float(t["best_score"])
             self.best_success = float(t["best_success"])
             self.learned_streak = int(t["learned_streak"])
-            self.evaluations = int(t["evaluations"])
+            self.evaluations = int(t.get("evaluations", 0))  # 0: written before the count
             self.last_eval = t.get("last_eval")
             torch.set_rng_state(data["rng"]["torch"])
             resume_step = self.steps
