@@ -31,11 +31,14 @@ EPISODE_LISTS = {"score": "scores", "success": "successes", "distance": "distanc
 and start of the scoring seed, whatever the number of episodes)."""
 
 
+def _on_task(result: dict[str, Any] | None, task: str) -> dict[str, Any]:
+    """A finished stage's scoring on a task (empty where it has none)."""
+    return (result or {}).get("scores", {}).get(task, {})
+
+
 def _score(result: dict[str, Any] | None, task: str, measure: str = "score") -> float | None:
     """A finished stage's ``measure`` (score, success, distance, fall_rate) on a task, or None."""
-    if result is None:
-        return None
-    value = result.get("scores", {}).get(task, {}).get(measure)
+    value = _on_task(result, task).get(measure)
     return None if value is None else float(value)
 
 
@@ -47,7 +50,7 @@ def _paired(final: dict[str, Any] | None, expert: dict[str, Any] | None, task: s
     result has no per-episode list."""
     lists = []
     for result in (final, expert):
-        values = (result or {}).get("scores", {}).get(task, {}).get(EPISODE_LISTS[measure])
+        values = _on_task(result, task).get(EPISODE_LISTS[measure])
         if not values:
             return None
         lists.append(values)
@@ -89,9 +92,10 @@ def forgetting_by_seed(grid: GridView, method: str, measure: str = "score"
             expert = expert_stage(chain, task)
             if expert is None:
                 continue
-            pair = _paired(final, grid.result(expert), task, measure)
+            learned = grid.result(expert)
+            pair = _paired(final, learned, task, measure)
             new, old = pair if pair is not None else (
-                _score(final, task, measure), _score(grid.result(expert), task, measure))
+                _score(final, task, measure), _score(learned, task, measure))
             if new is None or old is None:
                 continue
             if measure != "score":
