@@ -205,10 +205,27 @@ def test_the_leaf_fields_are_the_free_form_mappings_of_a_training_config():
                 found |= mappings(hint)
             elif hint is dict or typing.get_origin(hint) is dict:
                 found.add(f.name)
+            elif any(dataclasses.is_dataclass(a) for a in typing.get_args(hint)):
+                found.add(f.name)  # an optional section: None or set whole
         return found
 
     assert mappings(TrainConfig) == LEAF_FIELDS == {"experts", "task_weights", "terrain_params",
-                                                 "train_terrains"}
+                                                 "train_terrains", "train_weights"}
     assert is_leaf("terrain_params", {"a": 1}) and is_leaf("experts", {})
     assert is_leaf("train_terrains", {"incline": {"ramp_length": [6, 10]}})
+    assert is_leaf("env.reward.train_weights", {"pose": 0.25}) and not is_leaf("env.reward", {})
     assert is_leaf("ppo", 3) and not is_leaf("ppo", {"lr": 1e-4})
+
+
+def test_training_weights_are_set_whole_over_the_defaults():
+    from plaid.task.reward import RewardWeights
+    from plaid.train.runner import TrainConfig
+
+    config = apply_overrides(TrainConfig(),
+                             ['env.reward.train_weights={"velocity": 0.3, "pose": 0.35}'])
+    assert config.env.reward.train_weights == RewardWeights(velocity=0.3, pose=0.35)
+    assert config.env.reward.weights == RewardWeights()
+    back = from_dict(TrainConfig, parse_yaml(dump_yaml(to_dict(config))))
+    assert back == config and to_dict(TrainConfig())["env"]["reward"]["train_weights"] is None
+    with pytest.raises(ConfigError, match=r"env\.reward\.train_weights.*sum to 1"):
+        apply_overrides(TrainConfig(), ['env.reward.train_weights={"velocity": 0.3}'])

@@ -29,18 +29,21 @@ from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
 T = TypeVar("T")
 
-LEAF_FIELDS = frozenset({"experts", "task_weights", "terrain_params", "train_terrains"})
-"""The config fields (at any depth) whose value is a free-form mapping, not a section of fields:
-a distillation's ``task -> expert``, a multi-task run's ``task -> share of the envs``, a
-terrain's overrides and the training-only terrains.
+LEAF_FIELDS = frozenset({"experts", "task_weights", "terrain_params", "train_terrains",
+                         "train_weights"})
+"""The config fields (at any depth) whose value is one mapping, not a section of fields to look
+into: a distillation's ``task -> expert``, a multi-task run's ``task -> share of the envs``, a
+terrain's overrides, the training-only terrains and the training reward's weights (optional:
+None, or the weights it names over their defaults).
 :func:`differences` compares them whole, and a mapping of overrides (an experiment's
 ``stages``) sets them whole."""
 
 
 def is_leaf(key: str, value: Any) -> bool:
-    """Whether the config value ``value`` under ``key`` is one value rather than a section of
-    fields to look into: anything but a mapping, and the mappings of :data:`LEAF_FIELDS`."""
-    return not isinstance(value, dict) or key in LEAF_FIELDS
+    """Whether the config value ``value`` under ``key`` (a field's name, or a dotted path to
+    it) is one value rather than a section of fields to look into: anything but a mapping, and
+    the mappings of :data:`LEAF_FIELDS`."""
+    return not isinstance(value, dict) or key.rsplit(".", 1)[-1] in LEAF_FIELDS
 
 
 class ConfigError(ValueError):

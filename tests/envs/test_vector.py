@@ -271,8 +271,9 @@ def test_train_terrains_apply_to_training_envs_of_their_kind_and_never_to_evalua
     assert len(tops) >= 10  # 160 m of 6-10 m inclines and 2-5 m plateaus
 
 
-def test_evaluation_scores_the_reward_without_its_speed_gate():
-    reward = RewardConfig(target_speed=1.2, speed_gate=0.5)
+def test_evaluation_scores_the_reward_without_its_speed_gate_or_training_weights():
+    reward = RewardConfig(target_speed=1.2, speed_gate=0.5,
+                          train_weights=RewardWeights(pose=0.35, velocity=0.3))
     cfg = EnvConfig(action_mode="residual", reward=reward, episode_seconds=1.0)
     measured = cfg.for_evaluation()
     assert measured.reward == RewardConfig(target_speed=1.2)

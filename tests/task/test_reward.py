@@ -64,6 +64,18 @@ def test_weights_must_sum_to_one_and_be_non_negative():
     assert abs(sum(w.__dict__.values()) - 1.0) < 1e-9
 
 
+def test_training_weights_replace_the_weights_by_hand():
+    # pose 0.5 and velocity 0.0 of the terms: the paper's weights pay 0.45 * 0.5 + 0.55,
+    # training weights of pose 0.35 and velocity 0.3 pay 0.35 * 0.5 + 0.35
+    terms = {k: np.ones(2) for k in TERMS}
+    terms["pose"], terms["velocity"] = np.full(2, 0.5), np.zeros(2)
+    np.testing.assert_allclose(total_reward(RewardConfig(), terms), 0.45 * 0.5 + 0.35)
+    trained = RewardConfig(train_weights=RewardWeights(pose=0.35, velocity=0.3))
+    np.testing.assert_allclose(total_reward(trained, terms), 0.35 * 0.5 + 0.35)
+    with pytest.raises(ValueError, match="sum to 1"):
+        RewardConfig(train_weights=RewardWeights(velocity=0.3))
+
+
 def test_speed_gate_pays_for_progress_by_hand():
     # perfect imitation (sum 1) at 0, 0.5, 1 and 2 m/s, and backwards
     terms = {k: np.ones(5) for k in TERMS}

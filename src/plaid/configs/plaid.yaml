@@ -16,6 +16,8 @@ stages:                       # some skills get other budgets; a transfer stage 
     total_steps: 2000000      # 20-25 degrees: only a terrain curriculum gets the biped up it
     env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
     env.curriculum.enabled: true
+    env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # speed paid twice the paper's in
+                              # training (scored on the paper's): 70.3 m per 100 s, not 61.3
     eval_episodes: 0          # no incline succeeds at 80 m in 100 s, so nothing stops it, and
     stop_success: 0           # its evaluations only ever chose the last weights (2 runs)
   tl_steps: {total_steps: 1638400}

@@ -146,11 +146,13 @@ class EnvConfig:
 
     def for_evaluation(self) -> "EnvConfig":
         """This task as it is measured: no stall or sink termination, no curriculum (full
-        ranges), no training-only terrains, and the reward without its speed gate, so that the
-        score is the imitation reward alone whatever shaping trained the policy."""
+        ranges), no training-only terrains, and the reward without its speed gate or training
+        weights, so that the score is the imitation reward alone whatever shaping trained the
+        policy."""
+        reward = dataclasses.replace(self.reward, speed_gate=0.0, train_weights=None)
         return dataclasses.replace(self, stall_seconds=0.0, sink_depth=0.0,
                                    curriculum=CurriculumConfig(), train_terrains={},
-                                   reward=dataclasses.replace(self.reward, speed_gate=0.0))
+                                   reward=reward)
 
 
 @functools.lru_cache(maxsize=8)

@@ -86,6 +86,12 @@ class RewardConfig:
     """Progress shaping: the weighted sum is multiplied by ``1 - g + g * clip(v / target, 0,
     1)`` for the forward centre-of-mass speed v, so that with g = 1 standing pays nothing and
     imitation pays in proportion to progress; 0 (the default, and the paper's): no gate."""
+    train_weights: RewardWeights | None = None
+    """Weights of the training reward, when set; every score and evaluation stays on
+    ``weights`` (``EnvConfig.for_evaluation`` drops these), so that a stage trained on other
+    weights is scored on the same reward as every other. None (the default, and the paper's):
+    training is on ``weights``. The main job's incline expert pays speed more (docs/DECISIONS.md,
+    "A faster climb")."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.speed_gate <= 1.0:
@@ -154,9 +160,10 @@ def imitation_terms(config: RewardConfig, physics, reference: tuple, clip_bodies
 
 def total_reward(config: RewardConfig, terms: dict[str, np.ndarray],
                  com_velocity: np.ndarray | None = None) -> np.ndarray:
-    """The weighted sum of the terms, times the speed gate (``RewardConfig.speed_gate``) of the
-    forward centre-of-mass velocity when the gate is on."""
-    w = config.weights
+    """The weighted sum of the terms (by ``RewardConfig.train_weights`` where set, else
+    ``weights``), times the speed gate (``RewardConfig.speed_gate``) of the forward
+    centre-of-mass velocity when the gate is on."""
+    w = config.train_weights or config.weights
     total = sum(getattr(w, name) * value for name, value in terms.items())
     if config.speed_gate:
         if com_velocity is None:
