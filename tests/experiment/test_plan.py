@@ -6,6 +6,7 @@ from plaid.config import ConfigError, from_dict
 from plaid.experiment.config import (METHODS, ExperimentConfig, load_experiment, parse_seeds,
                                      presets)
 from plaid.experiment.plan import chain_jobs, check_stage_names, plan, stage_config
+from plaid.task.reward import RewardConfig, RewardWeights
 
 FIVE = ExperimentConfig()
 
@@ -79,6 +80,15 @@ def test_per_stage_overrides_apply_to_their_stage_only():
     with pytest.raises(ConfigError, match="stages.tl_gaps.*ppo.nope"):
         bad = from_dict(ExperimentConfig, {"stages": {"tl_gaps": {"ppo": {"nope": 1}}}})
         stage_config(plan("plaid", bad)[-2], 0, bad)
+    # a dotted override of a mapping field sets it whole, the weights it does not name at
+    # their defaults; the stage trains on them and is scored on the paper's
+    fast = from_dict(ExperimentConfig, {"stages": {"tl_incline": {
+        "env.reward.train_weights": {"velocity": 0.4, "pose": 0.25}}}})
+    chain = {s.name: s for s in plan("plaid", fast)}
+    incline = stage_config(chain["tl_incline"], 0, fast).env
+    assert incline.reward.train_weights == RewardWeights(velocity=0.4, pose=0.25)
+    assert incline.for_evaluation().reward == RewardConfig()
+    assert stage_config(chain["tl_steps"], 0, fast).env.reward.train_weights is None
     typo = from_dict(ExperimentConfig, {"stages": {"tl_gapz": {"total_steps": 5}}})
     with pytest.raises(ConfigError, match="no stage named 'tl_gapz'"):
         check_stage_names(typo, ["plaid"])
