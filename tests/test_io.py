@@ -32,9 +32,13 @@ def test_a_failed_write_keeps_the_old_file(tmp_path):
         f.write(b"half")
         raise OSError("disk full")
 
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(OSError, match="disk full") as info:
         atomic_write(path, fail)
     assert path.read_text() == "old" and os.listdir(tmp_path) == ["report.md"]
+    # the note names the file and the disk's free space, the error's type and message kept
+    (note,) = info.value.__notes__
+    assert note.startswith(f"while writing {path} (the old file is kept): ")
+    assert note.endswith(" MiB free on its disk")
 
 
 def test_bytes_are_written_as_given(tmp_path):

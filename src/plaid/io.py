@@ -8,7 +8,9 @@
 
 Every write goes to a temporary file beside the target (the same directory, so that the rename
 is atomic), which is synced to disk and renamed over the target once it is complete; on any
-error (a failed write, Ctrl-C) the temporary file is removed and the old file stays. The parent
+error (a failed write, Ctrl-C) the temporary file is removed and the old file stays, and an
+error of the writer gets a note of the file and the free space on its disk (a full disk makes
+``torch.save`` fail with "unexpected pos"). The parent
 directory is made if needed. The new file has a file's usual permissions (``0o666`` less the
 umask), not the private ``0o600`` of :func:`tempfile.mkstemp`.
 """
@@ -16,6 +18,7 @@ umask), not the private ``0o600`` of :func:`tempfile.mkstemp`.
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -39,8 +42,11 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         _fsync(tmp)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         tmp.unlink(missing_ok=True)
+        if isinstance(err, Exception):  # a writer's own error (torch's says "unexpected pos")
+            err.add_note(f"while writing {path} (the old file is kept): "
+                         f"{_free_mib(path.parent):,.0f} MiB free on its disk")
         raise
 
 
@@ -58,6 +64,14 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write_bytes(path, text.encode())
+
+
+def _free_mib(directory: Path) -> float:
+    """Free space of the disk holding ``directory``, in MiB (NaN if it cannot be read)."""
+    try:
+        return shutil.disk_usage(directory).free / 2**20
+    except OSError:
+        return float("nan")
 
 
 def _fsync(path: Path) -> None:
