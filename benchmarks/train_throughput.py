@@ -133,7 +133,7 @@ def main() -> None:
     train_rate = summary["steps"] / total
     result = {
         "preset": args.preset, "stage": stage, "algo": config.algo,
-        "net": config.net.kind, "update_dtype": config.ppo.update_dtype,
+        "net": config.net.kind, "update_dtype": trainer.config.ppo.update_dtype,
         "num_envs": config.num_envs,
         "train_steps_per_s": round(train_rate, 1),
         "physics_floor_steps_per_s": round(probe.steps_per_s, 1),

@@ -99,3 +99,23 @@ def test_check_finite_names_the_learner_and_looks_only_at_its_keys():
         with pytest.raises(FloatingPointError, match="PTD update produced non-finite values"):
             check_finite({"loss": bad, "ev": 0.0}, ["loss", "ev"], "PTD")
     check_finite({"loss": math.nan}, [], "distillation")
+
+
+def test_auto_update_dtype_is_bfloat16_only_where_the_cpu_multiplies_in_it(monkeypatch):
+    """"auto" means bfloat16 on a CPU with native bfloat16 products and float32 elsewhere,
+    where torch emulates them (5.5x slower training on this project's AVX2 machine); the
+    explicit dtypes mean themselves on any CPU."""
+    from plaid.algos import base
+
+    for native, want in ((True, "bfloat16"), (False, "float32")):
+        monkeypatch.setattr(base, "native_bfloat16", lambda native=native: native)
+        assert base.resolve_update_dtype("auto") == want
+        assert base.update_precision("auto").fast_dtype == torch.bfloat16
+        assert base.update_precision("auto")._enabled is (want == "bfloat16")
+        assert base.resolve_update_dtype("float32") == "float32"
+        assert base.resolve_update_dtype("bfloat16") == "bfloat16"
+    # the probe is this CPU's: the instructions torch reports
+    monkeypatch.undo()
+    cpu = torch.cpu
+    assert base.native_bfloat16() is bool(cpu._is_avx512_bf16_supported()
+                                          or cpu._is_amx_tile_supported())

@@ -656,3 +656,20 @@ def test_eval_episodes_zero_evaluates_nothing_and_keeps_the_final_weights_as_bes
         dataclasses.replace(TINY, eval_episodes=-1)
     with pytest.raises(ValueError, match="stop_success needs training evaluations"):
         dataclasses.replace(TINY, eval_episodes=0, stop_success=0.9)
+
+
+@pytest.mark.parametrize("native, want", [(True, "bfloat16"), (False, "float32")])
+def test_an_auto_update_dtype_is_resolved_and_written_as_the_dtype_used(native, want, tmp_path,
+                                                                         monkeypatch):
+    """A trainer resolves "auto" once, when it starts: its config, its run's config.yaml and
+    its learner all hold the dtype this CPU gets, so the run says what it computed."""
+    from plaid.algos import base
+
+    monkeypatch.setattr(base, "native_bfloat16", lambda: native)
+    config = dataclasses.replace(TINY, ppo=dataclasses.replace(
+        TINY.ppo, update_dtype="auto"))
+    trainer = Trainer(config, tmp_path / "run")
+    assert trainer.config.ppo.update_dtype == want == trainer.algo.config.update_dtype
+    assert trainer.config.distill.update_dtype == "float32"  # not auto: as it was
+    written = yaml.safe_load((tmp_path / "run" / "config.yaml").read_text())
+    assert written["ppo"]["update_dtype"] == want

@@ -166,10 +166,29 @@ class BufferedAlgorithm(Algorithm):
         self.store.load_state_dict(state[self.store_key])
 
 
+def native_bfloat16() -> bool:
+    """Whether this CPU multiplies in bfloat16 natively (AVX-512 BF16 or AMX tiles), where an
+    update in bfloat16 is faster than in float32. Without those instructions torch emulates
+    bfloat16 products and the update is several times slower (docs/DECISIONS.md, "The PPO
+    update in bfloat16")."""
+    probes = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")
+    return any(getattr(torch.cpu, name, lambda: False)() for name in probes)
+
+
+def resolve_update_dtype(dtype: str) -> str:
+    """``"auto"`` as the dtype it means on this CPU: ``"bfloat16"`` where
+    :func:`native_bfloat16`, else ``"float32"``; any other dtype as it is."""
+    if dtype == "auto":
+        return "bfloat16" if native_bfloat16() else "float32"
+    return dtype
+
+
 def update_precision(dtype: str) -> torch.autocast:
     """The autocast an update runs under: bfloat16 products (CPU autocast) when ``dtype`` is
-    ``"bfloat16"``, plain float32 (a disabled autocast) when it is ``"float32"``."""
-    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=dtype == "bfloat16")
+    ``"bfloat16"`` (or ``"auto"`` on a CPU with :func:`native_bfloat16`), plain float32 (a
+    disabled autocast) when it is ``"float32"``."""
+    bf16 = resolve_update_dtype(dtype) == "bfloat16"
+    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16)
 
 
 def check_finite(stats: Mapping[str, float], keys: Iterable[str], learner: str) -> None:

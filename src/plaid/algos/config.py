@@ -13,7 +13,7 @@ from typing import Any
 LR_SCHEDULES = ("fixed", "adaptive")
 OPTIMIZERS = ("sgd", "adam")
 LOSSES = ("mse", "kl")
-UPDATE_DTYPES = ("float32", "bfloat16")
+UPDATE_DTYPES = ("float32", "bfloat16", "auto")
 
 
 def linear_anneal(start: float, end: float, step: int, steps: int) -> float:
@@ -70,8 +70,10 @@ class PPOConfig:
     update_dtype: str = "float32"
     """Precision of the update's forward and backward passes: float32, or bfloat16 (CPU
     autocast: the layers' products in bfloat16, on the AMX units of CPUs that have them; the
-    weights, the optimiser, the advantages and the returns stay float32). Acting is float32
-    either way."""
+    weights, the optimiser, the advantages and the returns stay float32), or auto: bfloat16 on
+    a CPU with native bfloat16 products (AVX-512 BF16 or AMX), float32 elsewhere, where
+    bfloat16 is emulated and several times slower. A trainer resolves auto when it starts and
+    its run's ``config.yaml`` holds the dtype it used. Acting is float32 either way."""
 
     def __post_init__(self) -> None:
         for name in ("num_steps", "epochs", "minibatch_size"):
@@ -205,7 +207,7 @@ class DistillConfig:
     """Gradient norm clip, per network (0: none)."""
     update_dtype: str = "float32"
     """Precision of the update's forward and backward passes, as ``ppo.update_dtype``: float32,
-    or bfloat16 (CPU autocast; weights, optimiser and the experts' labels stay float32)."""
+    bfloat16 (CPU autocast; weights, optimiser and the experts' labels stay float32) or auto."""
     lr_decay_updates: int = 0
     """Updates over which the learning rate falls linearly from ``lr`` towards 0 (update ``u``
     uses ``lr * (1 - u / lr_decay_updates)``, then 0); 0: constant. Set to the stage's number

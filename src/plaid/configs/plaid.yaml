@@ -39,7 +39,8 @@ stages:                       # some skills get other budgets; a transfer stage 
     distill.epochs: 10        # training time: docs/DECISIONS.md, "The main job in 30 minutes")
 train:
   num_envs: 64
-  ppo: {update_dtype: bfloat16}   # the update's products in bfloat16 (docs/DECISIONS.md)
+  ppo: {update_dtype: auto}   # the update's products in bfloat16 on a CPU with native bfloat16
+                              # (AVX-512 BF16, AMX), float32 elsewhere (docs/DECISIONS.md)
   stop_success: 0.9           # learned: two training evaluations in a row cross 0.9 of theirs,
                               # each on its own terrains (eval_terrains: fresh, the default)
   env:                        # training inclines end (6-10 m, then 2-5 m level), as mixed
@@ -47,7 +48,7 @@ train:
       incline: {ramp_length: [6, 10]}  # "Inclines that end")
   eval_every: 409600
   eval_episodes: 5
-  distill: {anneal_updates: 15, update_dtype: bfloat16}
+  distill: {anneal_updates: 15, update_dtype: auto}
 # each expert scored on its own task (10 episodes), the final policy on all six and mixed (30
 # episodes): the cells of the forgetting table and the bars. The distillations between are not
 # scored (`intermediate: learned` scores them too, 0.8 minutes more): docs/DECISIONS.md, "The

@@ -13,6 +13,7 @@ result is the same as if it had never stopped.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -23,7 +24,7 @@ import numpy as np
 import torch
 import yaml
 
-from plaid.algos.base import Algorithm
+from plaid.algos.base import Algorithm, resolve_update_dtype
 from plaid.algos.distill import Distill
 from plaid.algos.ppo import PPO
 from plaid.config import differences, to_dict
@@ -94,8 +95,18 @@ def load_policy(source: str | Path, which: str = "best"):
     return policy.frozen(), config
 
 
+def resolved_precision(config: TrainConfig) -> TrainConfig:
+    """``config`` with ``ppo.update_dtype`` and ``distill.update_dtype`` of ``"auto"`` replaced
+    by the dtype they mean on this CPU (:func:`plaid.algos.base.resolve_update_dtype`)."""
+    ppo = dataclasses.replace(config.ppo, update_dtype=resolve_update_dtype(config.ppo.update_dtype))
+    distill = dataclasses.replace(config.distill,
+                                  update_dtype=resolve_update_dtype(config.distill.update_dtype))
+    return dataclasses.replace(config, ppo=ppo, distill=distill)
+
+
 class Trainer:
     def __init__(self, config: TrainConfig, out_dir: str | Path, resume: bool = False):
+        config = resolved_precision(config)  # "auto" as this CPU's dtype, in config.yaml too
         self.config = config
         self.out_dir = Path(out_dir)
         self.ckpt_dir = self.out_dir / "checkpoints"
