@@ -173,3 +173,21 @@ def test_presets_load_and_an_unknown_one_lists_them():
     assert configs["compare"].methods == METHODS
     with pytest.raises(ConfigError, match="not a preset.*plaid"):
         load_experiment("plaidd")
+
+
+def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
+    """The plaid preset's distill_gaps weights gaps 2 against 1 for each other task: 2/6 of
+    64 envs is 21.3, so 21 on gaps and 10-11 on each of the four others; the distillations
+    before it share their envs equally."""
+    config = load_experiment("plaid")
+    chain = {s.name: s for s in plan("plaid", config)}
+
+    def envs(name):
+        tasks = chain[name].tasks
+        return stage_config(chain[name], 0, config, experts={t: "x" for t in tasks}).env_tasks()
+
+    last = envs("distill_gaps")
+    assert len(last) == 64 and last.count("gaps") == 21
+    assert all(last.count(t) in (10, 11) for t in ("flat", "incline", "steps", "slopes"))
+    before = envs("distill_slopes")
+    assert sorted(before.count(t) for t in ("flat", "incline", "steps", "slopes")) == [16] * 4

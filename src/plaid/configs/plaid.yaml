@@ -1,7 +1,8 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (about 30 minutes). Budgets are env steps, fixed before the run, so
-# a run gives the same result on any machine; docs/RESULTS.md has what each stage took on the
-# project's 2-core machine. One update is 64 envs x 128 steps = 8,192 env steps.
+# sized for a 2-core laptop (about 30 minutes with AMX, 60 on a CPU with AVX2 only). Budgets
+# are env steps, fixed before the run, so a run computes the same on any machine of one kind
+# (its updates in bfloat16 where the CPU has it natively, else float32: `update_dtype: auto`);
+# docs/RESULTS.md has what each stage took. One update is 64 envs x 128 steps = 8,192 env steps.
 tasks: [flat, incline, steps, slopes, gaps]
 blind_tasks: [flat]           # the paper learns incline blind too; ours sees (docs/DECISIONS.md)
 methods: [plaid]
@@ -37,6 +38,9 @@ stages:                       # some skills get other budgets; a transfer stage 
     eval_episodes: 0          # it from the same experts: incline 60.0-60.5 m against 57.8-61.1,
     stop_success: 0           # mixed falls 13-20 % against 13-30 %, gaps alike; 1.3x its
     distill.epochs: 10        # training time: docs/DECISIONS.md, "The main job in 30 minutes")
+    task_weights: {gaps: 2}   # gaps on 21 of the 64 envs, 10-11 on each other task: on three
+                              # seeds gaps 0.84 against 0.76, mixed 0.94 against 0.84
+                              # (DECISIONS.md, "The last distillation keeps gaps ...")
 train:
   num_envs: 64
   ppo: {update_dtype: auto}   # the update's products in bfloat16 on a CPU with native bfloat16
