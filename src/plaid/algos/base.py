@@ -31,6 +31,7 @@ of every update.
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Mapping
@@ -166,6 +167,7 @@ class BufferedAlgorithm(Algorithm):
         self.store.load_state_dict(state[self.store_key])
 
 
+@functools.cache
 def native_bfloat16() -> bool:
     """Whether this CPU multiplies in bfloat16 natively (AVX-512 BF16 or AMX tiles), where an
     update in bfloat16 is faster than in float32. Without those instructions torch emulates

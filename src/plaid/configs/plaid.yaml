@@ -29,7 +29,7 @@ stages:                       # some skills get other budgets; a transfer stage 
     total_steps: 2457600      # student's std (0.14) made a 0.78 gaps expert, 0.33 a 0.92 one
     init_min_std: 0.33        # (60 episodes, docs/DECISIONS.md, "Gaps"), still rising at 200;
     env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # and trained, as the incline, on
-                              # speed over the clip's pose ("Gaps on the climb's weights")
+                              # speed over the clip's pose (one seed: RESULTS.md, run 5)
   # a distillation is scored right after it ends: an evaluation while it trains chooses nothing
   distill_incline: {eval_episodes: 0, stop_success: 0}
   distill_steps: {eval_episodes: 0, stop_success: 0}
