@@ -1,5 +1,5 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (about 30 minutes with AMX, 60 on a CPU with AVX2 only). Budgets
+# sized for a 2-core laptop (about 30 minutes with AMX, 65 on a CPU with AVX2 only). Budgets
 # are env steps, fixed before the run, so a run computes the same on any machine of one kind
 # (its updates in bfloat16 where the CPU has it natively, else float32: `update_dtype: auto`);
 # docs/RESULTS.md has what each stage took. One update is 64 envs x 128 steps = 8,192 env steps.
@@ -40,6 +40,8 @@ stages:                       # some skills get other budgets; a transfer stage 
     distill.epochs: 10        # training time: docs/DECISIONS.md, "The main job in 30 minutes")
     task_weights: {gaps: 2}   # gaps on 21 of the 64 envs, 10-11 on each other task: on three
                               # seeds gaps 0.84 against 0.76, mixed 0.94 against 0.84
+    total_steps: 600000       # and twice the others' steps: on three seeds gaps 0.90 against
+                              # 0.84 at 300k, the rest alike; 4.5 minutes more on an AVX2 CPU
                               # (DECISIONS.md, "The last distillation keeps gaps ...")
 train:
   num_envs: 64
