@@ -98,10 +98,10 @@ def load_policy(source: str | Path, which: str = "best"):
 def resolved_precision(config: TrainConfig) -> TrainConfig:
     """``config`` with ``ppo.update_dtype`` and ``distill.update_dtype`` of ``"auto"`` replaced
     by the dtype they mean on this CPU (:func:`plaid.algos.base.resolve_update_dtype`)."""
-    learners = {name: getattr(config, name) for name in ("ppo", "distill")}
-    return dataclasses.replace(config, **{
-        name: dataclasses.replace(c, update_dtype=resolve_update_dtype(c.update_dtype))
-        for name, c in learners.items()})
+    def resolved(learner):
+        return dataclasses.replace(learner, update_dtype=resolve_update_dtype(learner.update_dtype))
+
+    return dataclasses.replace(config, ppo=resolved(config.ppo), distill=resolved(config.distill))
 
 
 class Trainer:
