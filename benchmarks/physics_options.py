@@ -90,11 +90,14 @@ def with_options(model: mujoco.MjModel, options: dict) -> mujoco.MjModel:
     return model
 
 
-def ground_variant(kind: str, template: mujoco.MjModel, grid) -> mujoco.MjModel:
-    """The biped on flat ground of another geometry, its options as ``template``'s."""
+def ground_variant(kind: str, grid, timestep: float) -> mujoco.MjModel:
+    """The biped on flat ground of another geometry than ``grid``'s height field."""
     if kind == "hfield_dx_x2":
-        return build_model(dataclasses.replace(grid, dx=2 * grid.dx), substeps=1)
+        model = build_model(dataclasses.replace(grid, dx=2 * grid.dx), substeps=1)
+        model.opt.timestep = timestep
+        return model
     spec = load_spec()
+    spec.option.timestep = timestep
     ground = spec.geom("terrain")
     ground.hfieldname = ""
     if kind == "plane":
@@ -182,11 +185,9 @@ def main() -> None:
     solver = {name: Variant([with_options(m, o) for m in models], args.threads, substeps)
               for name, o in SOLVER_VARIANTS.items()}
     flat = slice(0, args.episodes)  # the first task's rows
-    template = models[0]
     grounds = {"default": Variant(models[flat], args.threads, substeps)}
     for kind in ("hfield_dx_x2", "plane", "boxes_64"):
-        ground = ground_variant(kind, template, env_config.grid)
-        ground.opt.timestep = template.opt.timestep
+        ground = ground_variant(kind, env_config.grid, models[0].opt.timestep)
         grounds[kind] = Variant([ground] * args.episodes, args.threads, substeps)
     result = {
         "solver": compare(solver, states, ctrls, args.rounds, nq),
