@@ -243,6 +243,8 @@ def test_terrain_observation_samples_the_ground_ahead():
         (dict(train_terrains={"incline": [6, 10]}), "train_terrains.incline"),
         (dict(train_terrains={"incline": {"ramp_length": [6, 1]}}), "incline.ramp_length"),
         (dict(train_terrains=[("incline", {})]), "train_terrains"),
+        (dict(ground="plane"), "ground must be one of heightfield, boxes"),
+        (dict(ground_boxes=0), "ground_boxes"),
     ],
 )
 def test_bad_config_is_a_clear_error(kwargs, match):
@@ -324,10 +326,12 @@ def test_first_observation_matches_mujoco_kinematics():
         np.testing.assert_allclose(obs[i, 0], torso[2], atol=1e-6)  # flat ground at height 0
 
 
-def test_a_state_saved_at_a_reset_continues_exactly():
+@pytest.mark.parametrize("ground", ["heightfield", "boxes"])
+def test_a_state_saved_at_a_reset_continues_exactly(ground):
     # 0.1 s episodes end every 3 steps; the state right after a same-step reset holds the
     # clip-table observation of the new episode, which a restored env must return as it is
-    config = EnvConfig(terrain="steps", action_mode="residual", episode_seconds=0.1)
+    config = EnvConfig(terrain="steps", action_mode="residual", episode_seconds=0.1,
+                       ground=ground)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-0.3, 0.3, (8, 2, NUM_JOINTS))
     env = BipedVectorEnv(2, config, num_threads=1, seed=3)
@@ -369,3 +373,39 @@ def test_without_autoreset_an_ended_env_stays_as_it_ended_and_the_rest_go_on():
         assert reward[1] == reward_r[1]
     env.reset(seed=0)
     assert not env._ended.any() and env.step(tracking_actions(env))[1][0] > 0.0
+
+
+def test_on_boxes_the_biped_walks_as_on_the_height_field():
+    # the same surface, other contacts (one per foot sphere, not two): a third of a second of
+    # tracking the clip on steps ends within 2 mm
+    x = {}
+    for ground in ("heightfield", "boxes"):
+        env = BipedVectorEnv(4, EnvConfig(terrain="steps", ground=ground, action_mode="residual"),
+                             num_threads=1, seed=0)
+        env.reset(seed=0)
+        for _ in range(10):
+            _, _, terminated, _, info = env.step(np.zeros((4, NUM_JOINTS)))
+            assert not terminated.any()
+        x[ground] = info["x"]
+    assert (x["boxes"] > 0.15).all()  # it walked
+    np.testing.assert_allclose(x["boxes"], x["heightfield"], atol=0.002)
+
+
+def test_the_boxes_follow_the_biped_and_go_back_to_the_start_at_a_reset():
+    from plaid.physics.ground import REACH
+    env = BipedVectorEnv(2, EnvConfig(terrain="gaps", ground="boxes", action_mode="residual"),
+                         num_threads=1, seed=1)
+    env.reset(seed=1)
+    boxes = env._boxes
+    np.testing.assert_array_equal(boxes.centres, 0.0)
+    # env 0 carried forward onto level ground 8 m on: its boxes are laid there at its next step
+    profile = env.profiles[0]
+    far = next(x for x in np.arange(8.0, 20.0, 0.05)
+               if np.all(profile.height_at(np.linspace(x - 1, x + 1, 81)) == 0.0))
+    env.physics.qpos[0, 0] = far
+    _, _, terminated, _, info = env.step(np.zeros((2, NUM_JOINTS)))
+    assert not terminated[0]
+    assert boxes.centres[0] == pytest.approx(info["x"][0]) and boxes.centres[1] == 0.0
+    assert (np.abs(info["x"] - boxes.centres) <= boxes.half_window - REACH).all()
+    env.reset()
+    np.testing.assert_array_equal(boxes.centres, 0.0)

@@ -2,7 +2,7 @@
 
 import pytest
 
-from plaid.config import ConfigError, from_dict
+from plaid.config import ConfigError, from_dict, to_dict
 from plaid.experiment.config import (METHODS, ExperimentConfig, load_experiment, parse_seeds,
                                      presets)
 from plaid.experiment.plan import chain_jobs, check_stage_names, plan, stage_config
@@ -191,3 +191,21 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
     assert all(last.count(t) in (10, 11) for t in ("flat", "incline", "steps", "slopes"))
     before = envs("distill_slopes")
     assert sorted(before.count(t) for t in ("flat", "incline", "steps", "slopes")) == [16] * 4
+
+
+def test_the_main_jobs_keys_are_run_6s_and_a_ground_of_boxes_is_another_computation(tmp_path):
+    # run 6's stage directories (docs/RESULTS.md): fields added since, at their defaults, must
+    # not change what a key says was computed
+    config = load_experiment("plaid")
+    keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, config, tmp_path)}
+    assert keys == {"rl_flat": "22cc17b408", "tl_incline": "dc13114acb",
+                    "distill_incline": "6e969252c3", "tl_steps": "23f25dd473",
+                    "distill_steps": "b76b1143c7", "tl_slopes": "0ff4dee3cd",
+                    "distill_slopes": "09e1bdd6c2", "tl_gaps": "56459e2613",
+                    "distill_gaps": "8d6062b4fe"}
+    boxes = from_dict(ExperimentConfig, {**to_dict(config),
+                                         "train": {**to_dict(config.train),
+                                                   "env": {**to_dict(config.train.env),
+                                                           "ground": "boxes"}}})
+    other = {j.stage.name: j.key for j in chain_jobs("plaid", 0, boxes, tmp_path)}
+    assert not set(other.values()) & set(keys.values())

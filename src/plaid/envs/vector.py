@@ -33,6 +33,7 @@ from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_bo
 from plaid.physics import terrain as terrains
 from plaid.physics.batch import BatchPhysics
 from plaid.physics.biped import BODIES, NUM_JOINTS, build_model, write_terrain
+from plaid.physics.ground import GROUNDS, BoxGrounds
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
 from plaid.task import observations as obs_layout
 from plaid.task.curriculum import CurriculumConfig, next_levels, stalled, sunk
@@ -55,6 +56,13 @@ class EnvConfig:
     a multi-task stage's envs included. Evaluation and scoring never use them."""
     grid: TerrainGrid = TerrainGrid()
     """Terrain sampling and extent."""
+    ground: str = "heightfield"
+    """How the terrain collides: ``heightfield`` (one MuJoCo height field over the whole grid)
+    or ``boxes`` (boxes along the profile's straight pieces near the biped: the same surface,
+    half the contacts, a cheaper step; plaid.physics.ground)."""
+    ground_boxes: int = 72
+    """Boxes of a ``boxes`` ground: enough for every straight piece within 3 m of the biped (a
+    slope changes every 10 cm: about 61 pieces)."""
     control_hz: float = 30.0
     """Actions per simulated second."""
     substeps: int = 16
@@ -99,6 +107,10 @@ class EnvConfig:
                 raise ValueError(f"train_terrains.{kind} must be a mapping of {kind}'s fields, "
                                  f"got {params!r}")
             terrains.check_fits(kind, self.terrain_config(kind), self.grid)
+        if self.ground not in GROUNDS:
+            raise ValueError(f"ground must be one of {', '.join(GROUNDS)}, got {self.ground!r}")
+        if not isinstance(self.ground_boxes, int) or self.ground_boxes < 1:
+            raise ValueError(f"ground_boxes must be an integer >= 1, got {self.ground_boxes!r}")
         if self.action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode {self.action_mode!r} is not one of {ACTION_MODES}")
         if not isinstance(self.substeps, int) or self.substeps < 1:
@@ -210,9 +222,13 @@ class BipedVectorEnv(VectorEnv):
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
 
         grid = config.grid
-        template = build_model(grid, config.substeps, config.control_hz)
+        template = build_model(grid, config.substeps, config.control_hz, config.ground,
+                               config.ground_boxes)
         self.physics = BatchPhysics(template, self.num_envs, num_threads,
                                     config.max_joint_speed)
+        self._boxes = BoxGrounds(self.physics.models, park_z=grid.z_min - 10.0) \
+            if config.ground == "boxes" else None
+        """The ground boxes, laid along each env's terrain near its biped (``ground: boxes``)."""
         self.index = self.physics.index
         self.gait = ReferenceGait(config.gait)
         self._gait_table = GaitTable(self.gait)
@@ -222,6 +238,10 @@ class BipedVectorEnv(VectorEnv):
         self._surface = np.zeros((self.num_envs, grid.num_points))  # the sink rule's
         self._feet = np.array([BODIES.index("right_foot"), BODIES.index("left_foot")])
         self.profiles: list[TerrainProfile] = [TerrainProfile.flat(grid)] * self.num_envs
+        if self._boxes is not None:
+            for i in range(self.num_envs):
+                self._boxes.set_profile(i, grid.x, self._heights[i], 0.0)
+            self.physics.update_models()
 
         low, high = self.index.joint_range[:, 0], self.index.joint_range[:, 1]
         self._ctrl_mid, self._ctrl_half = 0.5 * (low + high), 0.5 * (high - low)
@@ -277,11 +297,14 @@ class BipedVectorEnv(VectorEnv):
                 cfg = terrains.config_at_level(kind, self._terrain_configs[kind],
                                                float(self.levels[i]))
                 profile = terrains.generate(kind, self._rngs[i], grid, cfg)
-                write_terrain(physics.models[i], profile)
+                self._write_terrain(i, profile)
                 self.profiles[i] = profile
                 self._heights[i] = profile.heights
                 if self.config.sink_depth:
                     self._surface[i] = terrains.surface(profile.heights, grid.dx)
+                changed = True
+            elif self._boxes is not None:  # the same flat ground, under the start again
+                self._boxes.lay(int(i), 0.0)
                 changed = True
         if changed:
             physics.update_models()
@@ -314,6 +337,14 @@ class BipedVectorEnv(VectorEnv):
         clip = self._clip_lookup(rng_phase)
         root = np.stack([np.zeros(len(ids)), qpos[ids, 1] + physics.rest_height], axis=-1)
         self._observe(ids, root[:, None, :] + clip[..., :2], clip[..., 2:])
+
+    def _write_terrain(self, i: int, profile: TerrainProfile, x: float = 0.0) -> None:
+        """Env ``i``'s ground becomes ``profile`` (its boxes laid around ``x``); the caller
+        hands the batch its models again."""
+        if self._boxes is None:
+            write_terrain(self.physics.models[i], profile)
+        else:
+            self._boxes.set_profile(i, profile.grid.x, profile.heights, x)
 
     # --- state -------------------------------------------------------------------------------
 
@@ -383,6 +414,8 @@ class BipedVectorEnv(VectorEnv):
                                 self._clip_lookup(frac_phase), pos, com_forward,
                                 root_height=obs[:, 0])
         x = physics.root_x()
+        if self._boxes is not None and self._boxes.follow(x):
+            physics.update_models()
         stall = stalled(x, self._stall_x, self._steps, self.config.stall_steps,
                         self.config.stall_distance) & ~fallen & ~failed
         if self.config.stall_steps:
@@ -469,6 +502,8 @@ class BipedVectorEnv(VectorEnv):
             "rngs": [r.bit_generator.state for r in self._rngs],
             "physics_errors": self.physics_errors,
             "ended": torch.from_numpy(self._ended.copy()),
+            **({"ground_centres": torch.from_numpy(self._boxes.centres.copy())}
+               if self._boxes is not None else {}),
         }
 
     def set_state(self, state: dict[str, Any]) -> np.ndarray:
@@ -486,9 +521,13 @@ class BipedVectorEnv(VectorEnv):
         self._heights[:] = heights
         if self.config.sink_depth:
             self._surface[:] = terrains.surface(heights, grid.dx)
+        self.physics.state[:] = state["physics"].numpy()
+        # boxes around where they were laid (a state without them: around each root)
+        centres = state["ground_centres"].numpy() if "ground_centres" in state \
+            else self.physics.root_x().copy()
         for i, kind in enumerate(state["kinds"]):
             self.profiles[i] = TerrainProfile(grid, self._heights[i].copy(), kind)
-            write_terrain(self.physics.models[i], self.profiles[i])
+            self._write_terrain(i, self.profiles[i], float(centres[i]))
         self.physics.update_models()
         self.physics.state[:] = state["physics"].numpy()
         self._phase0[:] = state["phase0"].numpy()

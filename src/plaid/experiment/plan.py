@@ -151,6 +151,10 @@ def stage_key(config: TrainConfig, stage: Stage, upstream: dict[str, str]) -> st
     data = to_dict(config)
     for name in RUNTIME_FIELDS:
         data.pop(name, None)
+    if data["env"]["ground"] == "heightfield":
+        # the ground's fields came after the first keys, which they must not change: on the
+        # height field (where ground_boxes means nothing) a key is as it was before them
+        del data["env"]["ground"], data["env"]["ground_boxes"]
     data["init"] = upstream.get(stage.init, "")
     data["experts"] = {t: upstream[s] for t, s in stage.experts}
     blob = json.dumps({"stage": [stage.name, stage.kind, list(stage.tasks)], "train": data},

@@ -1,7 +1,7 @@
 """The pd-biped: its MuJoCo model, the names of its parts and named access to its state.
 
-The XML asset (``assets/biped.xml``) holds the character; this module sizes its terrain height
-field, sets the physics timestep and names what the rest of plaid reads: joints in actuator order,
+The XML asset (``assets/biped.xml``) holds the character; this module sizes its ground (a terrain
+height field, or boxes: :mod:`plaid.physics.ground`), sets the physics timestep and names what the rest of plaid reads: joints in actuator order,
 bodies in tree order, the left/right mirror.
 """
 
@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
+from plaid.physics.ground import GROUNDS, HALF_WIDTH, add_boxes
 
 #: The 11 actuated joints, in the order of ``qpos[3:]``, ``qvel[3:]``, ``ctrl`` and actions.
 JOINTS: tuple[str, ...] = (
@@ -106,30 +107,41 @@ def load_spec() -> mujoco.MjSpec:
     return mujoco.MjSpec.from_string(xml)
 
 
-def build_model(grid: TerrainGrid, substeps: int, control_hz: float = 30.0) -> mujoco.MjModel:
-    """Compile the biped with a terrain height field sized for ``grid``.
+def build_model(grid: TerrainGrid, substeps: int, control_hz: float = 30.0,
+                ground: str = "heightfield", ground_boxes: int = 72) -> mujoco.MjModel:
+    """Compile the biped on flat ground sized for ``grid``.
 
     The physics timestep is ``1 / (control_hz * substeps)``, so that ``substeps`` physics steps
-    make exactly one control step. The terrain starts flat at height 0; write a profile with
-    :func:`write_terrain`.
+    make exactly one control step. ``ground`` is how the terrain collides: ``heightfield``, a
+    height field over the whole grid (write a profile with :func:`write_terrain`), or
+    ``boxes``, ``ground_boxes`` boxes laid along a window of the profile
+    (:mod:`plaid.physics.ground`; lay them with :func:`plaid.physics.ground.lay_boxes`).
     """
     if substeps < 1:
         raise ValueError(f"substeps must be >= 1, got {substeps}")
     if control_hz <= 0:
         raise ValueError(f"control_hz must be > 0, got {control_hz}")
+    if ground not in GROUNDS:
+        raise ValueError(f"ground must be one of {', '.join(GROUNDS)}, got {ground!r}")
     spec = load_spec()
     spec.option.timestep = 1.0 / (control_hz * substeps)
+    half_length = 0.5 * (grid.num_points - 1) * grid.dx
+    geom = spec.geom("terrain")
+    if ground == "boxes":
+        rgba = list(geom.rgba)
+        spec.delete(geom)
+        spec.delete(spec.hfields[0])
+        add_boxes(spec, ground_boxes, grid.x_min, 2 * half_length, rgba)
+        return spec.compile()
     hfield = spec.hfields[0]
     hfield.nrow = 2
     hfield.ncol = grid.num_points
-    half_length = 0.5 * (grid.num_points - 1) * grid.dx
-    hfield.size = [half_length, 0.5, grid.z_max - grid.z_min, 0.1]
+    hfield.size = [half_length, HALF_WIDTH, grid.z_max - grid.z_min, 0.1]
     # The compiler rescales elevation data to [0, 1]; any non-constant placeholder will do, the
     # real profile is written into the compiled model.
     placeholder = np.zeros(2 * grid.num_points)
     placeholder[-1] = 1.0
     hfield.userdata = placeholder
-    geom = spec.geom("terrain")
     geom.pos = [grid.x_min + half_length, 0.0, grid.z_min]
     model = spec.compile()
     write_terrain(model, TerrainProfile.flat(grid))
@@ -139,6 +151,9 @@ def build_model(grid: TerrainGrid, substeps: int, control_hz: float = 30.0) -> m
 def write_terrain(model: mujoco.MjModel, profile: TerrainProfile) -> None:
     """Write a height profile into the model's height field (both of its rows)."""
     grid = profile.grid
+    if model.nhfield == 0:
+        raise ValueError("the model's ground is boxes, not a height field: lay them with "
+                         "plaid.physics.ground.lay_boxes")
     if model.hfield_ncol[0] != grid.num_points:
         raise ValueError(
             f"terrain has {grid.num_points} points but the model's height field has "

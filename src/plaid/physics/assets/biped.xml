@@ -135,15 +135,15 @@
     <position name="left_ankle" joint="left_ankle" class="ankle"/>
   </actuator>
 
-  <!-- A fall: any contact between the terrain and one of these bodies. -->
+  <!-- A fall: any contact between the ground (the world body's geoms) and one of these bodies. -->
   <sensor>
-    <contact name="fall_torso" body1="torso" geom2="terrain" data="found" num="1"/>
-    <contact name="fall_head" body1="head" geom2="terrain" data="found" num="1"/>
-    <contact name="fall_right_thigh" body1="right_thigh" geom2="terrain" data="found" num="1"/>
-    <contact name="fall_left_thigh" body1="left_thigh" geom2="terrain" data="found" num="1"/>
-    <contact name="fall_right_upper_arm" body1="right_upper_arm" geom2="terrain" data="found" num="1"/>
-    <contact name="fall_left_upper_arm" body1="left_upper_arm" geom2="terrain" data="found" num="1"/>
-    <contact name="fall_right_forearm" body1="right_forearm" geom2="terrain" data="found" num="1"/>
-    <contact name="fall_left_forearm" body1="left_forearm" geom2="terrain" data="found" num="1"/>
+    <contact name="fall_torso" body1="torso" body2="world" data="found" num="1"/>
+    <contact name="fall_head" body1="head" body2="world" data="found" num="1"/>
+    <contact name="fall_right_thigh" body1="right_thigh" body2="world" data="found" num="1"/>
+    <contact name="fall_left_thigh" body1="left_thigh" body2="world" data="found" num="1"/>
+    <contact name="fall_right_upper_arm" body1="right_upper_arm" body2="world" data="found" num="1"/>
+    <contact name="fall_left_upper_arm" body1="left_upper_arm" body2="world" data="found" num="1"/>
+    <contact name="fall_right_forearm" body1="right_forearm" body2="world" data="found" num="1"/>
+    <contact name="fall_left_forearm" body1="left_forearm" body2="world" data="found" num="1"/>
   </sensor>
 </mujoco>

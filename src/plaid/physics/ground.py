@@ -1,0 +1,198 @@
+"""The ground under the biped as boxes along the terrain's profile, laid around where it walks.
+
+A terrain is a piecewise-linear profile ``z(x)`` (:mod:`plaid.physics.terrain`). MuJoCo can
+collide with it as a height field (``ground: heightfield``, the default), or as boxes whose
+top faces are the profile's straight pieces (``ground: boxes``). Both have the same surface,
+but a 3 cm foot sphere on the height field touches both triangles of each 2.5 cm cell, so the
+height field makes about twice the contacts, and a step on it costs 1.4x that on boxes
+(``benchmarks/physics_options.py``; docs/DECISIONS.md).
+
+A profile has up to one piece per sample (a slope changes every 10 cm), more than a model
+should hold, so a model has a fixed number of boxes and they cover a window of the profile
+around the biped: :func:`lay_boxes` lays the pieces within ``half_window`` of a point, and the
+env lays them again before the biped comes within :data:`REACH` of the window's end. Moving a
+static geom needs the world body's bounding-volume tree moved with it, which MuJoCo computes
+once when it compiles; :func:`lay_boxes` recomputes it, so collisions see the boxes where they
+are (tests compare every contact with a model compiled with the boxes there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+GROUNDS = ("heightfield", "boxes")
+BOX_NAME = "ground_{}"
+HALF_WIDTH = 0.5
+"""Half the ground's width (m, along y), as the height field's."""
+THICKNESS = 1.0
+"""How far each box reaches below its piece of the surface (m)."""
+REACH = 2.0
+"""How far from the root along x any of the biped's geoms can be (m): 0.9 m of leg and foot,
+0.9 m of torso and head, lying flat; a window is laid again before it is closer to an end."""
+SLOPE_TOLERANCE = 1e-7
+"""Neighbouring pieces whose gradients differ by less than this are one piece."""
+
+
+def polyline(x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The corners of the piecewise-linear profile through the samples ``(x, z)``: the ends and
+    every sample where the gradient changes (by :data:`SLOPE_TOLERANCE` or more)."""
+    gradient = np.diff(z) / np.diff(x)
+    bends = np.flatnonzero(np.abs(np.diff(gradient)) >= SLOPE_TOLERANCE) + 1
+    keep = np.concatenate([[0], bends, [len(x) - 1]])
+    return x[keep].copy(), z[keep].copy()
+
+
+def add_boxes(spec: mujoco.MjSpec, count: int, x_min: float, length: float,
+              rgba: list[float]) -> None:
+    """Add ``count`` ground boxes to the world body of ``spec``, side by side along x over
+    ``[x_min, x_min + length]`` (flat ground at z = 0), colliding as the height field did
+    (contype 0, conaffinity 1). The compiled tree of their bounds is ordered along x, as every
+    layout of :func:`lay_boxes` is, so that it stays tight when they move."""
+    if count < 1:
+        raise ValueError(f"ground_boxes must be >= 1, got {count}")
+    step = length / count
+    for k in range(count):
+        spec.worldbody.add_geom(
+            name=BOX_NAME.format(k), type=mujoco.mjtGeom.mjGEOM_BOX, contype=0, conaffinity=1,
+            size=[step / 2, HALF_WIDTH, THICKNESS / 2],
+            pos=[x_min + step * (k + 0.5), 0.0, -THICKNESS / 2], rgba=rgba)
+
+
+@dataclass(frozen=True)
+class BoxLayout:
+    """Where a model's ground boxes and the world body's bounding-volume tree are."""
+
+    geoms: np.ndarray  # (count,) geom ids, in x order
+    leaves: np.ndarray  # (count,) the tree's leaf of each box
+    levels: tuple[tuple[np.ndarray, np.ndarray], ...]  # (nodes, children) deepest first
+    park_z: float  # where unused boxes go: far below any terrain
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, park_z: float) -> "BoxLayout":
+        geoms = []
+        while True:
+            gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, BOX_NAME.format(len(geoms)))
+            if gid < 0:
+                break
+            geoms.append(gid)
+        if not geoms:
+            raise ValueError("the model has no ground boxes (build it with ground='boxes')")
+        geoms = np.array(geoms)
+        nodes = np.arange(int(model.body_bvhadr[0]), model.body_bvhadr[0] + model.body_bvhnum[0])
+        nodeid = model.bvh_nodeid[nodes]
+        if set(nodeid[nodeid >= 0]) != set(geoms.tolist()):
+            raise ValueError("the world body must hold the ground boxes and no other geom")
+        leaf_of = {int(g): int(n) for n, g in zip(nodes, nodeid) if g >= 0}
+        inner = nodes[nodeid < 0]
+        # the world's tree comes first (its nodes from 0), every inner node with two children
+        if nodes[0] != 0 or (model.bvh_child[inner] < 0).any():
+            raise ValueError("unexpected bounding-volume tree for the world body")
+        depth = model.bvh_depth[inner]
+        levels = tuple((inner[depth == d], model.bvh_child[inner[depth == d]])
+                       for d in sorted(set(depth.tolist()), reverse=True))
+        return cls(geoms, np.array([leaf_of[int(g)] for g in geoms]), levels, park_z)
+
+
+def window(px: np.ndarray, pz: np.ndarray, centre: float, half_window: float
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The pieces of the polyline ``(px, pz)`` that reach into ``centre +- half_window``: their
+    start and end points ``(x0, z0, x1, z1)``."""
+    first = max(int(np.searchsorted(px, centre - half_window, side="right")) - 1, 0)
+    last = min(int(np.searchsorted(px, centre + half_window, side="left")), len(px) - 1)
+    last = max(last, first + 1)
+    return px[first:last], pz[first:last], px[first + 1:last + 1], pz[first + 1:last + 1]
+
+
+def lay_boxes(model: mujoco.MjModel, layout: BoxLayout, px: np.ndarray, pz: np.ndarray,
+              centre: float, half_window: float) -> int:
+    """Lay ``model``'s ground boxes on the pieces of the polyline ``(px, pz)`` within
+    ``half_window`` of ``centre`` (the rest parked far below), and recompute the world body's
+    bounding-volume tree. Returns the number of pieces laid."""
+    x0, z0, x1, z1 = window(px, pz, centre, half_window)
+    n, count = len(x0), len(layout.geoms)
+    if n > count:
+        raise ValueError(
+            f"the terrain has {n} straight pieces within {half_window} m of x = {centre:.2f}, "
+            f"more than the model's {count} ground boxes: raise env.ground_boxes to {n} or more")
+    dx, dz = x1 - x0, z1 - z0
+    length = np.hypot(dx, dz)
+    cos, sin = dx / length, dz / length
+    half = np.zeros((count, 3))
+    half[:, 1] = HALF_WIDTH
+    half[:n, 0], half[:n, 2] = length / 2, THICKNESS / 2
+    half[n:, 0], half[n:, 2] = HALF_WIDTH, THICKNESS / 2
+    pos = np.zeros((count, 3))
+    # each box's top face is its piece: its centre half a thickness under the piece's middle,
+    # along the piece's upward normal (-sin, cos)
+    pos[:n, 0] = 0.5 * (x0 + x1) + sin * THICKNESS / 2
+    pos[:n, 2] = 0.5 * (z0 + z1) - cos * THICKNESS / 2
+    pos[n:, 0] = centre
+    pos[n:, 2] = layout.park_z
+    # a turn about y by -angle takes the box's x axis to the piece's direction (cos, 0, sin)
+    quat = np.zeros((count, 4))
+    quat[:, 0] = 1.0
+    angle = np.arctan2(sin, cos)
+    quat[:n, 0], quat[:n, 2] = np.cos(-angle / 2), np.sin(-angle / 2)
+    g = layout.geoms
+    model.geom_size[g] = half
+    model.geom_pos[g] = pos
+    model.geom_quat[g] = quat
+    model.geom_aabb[g] = np.concatenate([np.zeros((count, 3)), half], axis=1)
+    model.geom_rbound[g] = np.linalg.norm(half, axis=1)
+    # the compiler marked boxes laid flat as turned as their body: kinematics would ignore quat
+    model.geom_sameframe[g] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+    # the tree: each box's bounds in the world frame, then each node's over its children's
+    c, s = np.abs(np.concatenate([cos, np.ones(count - n)])), \
+        np.abs(np.concatenate([sin, np.zeros(count - n)]))
+    extent = np.stack([c * half[:, 0] + s * half[:, 2], half[:, 1],
+                       s * half[:, 0] + c * half[:, 2]], axis=1)
+    aabb = model.bvh_aabb
+    aabb[layout.leaves] = np.concatenate([pos, extent], axis=1)
+    for nodes, children in layout.levels:
+        lo = np.minimum(aabb[children[:, 0], :3] - aabb[children[:, 0], 3:],
+                        aabb[children[:, 1], :3] - aabb[children[:, 1], 3:])
+        hi = np.maximum(aabb[children[:, 0], :3] + aabb[children[:, 0], 3:],
+                        aabb[children[:, 1], :3] + aabb[children[:, 1], 3:])
+        aabb[nodes] = np.concatenate([(lo + hi) / 2, (hi - lo) / 2], axis=1)
+    return n
+
+
+class BoxGrounds:
+    """The ground boxes of a batch's models: each env's polyline, and where its boxes are laid.
+
+    :meth:`set_profile` gives an env a terrain and lays its boxes around a point;
+    :meth:`follow` lays again the boxes of every env whose root has come within :data:`REACH`
+    of its window's end. After either, the batch needs the models again
+    (``BatchPhysics.update_models``)."""
+
+    def __init__(self, models: list[mujoco.MjModel], park_z: float,
+                 half_window: float = 3.0):
+        if not half_window > REACH:
+            raise ValueError(f"half_window must be > REACH ({REACH} m), got {half_window}")
+        self.models = models
+        self.layout = BoxLayout.of(models[0], park_z)
+        self.half_window = float(half_window)
+        n = len(models)
+        self.lines: list[tuple[np.ndarray, np.ndarray]] = [(np.zeros(0), np.zeros(0))] * n
+        self.centres = np.zeros(n)
+        """Where each env's window is centred (m along x)."""
+
+    def set_profile(self, i: int, x: np.ndarray, heights: np.ndarray, centre: float) -> None:
+        self.lines[i] = polyline(x, heights)
+        self.lay(i, centre)
+
+    def lay(self, i: int, centre: float) -> None:
+        px, pz = self.lines[i]
+        lay_boxes(self.models[i], self.layout, px, pz, centre, self.half_window)
+        self.centres[i] = centre
+
+    def follow(self, x: np.ndarray) -> bool:
+        """Lay again, around ``x``, the boxes of each env whose root ``x`` is more than
+        ``half_window - REACH`` from its window's centre. Returns whether any was laid."""
+        moved = np.flatnonzero(np.abs(x - self.centres) > self.half_window - REACH)
+        for i in moved:
+            self.lay(int(i), float(x[i]))
+        return len(moved) > 0
