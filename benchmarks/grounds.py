@@ -98,7 +98,7 @@ def main() -> None:
     speedups = [r["speedup"] for r in result.values()]
     result.update(speedup_geomean=round(float(np.exp(np.mean(np.log(speedups)))), 3),
                   policy=args.run or "random", envs=args.envs, blocks=args.blocks,
-                  steps=args.steps, substeps=config.substeps,
+                  steps_per_block=args.steps, substeps=config.substeps,
                   ground_boxes=config.ground_boxes)
     emit(result, args.json)
 

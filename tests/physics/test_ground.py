@@ -93,12 +93,14 @@ def test_the_laid_boxes_are_the_profile_around_the_centre(model, kind):
     centre = 20.0
     laid = G.lay_boxes(model, layout, px, pz, centre, half_window=3.0)
     assert 1 <= laid <= 72
-    xs = np.concatenate([np.linspace(centre - 3.0, centre + 3.0, 41),
-                         GRID.x[np.abs(GRID.x - centre) < 3.0][::7] + 0.5 * GRID.dx])
+    # off the corners (a ray down a valley's corner passes between its two boxes' ends, under
+    # the surface, which no foot sphere can)
+    xs = np.concatenate([np.linspace(centre - 2.99, centre + 2.99, 41) + 0.0037,
+                         GRID.x[np.abs(GRID.x - centre) < 2.9][::7] + 0.5 * GRID.dx])
     np.testing.assert_allclose(_ray_heights(model, xs), profile.height_at(xs), atol=1e-9)
     assert np.ptp(profile.height_at(xs)) > 0.05  # a real test: the heights vary
     # the unused boxes lie far below any terrain
-    assert (model.geom_pos[layout.geoms[laid:], 2] == PARK).all()
+    assert (model.geom_pos[layout.boxes][laid:, 2] == PARK).all()
 
 
 def test_too_many_pieces_for_the_boxes_is_an_error_that_says_what_to_raise():
@@ -114,8 +116,8 @@ def _compiled_with_boxes_of(model: mujoco.MjModel, layout: G.BoxLayout) -> mujoc
     spec = load_spec()
     spec.delete(spec.geom("terrain"))
     spec.delete(spec.hfields[0])
-    G.add_boxes(spec, len(layout.geoms), GRID.x_min, GRID.behind + GRID.length, [1, 1, 1, 1])
-    for k, g in enumerate(layout.geoms):
+    G.add_boxes(spec, layout.count, GRID.x_min, GRID.behind + GRID.length, [1, 1, 1, 1])
+    for k, g in enumerate(range(layout.boxes.start, layout.boxes.stop)):
         box = spec.geom(G.BOX_NAME.format(k))
         box.pos, box.quat, box.size = model.geom_pos[g], model.geom_quat[g], model.geom_size[g]
     spec.option.timestep = model.opt.timestep
@@ -131,9 +133,14 @@ def test_moved_boxes_collide_as_boxes_compiled_there(model, kind):
     G.lay_boxes(model, layout, px, pz, centre, half_window=3.0)
     ref = _compiled_with_boxes_of(model, layout)
     # the tree's bounds of every box and of the whole ground are those MuJoCo computes
-    ref_leaf = {int(g): n for n, g in enumerate(ref.bvh_nodeid[: ref.body_bvhnum[0]]) if g >= 0}
-    np.testing.assert_allclose(model.bvh_aabb[layout.leaves],
-                               ref.bvh_aabb[[ref_leaf[int(g)] for g in layout.geoms]], atol=1e-12)
+    def leaves(m):  # geom -> its leaf's bounds
+        return {int(g): m.bvh_aabb[n] for n, g in enumerate(m.bvh_nodeid[: m.body_bvhnum[0]])
+                if g >= 0}
+
+    mine, compiled = leaves(model), leaves(ref)
+    assert mine.keys() == compiled.keys() == set(range(layout.boxes.start, layout.boxes.stop))
+    for g in mine:
+        np.testing.assert_allclose(mine[g], compiled[g], atol=1e-12)
     np.testing.assert_allclose(model.bvh_aabb[0], ref.bvh_aabb[0], atol=1e-12)
     # and every contact, in 100 random poses near the ground
     rng = np.random.default_rng(0)

@@ -63,37 +63,46 @@ def add_boxes(spec: mujoco.MjSpec, count: int, x_min: float, length: float,
 
 @dataclass(frozen=True)
 class BoxLayout:
-    """Where a model's ground boxes and the world body's bounding-volume tree are."""
+    """Where a model's ground boxes are, and which of them each node of the world body's
+    bounding-volume tree bounds."""
 
-    geoms: np.ndarray  # (count,) geom ids, in x order
-    leaves: np.ndarray  # (count,) the tree's leaf of each box
-    levels: tuple[tuple[np.ndarray, np.ndarray], ...]  # (nodes, children) deepest first
+    boxes: slice  # the boxes' geom ids, in x order
+    ranges: np.ndarray  # (2 * nodes,) each node's boxes [first, last + 1), node after node
     park_z: float  # where unused boxes go: far below any terrain
+
+    @property
+    def count(self) -> int:
+        return self.boxes.stop - self.boxes.start
 
     @classmethod
     def of(cls, model: mujoco.MjModel, park_z: float) -> "BoxLayout":
-        geoms = []
-        while True:
-            gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, BOX_NAME.format(len(geoms)))
-            if gid < 0:
-                break
-            geoms.append(gid)
-        if not geoms:
+        first = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, BOX_NAME.format(0))
+        if first < 0:
             raise ValueError("the model has no ground boxes (build it with ground='boxes')")
-        geoms = np.array(geoms)
-        nodes = np.arange(int(model.body_bvhadr[0]), model.body_bvhadr[0] + model.body_bvhnum[0])
-        nodeid = model.bvh_nodeid[nodes]
-        if set(nodeid[nodeid >= 0]) != set(geoms.tolist()):
-            raise ValueError("the world body must hold the ground boxes and no other geom")
-        leaf_of = {int(g): int(n) for n, g in zip(nodes, nodeid) if g >= 0}
-        inner = nodes[nodeid < 0]
-        # the world's tree comes first (its nodes from 0), every inner node with two children
-        if nodes[0] != 0 or (model.bvh_child[inner] < 0).any():
+        count = 1
+        while mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, BOX_NAME.format(count)) \
+                == first + count:
+            count += 1
+        # the world's tree comes first (its nodes from 0); each node bounds a run of boxes
+        nodes = int(model.body_bvhnum[0])
+        if model.body_bvhadr[0] != 0:
             raise ValueError("unexpected bounding-volume tree for the world body")
-        depth = model.bvh_depth[inner]
-        levels = tuple((inner[depth == d], model.bvh_child[inner[depth == d]])
-                       for d in sorted(set(depth.tolist()), reverse=True))
-        return cls(geoms, np.array([leaf_of[int(g)] for g in geoms]), levels, park_z)
+        ranges = np.zeros((nodes, 2), dtype=np.intp)
+        for n in reversed(range(nodes)):  # children come after their parent
+            geom = int(model.bvh_nodeid[n])
+            if geom >= 0:
+                if not first <= geom < first + count:
+                    raise ValueError("the world body must hold the ground boxes and no other "
+                                     "geom")
+                ranges[n] = geom - first, geom - first + 1
+            else:
+                a, b = model.bvh_child[n]
+                if a < 0 or b < 0 or ranges[a, 1] != ranges[b, 0]:
+                    raise ValueError("unexpected bounding-volume tree for the world body")
+                ranges[n] = ranges[a, 0], ranges[b, 1]
+        if tuple(ranges[0]) != (0, count):
+            raise ValueError("the world body's tree must bound every ground box")
+        return cls(slice(first, first + count), ranges.ravel(), park_z)
 
 
 def window(px: np.ndarray, pz: np.ndarray, centre: float, half_window: float
@@ -112,53 +121,48 @@ def lay_boxes(model: mujoco.MjModel, layout: BoxLayout, px: np.ndarray, pz: np.n
     ``half_window`` of ``centre`` (the rest parked far below), and recompute the world body's
     bounding-volume tree. Returns the number of pieces laid."""
     x0, z0, x1, z1 = window(px, pz, centre, half_window)
-    n, count = len(x0), len(layout.geoms)
+    n, count = len(x0), layout.count
     if n > count:
         raise ValueError(
             f"the terrain has {n} straight pieces within {half_window} m of x = {centre:.2f}, "
             f"more than the model's {count} ground boxes: raise env.ground_boxes to {n} or more")
-    dx, dz = x1 - x0, z1 - z0
-    length = np.hypot(dx, dz)
-    cos, sin = dx / length, dz / length
-    half = np.zeros((count, 3))
-    half[:, 1] = HALF_WIDTH
-    half[:n, 0], half[:n, 2] = length / 2, THICKNESS / 2
-    half[n:, 0], half[n:, 2] = HALF_WIDTH, THICKNESS / 2
-    pos = np.zeros((count, 3))
+    cos = np.ones(count)
+    sin = np.zeros(count)
+    half = np.empty((count, 3))
+    half[:, 0], half[:, 1], half[:, 2] = HALF_WIDTH, HALF_WIDTH, THICKNESS / 2
+    pos = np.empty((count, 3))
+    pos[:, 0], pos[:, 1], pos[:, 2] = centre, 0.0, layout.park_z
+    length = np.hypot(x1 - x0, z1 - z0)
+    cos[:n], sin[:n] = (x1 - x0) / length, (z1 - z0) / length
+    half[:n, 0] = length / 2
     # each box's top face is its piece: its centre half a thickness under the piece's middle,
     # along the piece's upward normal (-sin, cos)
-    pos[:n, 0] = 0.5 * (x0 + x1) + sin * THICKNESS / 2
-    pos[:n, 2] = 0.5 * (z0 + z1) - cos * THICKNESS / 2
-    pos[n:, 0] = centre
-    pos[n:, 2] = layout.park_z
-    # a turn about y by -angle takes the box's x axis to the piece's direction (cos, 0, sin)
+    pos[:n, 0] = 0.5 * (x0 + x1) + sin[:n] * (THICKNESS / 2)
+    pos[:n, 2] = 0.5 * (z0 + z1) - cos[:n] * (THICKNESS / 2)
+    # a turn about y by -angle takes the box's x axis to the piece's direction (cos, 0, sin):
+    # the quaternion (cos(angle / 2), 0, -sin(angle / 2), 0), from the half-angle formulas
     quat = np.zeros((count, 4))
-    quat[:, 0] = 1.0
-    angle = np.arctan2(sin, cos)
-    quat[:n, 0], quat[:n, 2] = np.cos(-angle / 2), np.sin(-angle / 2)
-    g = layout.geoms
-    model.geom_size[g] = half
-    model.geom_pos[g] = pos
-    model.geom_quat[g] = quat
-    model.geom_aabb[g] = np.concatenate([np.zeros((count, 3)), half], axis=1)
-    model.geom_rbound[g] = np.linalg.norm(half, axis=1)
+    quat[:, 0] = np.sqrt((1 + cos) / 2)
+    quat[:, 2] = -np.sign(sin) * np.sqrt((1 - cos) / 2)
+    boxes = layout.boxes
+    model.geom_size[boxes] = half
+    model.geom_pos[boxes] = pos
+    model.geom_quat[boxes] = quat
+    model.geom_aabb[boxes, 3:] = half
+    model.geom_rbound[boxes] = np.sqrt((half * half).sum(axis=1))
     # the compiler marked boxes laid flat as turned as their body: kinematics would ignore quat
-    model.geom_sameframe[g] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
-    # the tree: each box's bounds in the world frame, then each node's over its children's
-    c, s = np.abs(np.concatenate([cos, np.ones(count - n)])), \
-        np.abs(np.concatenate([sin, np.zeros(count - n)]))
+    model.geom_sameframe[boxes] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+    # the tree: each node bounds its boxes' world-frame bounds (a row past the end lets every
+    # range's end index the rows)
+    c, s = np.abs(cos), np.abs(sin)
     extent = np.stack([c * half[:, 0] + s * half[:, 2], half[:, 1],
                        s * half[:, 0] + c * half[:, 2]], axis=1)
-    aabb = model.bvh_aabb
-    aabb[layout.leaves] = np.concatenate([pos, extent], axis=1)
-    for nodes, children in layout.levels:
-        lo = np.minimum(aabb[children[:, 0], :3] - aabb[children[:, 0], 3:],
-                        aabb[children[:, 1], :3] - aabb[children[:, 1], 3:])
-        hi = np.maximum(aabb[children[:, 0], :3] + aabb[children[:, 0], 3:],
-                        aabb[children[:, 1], :3] + aabb[children[:, 1], 3:])
-        aabb[nodes] = np.concatenate([(lo + hi) / 2, (hi - lo) / 2], axis=1)
+    low = np.vstack([pos - extent, np.zeros((1, 3))])
+    high = np.vstack([pos + extent, np.zeros((1, 3))])
+    lo = np.minimum.reduceat(low, layout.ranges)[::2]
+    hi = np.maximum.reduceat(high, layout.ranges)[::2]
+    model.bvh_aabb[:len(lo)] = np.concatenate([(lo + hi) / 2, (hi - lo) / 2], axis=1)
     return n
-
 
 class BoxGrounds:
     """The ground boxes of a batch's models: each env's polyline, and where its boxes are laid.
