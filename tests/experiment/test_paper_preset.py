@@ -91,12 +91,9 @@ def test_the_env_is_the_trainers_but_for_actions_and_reward(paper):
 def test_everything_else_is_the_plaid_presets(paper):
     plaid = load_experiment("plaid")
     changed = differences(to_dict(plaid.train), to_dict(paper.train))
-    # PPO's settings are unused by a PTD learner; the paper has no stopping rule; its runs
-    # were measured on the height field, the main job's ground before boxes
-    assert all(k in ("algo", "env.action_mode", "env.train_terrains", "env.ground",
-                     "stop_success")
+    # PPO's settings are unused by a PTD learner; the paper has no stopping rule
+    assert all(k in ("algo", "env.action_mode", "env.train_terrains", "stop_success")
                or k.startswith(("env.reward.", "ppo.")) for k in changed), changed
-    assert paper.train.env.ground == "heightfield" and plaid.train.env.ground == "boxes"
     assert paper.train.stop_success == 0.0
     # the paper trains on its own terrains: plaid's inclines that end are plaid's
     assert paper.train.env.train_terrains == {} and plaid.train.env.train_terrains

@@ -194,13 +194,9 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
 
 
 def test_the_main_jobs_keys_are_run_6s_and_a_ground_of_boxes_is_another_computation(tmp_path):
-    # run 6's stage directories (docs/RESULTS.md), the preset then on the height field: fields
-    # added since, at their defaults, must not change what a key says was computed
-    preset = load_experiment("plaid")
-    config = from_dict(ExperimentConfig, {**to_dict(preset),
-                                          "train": {**to_dict(preset.train),
-                                                    "env": {**to_dict(preset.train.env),
-                                                            "ground": "heightfield"}}})
+    # run 6's stage directories (docs/RESULTS.md): fields added since, at their defaults, must
+    # not change what a key says was computed
+    config = load_experiment("plaid")
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, config, tmp_path)}
     assert keys == {"rl_flat": "22cc17b408", "tl_incline": "dc13114acb",
                     "distill_incline": "6e969252c3", "tl_steps": "23f25dd473",

@@ -186,3 +186,21 @@ def test_box_grounds_follow_only_the_bipeds_near_their_windows_end():
     np.testing.assert_allclose(_ray_heights(models[1], xs), steps.height_at(xs), atol=1e-9)
     with pytest.raises(ValueError, match="half_window"):
         G.BoxGrounds(models, PARK, half_window=G.REACH)
+
+
+def test_no_pose_reaches_past_reach_less_a_step_of_the_root(model):
+    # any pitch and joint angles: every colliding geom (its bounding sphere) within 1.2 m of the
+    # root along x, so 2 m leaves 0.8 m for the root to move in a control step (about 0.05 m)
+    index = BipedIndex.of(model)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    body = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0 and model.geom_contype[g]]
+    reach = 0.0
+    for _ in range(2000):
+        data.qpos[:] = 0.0
+        data.qpos[2] = rng.uniform(-math.pi, math.pi)
+        data.qpos[index.joint_qpos] = rng.uniform(*index.joint_range.T)
+        mujoco.mj_kinematics(model, data)
+        reach = max(reach, float((np.abs(data.geom_xpos[body, 0] - data.xpos[1, 0])
+                                  + model.geom_rbound[body]).max()))
+    assert 1.0 < reach < G.REACH - 0.5

@@ -52,8 +52,8 @@ train:
   env:                        # training inclines end (6-10 m, then 2-5 m level), as mixed
     train_terrains:           # terrain's do; scoring keeps the paper's (DECISIONS.md,
       incline: {ramp_length: [6, 10]}  # "Inclines that end")
-    ground: boxes             # the terrain's surface as boxes, not a height field: half the
-                              # contacts, 1.2x the env's steps per second (DECISIONS.md, "The
+    ground: heightfield       # not boxes (1.2x the env's speed): on them run 7 took 50
+                              # minutes, not 59, and missed the gaps bar (DECISIONS.md, "The
                               # ground as boxes")
   eval_every: 409600
   eval_episodes: 5

@@ -30,8 +30,9 @@ HALF_WIDTH = 0.5
 THICKNESS = 1.0
 """How far each box reaches below its piece of the surface (m)."""
 REACH = 2.0
-"""How far from the root along x any of the biped's geoms can be (m): 0.9 m of leg and foot,
-0.9 m of torso and head, lying flat; a window is laid again before it is closer to an end."""
+"""How far from the root along x any of the biped's geoms can be (m): lying flat, the hands
+stretched past the head reach 1.2 m and the toes 1.1 m; the rest is room for the root's
+motion in a control step. A window is laid again before the root is closer to its end."""
 SLOPE_TOLERANCE = 1e-7
 """Neighbouring pieces whose gradients differ by less than this are one piece."""
 
