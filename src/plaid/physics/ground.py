@@ -165,6 +165,7 @@ def lay_boxes(model: mujoco.MjModel, layout: BoxLayout, px: np.ndarray, pz: np.n
     model.bvh_aabb[:len(lo)] = np.concatenate([(lo + hi) / 2, (hi - lo) / 2], axis=1)
     return n
 
+
 class BoxGrounds:
     """The ground boxes of a batch's models: each env's polyline, and where its boxes are laid.
 
