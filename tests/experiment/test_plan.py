@@ -1,5 +1,7 @@
 """Curricula as chains of stages, their training configs and their keys."""
 
+from pathlib import Path
+
 import pytest
 
 from plaid.config import ConfigError, from_dict, to_dict
@@ -193,10 +195,13 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
     assert sorted(before.count(t) for t in ("flat", "incline", "steps", "slopes")) == [16] * 4
 
 
-def test_the_main_jobs_keys_are_run_6s_and_a_ground_of_boxes_is_another_computation(tmp_path):
-    # run 6's stage directories (docs/RESULTS.md): fields added since, at their defaults, must
-    # not change what a key says was computed
-    config = load_experiment("plaid")
+RUN_6 = Path(__file__).with_name("run6.yaml")
+
+
+def test_run_6s_keys_hold_and_a_ground_of_boxes_is_another_computation(tmp_path):
+    # run 6's stage directories (docs/RESULTS.md), from its preset: fields added since, at
+    # their defaults, must not change what a key says was computed
+    config = load_experiment(RUN_6)
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, config, tmp_path)}
     assert keys == {"rl_flat": "22cc17b408", "tl_incline": "dc13114acb",
                     "distill_incline": "6e969252c3", "tl_steps": "23f25dd473",
@@ -208,4 +213,9 @@ def test_the_main_jobs_keys_are_run_6s_and_a_ground_of_boxes_is_another_computat
                                                    "env": {**to_dict(config.train.env),
                                                            "ground": "boxes"}}})
     other = {j.stage.name: j.key for j in chain_jobs("plaid", 0, boxes, tmp_path)}
+    assert not set(other.values()) & set(keys.values())
+    pooled = from_dict(ExperimentConfig, {**to_dict(config),
+                                          "train": {**to_dict(config.train),
+                                                    "stop_rule": "pooled"}})
+    other = {j.stage.name: j.key for j in chain_jobs("plaid", 0, pooled, tmp_path)}
     assert not set(other.values()) & set(keys.values())

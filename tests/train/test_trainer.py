@@ -592,6 +592,34 @@ def test_a_run_stops_when_its_skill_is_learned_and_says_so(tmp_path):
     assert trainer.run(progress=False)["stopped"] == "budget"
 
 
+def test_the_pooled_rule_stops_on_the_success_of_the_last_evaluations_together(tmp_path):
+    config = dataclasses.replace(TINY, total_steps=STEPS_PER_UPDATE * 8, eval_every=STEPS_PER_UPDATE,
+                                 checkpoint_every=STEPS_PER_UPDATE, stop_success=0.9,
+                                 stop_patience=2, stop_rule="pooled")
+    # means of the last two: -, 0.7, 0.7, 0.85, 0.9 (1.0 and 0.8: 9 of 10 episodes): it fires
+    # at the fifth, where the streak rule (0.8 < 0.9) would train on
+    script = [(0.6, 0.5), (0.8, 0.5), (0.6, 0.5), (1.0, 0.5), (0.8, 0.5), (1.0, 0.5)]
+    trainer = Trainer(config, tmp_path / "run")
+    trainer.evaluator = _Scripted(script)
+    summary = trainer.run(progress=False)
+    assert summary["stopped"] == "learned" and summary["steps"] == 5 * STEPS_PER_UPDATE
+    assert trainer.recent_success == [1.0, 0.8]
+    # resumed after the fourth evaluation, the window comes back with it: the fifth fires
+    trainer = Trainer(config, tmp_path / "cut")
+    trainer.evaluator = _Scripted(script)
+    trainer.run(progress=False, stop_when=lambda result: result["steps"] >= 4 * STEPS_PER_UPDATE)
+    resumed = Trainer(config, tmp_path / "cut", resume=True)
+    assert resumed.recent_success == [0.6, 1.0] and not resumed.learned
+    resumed.evaluator = _Scripted(script[4:])
+    assert resumed.run(progress=False)["steps"] == 5 * STEPS_PER_UPDATE
+    # the first evaluation alone never stops a run, however good
+    one = Trainer(config, tmp_path / "one")
+    one.evaluator = _Scripted([(1.0, 0.5)] * 8)
+    assert one.run(progress=False)["steps"] == 2 * STEPS_PER_UPDATE
+    with pytest.raises(ValueError, match="stop_rule must be one of streak, pooled, got 'mean'"):
+        dataclasses.replace(config, stop_rule="mean")
+
+
 def test_each_training_evaluation_has_its_own_terrains_and_resume_goes_on_counting(tmp_path):
     config = dataclasses.replace(TINY, total_steps=STEPS_PER_UPDATE * 3, eval_every=STEPS_PER_UPDATE,
                                  checkpoint_every=STEPS_PER_UPDATE, eval_seed=77)

@@ -151,10 +151,12 @@ def stage_key(config: TrainConfig, stage: Stage, upstream: dict[str, str]) -> st
     data = to_dict(config)
     for name in RUNTIME_FIELDS:
         data.pop(name, None)
-    if data["env"]["ground"] == "heightfield":
-        # the ground's fields came after the first keys, which they must not change: on the
-        # height field (where ground_boxes means nothing) a key is as it was before them
+    # fields that came after the first keys, which they must not change: at the value that
+    # computes what was computed before them, a key is as it was without them
+    if data["env"]["ground"] == "heightfield":  # where ground_boxes means nothing
         del data["env"]["ground"], data["env"]["ground_boxes"]
+    if data["stop_rule"] == "streak":
+        del data["stop_rule"]
     data["init"] = upstream.get(stage.init, "")
     data["experts"] = {t: upstream[s] for t, s in stage.experts}
     blob = json.dumps({"stage": [stage.name, stage.kind, list(stage.tasks)], "train": data},

@@ -19,6 +19,8 @@ ALGOS = ("ppo", "ptd", "cacla", "distill")
 
 EVAL_TERRAINS = ("fresh", "fixed")
 """What :attr:`TrainConfig.eval_terrains` allows."""
+STOP_RULES = ("streak", "pooled")
+"""What :attr:`TrainConfig.stop_rule` allows."""
 
 
 def evaluation_seed(seed: int, index: int) -> int:
@@ -102,7 +104,13 @@ class TrainConfig:
     """Stop once ``stop_patience`` training evaluations in a row reach this success (the skill
     is learned); the step budget is then a cap. 0: train to the budget."""
     stop_patience: int = 2
-    """Evaluations in a row that must reach ``stop_success``."""
+    """Evaluations that the stopping rule looks at: the last this many."""
+    stop_rule: str = "streak"
+    """How ``stop_patience`` evaluations decide that a skill is learned. ``streak``: each of
+    them reaches ``stop_success`` (with 5 episodes each and 0.9, every one of 10 episodes
+    succeeds); ``pooled``: their episodes together do (at least 9 of those 10), the success
+    of ``stop_patience`` x ``eval_episodes`` episodes, so that one fall in an evaluation does
+    not hold a learned skill for two more."""
     torch_threads: int = 2
     """Threads for PyTorch."""
     physics_threads: int = 0
@@ -162,6 +170,9 @@ class TrainConfig:
                 or self.eval_episodes < 0:
             raise ValueError(f"eval_episodes must be an integer >= 0 (0: no evaluation), got "
                              f"{self.eval_episodes!r}")
+        if self.stop_rule not in STOP_RULES:
+            raise ValueError(f"stop_rule must be one of {', '.join(STOP_RULES)}, got "
+                             f"{self.stop_rule!r}")
         if self.stop_success and not self.eval_episodes:
             raise ValueError("stop_success needs training evaluations; eval_episodes is 0")
         if self.minutes < 0 or self.eval_every < 0:

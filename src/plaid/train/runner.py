@@ -149,6 +149,8 @@ class Trainer:
         self.best_success = -math.inf
         self.learned_streak = 0
         """Training evaluations in a row that reached ``stop_success``."""
+        self.recent_success: list[float] = []
+        """The success of the last ``stop_patience`` training evaluations, oldest first."""
         self.evaluations = 0
         """Training evaluations done (the next one's index, for ``eval_terrains: fresh``)."""
         self.last_eval: dict | None = None
@@ -172,6 +174,7 @@ class Trainer:
             self.best_score = float(t["best_score"])
             self.best_success = float(t["best_success"])
             self.learned_streak = int(t["learned_streak"])
+            self.recent_success = [float(x) for x in t.get("recent_success", [])]
             self.evaluations = int(t.get("evaluations", 0))  # 0: written before the count
             self.last_eval = t.get("last_eval")
             torch.set_rng_state(data["rng"]["torch"])
@@ -189,10 +192,15 @@ class Trainer:
 
     @property
     def learned(self) -> bool:
-        """The stopping rule has fired: ``stop_patience`` evaluations in a row reached
-        ``stop_success``."""
+        """The stopping rule has fired: the last ``stop_patience`` evaluations reached
+        ``stop_success``, each of them (``stop_rule: streak``) or together (``pooled``)."""
         c = self.config
-        return bool(c.stop_success) and self.learned_streak >= c.stop_patience
+        if not c.stop_success:
+            return False
+        if c.stop_rule == "pooled":  # every evaluation has eval_episodes: the mean pools them
+            return len(self.recent_success) >= c.stop_patience and \
+                float(np.mean(self.recent_success)) >= c.stop_success - 1e-9
+        return self.learned_streak >= c.stop_patience
 
     def _budget_left(self) -> bool:
         c = self.config
@@ -304,6 +312,8 @@ class Trainer:
         self.logger.log(row, kind="eval")
         reached = bool(self.config.stop_success) and result["success"] >= self.config.stop_success
         self.learned_streak = self.learned_streak + 1 if reached else 0
+        self.recent_success = (self.recent_success + [float(result["success"])])[
+            -self.config.stop_patience:]
         if better((result["success"], result["score"]), (self.best_success, self.best_score)):
             self.best_success, self.best_score = result["success"], result["score"]
             self._save("best")
@@ -332,6 +342,7 @@ class Trainer:
                 "best_score": self.best_score,
                 "best_success": self.best_success,
                 "learned_streak": self.learned_streak,
+                "recent_success": self.recent_success,
                 "evaluations": self.evaluations,
                 "last_eval": None if self.last_eval is None else {
                     k: v for k, v in self.last_eval.items() if k not in ("trajectory", "profiles")},
