@@ -91,10 +91,13 @@ def test_the_env_is_the_trainers_but_for_actions_and_reward(paper):
 def test_everything_else_is_the_plaid_presets(paper):
     plaid = load_experiment("plaid")
     changed = differences(to_dict(plaid.train), to_dict(paper.train))
-    # PPO's settings are unused by a PTD learner; the paper has no stopping rule
-    assert all(k in ("algo", "env.action_mode", "env.train_terrains", "stop_success")
+    # PPO's settings are unused by a PTD learner; the paper has no stopping rule; its ground
+    # is the height field, the terrain's own shape (the main job's boxes are its speed)
+    assert all(k in ("algo", "env.action_mode", "env.train_terrains", "stop_success",
+                     "stop_rule", "env.ground")
                or k.startswith(("env.reward.", "ppo.")) for k in changed), changed
     assert paper.train.stop_success == 0.0
+    assert paper.train.env.ground == "heightfield" and plaid.train.env.ground == "boxes"
     # the paper trains on its own terrains: plaid's inclines that end are plaid's
     assert paper.train.env.train_terrains == {} and plaid.train.env.train_terrains
     assert paper.distill == plaid.distill and paper.evaluation == plaid.evaluation

@@ -18,16 +18,19 @@ stages:                       # some skills get other budgets; a transfer stage 
     env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
     env.curriculum.enabled: true
     env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # speed paid twice the paper's in
-                              # training (scored on the paper's): 70.3 m per 100 s, not 61.3
-    eval_episodes: 0          # no incline succeeds at 80 m in 100 s, so nothing stops it, and
-    stop_success: 0           # its evaluations only ever chose the last weights (2 runs)
-  tl_steps: {total_steps: 1638400}
+                              # training (scored on the paper's): 70.3 m per 100 s, not 61.3;
+                              # on boxes its expert crosses (1.00 at 91-99 m, two seeds), so
+                              # the stop rule may end it
+  tl_steps:                   # the slopes student crossed steps at the first evaluation of
+    total_steps: 1638400      # 409,600 on both seeds of run 7: evaluated twice as often, two
+    eval_every: 204800        # can end it there
   tl_slopes:                  # the steps student already crosses slopes: two evaluations of a
     total_steps: 819200       # quarter of the budget each can end it at 409,600
     eval_every: 204800
-  tl_gaps:                    # 300 updates, exploring as a flat expert does: the distilled
-    total_steps: 2457600      # student's std (0.14) made a 0.78 gaps expert, 0.33 a 0.92 one
-    init_min_std: 0.33        # (60 episodes, docs/DECISIONS.md, "Gaps"), still rising at 200;
+  tl_gaps:                    # 400 updates at most (learned at 3.28M on boxes, seed 0: at 300
+    total_steps: 3276800      # it was a 0.70 expert), exploring as a flat expert does: the
+    init_min_std: 0.33        # distilled student's std (0.14) made a 0.78 gaps expert, 0.33 a
+                              # 0.92 one (60 episodes, docs/DECISIONS.md, "Gaps");
     env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # and trained, as the incline, on
                               # speed over the clip's pose (one seed: RESULTS.md, run 5)
   # a distillation is scored right after it ends: an evaluation while it trains chooses nothing
@@ -47,14 +50,15 @@ train:
   num_envs: 64
   ppo: {update_dtype: auto}   # the update's products in bfloat16 on a CPU with native bfloat16
                               # (AVX-512 BF16, AMX), float32 elsewhere (docs/DECISIONS.md)
-  stop_success: 0.9           # learned: two training evaluations in a row cross 0.9 of theirs,
-                              # each on its own terrains (eval_terrains: fresh, the default)
+  stop_success: 0.9           # learned: the last two training evaluations cross 0.9 of their
+  stop_rule: pooled           # 10 episodes together (one fall in 10; `streak`, each 0.9 of its
+                              # 5, held tl_steps 820k steps on one fall in run 7), each on its
+                              # own terrains (eval_terrains: fresh, the default)
   env:                        # training inclines end (6-10 m, then 2-5 m level), as mixed
     train_terrains:           # terrain's do; scoring keeps the paper's (DECISIONS.md,
       incline: {ramp_length: [6, 10]}  # "Inclines that end")
-    ground: heightfield       # not boxes (1.2x the env's speed): on them run 7 took 50
-                              # minutes, not 59, and missed the gaps bar (DECISIONS.md, "The
-                              # ground as boxes")
+    ground: boxes             # 1.2x the env's speed of the height field, and the same skills
+                              # (DECISIONS.md, "The ground as boxes")
   eval_every: 409600
   eval_episodes: 5
   distill: {anneal_updates: 15, update_dtype: auto}
