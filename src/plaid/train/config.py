@@ -101,8 +101,9 @@ class TrainConfig:
     of wall clock (0: only by steps), so that a run killed early loses at most about this much.
     When checkpoints are written does not change what the run computes."""
     stop_success: float = 0.0
-    """Stop once ``stop_patience`` training evaluations in a row reach this success (the skill
-    is learned); the step budget is then a cap. 0: train to the budget."""
+    """Stop once the last ``stop_patience`` training evaluations reach this success, as
+    ``stop_rule`` says (the skill is learned); the step budget is then a cap. 0: train to the
+    budget."""
     stop_patience: int = 2
     """Evaluations that the stopping rule looks at: the last this many."""
     stop_rule: str = "streak"
