@@ -19,10 +19,9 @@ stages:                       # some skills get other budgets; a transfer stage 
     env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
     env.curriculum.enabled: true
     env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # speed paid twice the paper's in
-                              # training (scored on the paper's): 70.3 m per 100 s, not 61.3
-    success_fraction: 0.7     # learned at 70 m per 100 s, 10 over the incline's bar: 80 m
-                              # (the others' success) came only at 2M in both seeds of run 8,
-                              # training evaluations of 0-0.6 before it, at 72-87 m from 1.2M
+                              # training (scored on the paper's): 70.3 m per 100 s, not 61.3;
+                              # on boxes its expert crosses (1.00 at 91-99 m, two seeds), so
+                              # the stop rule may end it
   tl_steps:                   # the slopes student crossed steps at the first evaluation of
     total_steps: 1638400      # 409,600 on both seeds of run 7: evaluated twice as often, two
     eval_every: 204800        # can end it there
