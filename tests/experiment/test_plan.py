@@ -195,6 +195,18 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
     assert sorted(before.count(t) for t in ("flat", "incline", "steps", "slopes")) == [16] * 4
 
 
+def test_the_main_jobs_keys_are_run_8s(tmp_path):
+    # `make run` computes run 8 (docs/RESULTS.md): a change to what the preset computes must
+    # change this test, and RESULTS must say what the new preset measured
+    keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, load_experiment("plaid"),
+                                                     tmp_path)}
+    assert keys == {"rl_flat": "ff2b10af79", "tl_incline": "4899ce8210",
+                    "distill_incline": "5cd48fed4f", "tl_steps": "7094e20caa",
+                    "distill_steps": "29e72d0aac", "tl_slopes": "5223cd55a5",
+                    "distill_slopes": "f5ed0b7548", "tl_gaps": "a01b7e044b",
+                    "distill_gaps": "a91ef82474"}
+
+
 RUN_6 = Path(__file__).with_name("run6.yaml")
 
 
