@@ -195,16 +195,17 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
     assert sorted(before.count(t) for t in ("flat", "incline", "steps", "slopes")) == [16] * 4
 
 
-def test_the_main_jobs_keys_are_run_8s(tmp_path):
-    # `make run` computes run 8 (docs/RESULTS.md): a change to what the preset computes must
-    # change this test, and RESULTS must say what the new preset measured
+def test_the_main_jobs_keys_are_fixed(tmp_path):
+    # `make run` computes run 8 (docs/RESULTS.md) under the streak stop rule: every stop of
+    # run 8 came on two evaluations of 1.0, which both rules read alike. A change to what the
+    # preset computes must change this test, and RESULTS must say what the new preset measured
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, load_experiment("plaid"),
                                                      tmp_path)}
-    assert keys == {"rl_flat": "ff2b10af79", "tl_incline": "4899ce8210",
-                    "distill_incline": "5cd48fed4f", "tl_steps": "7094e20caa",
-                    "distill_steps": "29e72d0aac", "tl_slopes": "5223cd55a5",
-                    "distill_slopes": "f5ed0b7548", "tl_gaps": "a01b7e044b",
-                    "distill_gaps": "a91ef82474"}
+    assert keys == {"rl_flat": "4bb0945e67", "tl_incline": "6766bd8d32",
+                    "distill_incline": "b54f066529", "tl_steps": "061496037e",
+                    "distill_steps": "ce80eb6b7c", "tl_slopes": "39d3711130",
+                    "distill_slopes": "5592b7aaa9", "tl_gaps": "46dc2fa819",
+                    "distill_gaps": "a35377c3b0"}
 
 
 RUN_6 = Path(__file__).with_name("run6.yaml")

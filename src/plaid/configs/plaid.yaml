@@ -51,10 +51,10 @@ train:
   num_envs: 64
   ppo: {update_dtype: auto}   # the update's products in bfloat16 on a CPU with native bfloat16
                               # (AVX-512 BF16, AMX), float32 elsewhere (docs/DECISIONS.md)
-  stop_success: 0.9           # learned: the last two training evaluations cross 0.9 of their
-  stop_rule: pooled           # 10 episodes together (one fall in 10; `streak`, each 0.9 of its
-                              # 5, held tl_steps 820k steps on one fall in run 7), each on its
-                              # own terrains (eval_terrains: fresh, the default)
+  stop_success: 0.9           # learned: two training evaluations in a row cross 0.9 of theirs,
+                              # each on its own terrains (eval_terrains: fresh, the default);
+                              # not `stop_rule: pooled`, which stopped seed 1's gaps expert at
+                              # 0.8 (DECISIONS.md, "The main job's stop rule ...")
   env:                        # training inclines end (6-10 m, then 2-5 m level), as mixed
     train_terrains:           # terrain's do; scoring keeps the paper's (DECISIONS.md,
       incline: {ramp_length: [6, 10]}  # "Inclines that end")
