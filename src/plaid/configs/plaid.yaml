@@ -20,8 +20,8 @@ stages:                       # some skills get other budgets; a transfer stage 
     env.curriculum.enabled: true
     env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # speed paid twice the paper's in
                               # training (scored on the paper's): 70.3 m per 100 s, not 61.3;
-                              # on boxes its expert crosses (1.00 at 91-99 m, two seeds), so
-                              # the stop rule may end it
+                              # on boxes its expert crosses (1.00 at 91-99 m), but only at 2M:
+                              # its evaluations (0.6 minutes) ended nothing on two seeds
   tl_steps:                   # the slopes student crossed steps at the first evaluation of
     total_steps: 1638400      # 409,600 on both seeds of run 7: evaluated twice as often, two
     eval_every: 204800        # can end it there
