@@ -54,7 +54,7 @@ train:
   stop_success: 0.9           # learned: two training evaluations in a row cross 0.9 of theirs,
                               # each on its own terrains (eval_terrains: fresh, the default);
                               # not `stop_rule: pooled`, which stopped seed 1's gaps expert at
-                              # 0.8 (DECISIONS.md, "The main job's stop rule ...")
+                              # 0.8 (DECISIONS.md, "A stop rule that pools ...")
   env:                        # training inclines end (6-10 m, then 2-5 m level), as mixed
     train_terrains:           # terrain's do; scoring keeps the paper's (DECISIONS.md,
       incline: {ramp_length: [6, 10]}  # "Inclines that end")
