@@ -147,8 +147,6 @@ class Trainer:
         self.next_checkpoint = config.checkpoint_every
         self.best_score = -math.inf
         self.best_success = -math.inf
-        self.learned_streak = 0
-        """Training evaluations in a row that reached ``stop_success``."""
         self.recent_success: list[float] = []
         """The success of the last ``stop_patience`` training evaluations, oldest first."""
         self.evaluations = 0
@@ -173,8 +171,11 @@ class Trainer:
             self.next_checkpoint = int(t["next_checkpoint"])
             self.best_score = float(t["best_score"])
             self.best_success = float(t["best_success"])
-            self.learned_streak = int(t["learned_streak"])
-            self.recent_success = [float(x) for x in t.get("recent_success", [])]
+            if "recent_success" in t:
+                self.recent_success = [float(x) for x in t["recent_success"]]
+            else:  # written before the window: its streak of evaluations that reached the bar
+                self.recent_success = [config.stop_success] * min(int(t["learned_streak"]),
+                                                                  config.stop_patience)
             self.evaluations = int(t.get("evaluations", 0))  # 0: written before the count
             self.last_eval = t.get("last_eval")
             torch.set_rng_state(data["rng"]["torch"])
@@ -195,12 +196,12 @@ class Trainer:
         """The stopping rule has fired: the last ``stop_patience`` evaluations reached
         ``stop_success``, each of them (``stop_rule: streak``) or together (``pooled``)."""
         c = self.config
-        if not c.stop_success:
+        recent = self.recent_success
+        if not c.stop_success or len(recent) < c.stop_patience:
             return False
         if c.stop_rule == "pooled":  # every evaluation has eval_episodes: the mean pools them
-            return len(self.recent_success) >= c.stop_patience and \
-                float(np.mean(self.recent_success)) >= c.stop_success - 1e-9
-        return self.learned_streak >= c.stop_patience
+            return float(np.mean(recent)) >= c.stop_success - 1e-9
+        return min(recent) >= c.stop_success
 
     def _budget_left(self) -> bool:
         c = self.config
@@ -310,8 +311,6 @@ class Trainer:
         row = {k: v for k, v in result.items() if isinstance(v, (int, float))}
         row.update({f"term_{k}": v for k, v in result["terms"].items()})
         self.logger.log(row, kind="eval")
-        reached = bool(self.config.stop_success) and result["success"] >= self.config.stop_success
-        self.learned_streak = self.learned_streak + 1 if reached else 0
         self.recent_success = (self.recent_success + [float(result["success"])])[
             -self.config.stop_patience:]
         if better((result["success"], result["score"]), (self.best_success, self.best_score)):
@@ -341,7 +340,6 @@ class Trainer:
                 "next_checkpoint": self.next_checkpoint,
                 "best_score": self.best_score,
                 "best_success": self.best_success,
-                "learned_streak": self.learned_streak,
                 "recent_success": self.recent_success,
                 "evaluations": self.evaluations,
                 "last_eval": None if self.last_eval is None else {
