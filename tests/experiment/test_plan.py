@@ -196,16 +196,16 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
 
 
 def test_the_main_jobs_keys_are_fixed(tmp_path):
-    # `make run` computes run 8 (docs/RESULTS.md) under the streak stop rule: every stop of
-    # run 8 came on two evaluations of 1.0, which both rules read alike. A change to what the
-    # preset computes must change this test, and RESULTS must say what the new preset measured
+    # `make run` computes run 11 (docs/RESULTS.md): run 8's preset with the incline learned at
+    # 60 m per 100 s. A change to what the preset computes must change this test, and RESULTS
+    # must say what the new preset measured
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, load_experiment("plaid"),
                                                      tmp_path)}
-    assert keys == {"rl_flat": "4bb0945e67", "tl_incline": "6766bd8d32",
-                    "distill_incline": "b54f066529", "tl_steps": "061496037e",
-                    "distill_steps": "ce80eb6b7c", "tl_slopes": "39d3711130",
-                    "distill_slopes": "5592b7aaa9", "tl_gaps": "46dc2fa819",
-                    "distill_gaps": "a35377c3b0"}
+    assert keys == {"rl_flat": "4bb0945e67", "tl_incline": "235e42bc12",
+                    "distill_incline": "95a3a9e577", "tl_steps": "040b27014c",
+                    "distill_steps": "9b8d56bed7", "tl_slopes": "5337456b77",
+                    "distill_slopes": "addd2d1b6a", "tl_gaps": "412aa33d24",
+                    "distill_gaps": "64d46fdc6f"}
 
 
 RUN_6 = Path(__file__).with_name("run6.yaml")

@@ -19,9 +19,11 @@ stages:                       # some skills get other budgets; a transfer stage 
     env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
     env.curriculum.enabled: true
     env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # speed paid twice the paper's in
-                              # training (scored on the paper's): 70.3 m per 100 s, not 61.3;
-                              # on boxes its expert crosses (1.00 at 91-99 m), but only at 2M:
-                              # its evaluations (0.6 minutes) ended nothing on two seeds
+                              # training (scored on the paper's): 70.3 m per 100 s, not 61.3
+    success_fraction: 0.6     # learned = 60 m per 100 s without a fall, the incline's bar (the
+    eval_every: 204800        # 80 m of a crossing came only at 2M): on boxes it stopped at
+                              # 1.23M, an expert of 71.9 m on the 30 scoring terrains, in 6.8
+                              # minutes against 13.2 (DECISIONS.md, "The incline learned at")
   tl_steps:                   # the slopes student crossed steps at the first evaluation of
     total_steps: 1638400      # 409,600 on both seeds of run 7: evaluated twice as often, two
     eval_every: 204800        # can end it there
