@@ -92,12 +92,14 @@ def test_everything_else_is_the_plaid_presets(paper):
     plaid = load_experiment("plaid")
     changed = differences(to_dict(plaid.train), to_dict(paper.train))
     # PPO's settings are unused by a PTD learner; the paper has no stopping rule; its ground
-    # is the height field, the terrain's own shape (the main job's boxes are its speed)
+    # is the height field, the terrain's own shape, at the default's finer physics step (the
+    # main job's boxes and 12 substeps are its speed)
     assert all(k in ("algo", "env.action_mode", "env.train_terrains", "stop_success",
-                     "stop_rule", "env.ground")
+                     "stop_rule", "env.ground", "env.substeps")
                or k.startswith(("env.reward.", "ppo.")) for k in changed), changed
     assert paper.train.stop_success == 0.0
     assert paper.train.env.ground == "heightfield" and plaid.train.env.ground == "boxes"
+    assert paper.train.env.substeps == 16 and plaid.train.env.substeps == 12
     # the paper trains on its own terrains: plaid's inclines that end are plaid's
     assert paper.train.env.train_terrains == {} and plaid.train.env.train_terrains
     assert paper.distill == plaid.distill and paper.evaluation == plaid.evaluation

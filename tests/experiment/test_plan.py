@@ -196,16 +196,16 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
 
 
 def test_the_main_jobs_keys_are_fixed(tmp_path):
-    # `make run` computes run 11 (docs/RESULTS.md): run 8's preset with the incline learned at
-    # 60 m per 100 s. A change to what the preset computes must change this test, and RESULTS
-    # must say what the new preset measured
+    # `make run` computes run 12 (docs/RESULTS.md): run 11's preset at 12 physics substeps. A
+    # change to what the preset computes must change this test, and RESULTS must say what the
+    # new preset measured
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, load_experiment("plaid"),
                                                      tmp_path)}
-    assert keys == {"rl_flat": "4bb0945e67", "tl_incline": "235e42bc12",
-                    "distill_incline": "95a3a9e577", "tl_steps": "040b27014c",
-                    "distill_steps": "9b8d56bed7", "tl_slopes": "5337456b77",
-                    "distill_slopes": "addd2d1b6a", "tl_gaps": "412aa33d24",
-                    "distill_gaps": "64d46fdc6f"}
+    assert keys == {"rl_flat": "84acba4097", "tl_incline": "d79c5ff755",
+                    "distill_incline": "e60d52e8e0", "tl_steps": "461582a78a",
+                    "distill_steps": "ed4eb5bf1b", "tl_slopes": "dffbe44db3",
+                    "distill_slopes": "227f618538", "tl_gaps": "692a6375ac",
+                    "distill_gaps": "a8635e9901"}
 
 
 RUN_6 = Path(__file__).with_name("run6.yaml")

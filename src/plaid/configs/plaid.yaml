@@ -1,5 +1,5 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (48 minutes on a CPU with AVX2 only, run 8; 28 with AMX on run
+# sized for a 2-core laptop (29 minutes on a CPU with AVX2 only, run 12; 28 with AMX on run
 # 3's height field and budgets). Budgets are env steps, fixed before the run, so a run
 # computes the same on any machine of one kind (its updates in bfloat16 where the CPU has it
 # natively, else float32: `update_dtype: auto`);
@@ -62,6 +62,8 @@ train:
       incline: {ramp_length: [6, 10]}  # "Inclines that end")
     ground: boxes             # 1.2x the env's speed of the height field, and the same skills
                               # (DECISIONS.md, "The ground as boxes")
+    substeps: 12              # 2.78 ms physics steps, not 16 of 2.08: 29.0 minutes against 37.6
+                              # for every skill as well (DECISIONS.md, "Physics timestep")
   eval_every: 409600
   eval_episodes: 5
   distill: {anneal_updates: 15, update_dtype: auto}
