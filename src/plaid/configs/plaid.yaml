@@ -63,7 +63,8 @@ train:
     ground: boxes             # 1.2x the env's speed of the height field, and the same skills
                               # (DECISIONS.md, "The ground as boxes")
     substeps: 12              # 2.78 ms physics steps, not 16 of 2.08: 29.0 minutes against 37.6
-                              # for every skill as well (DECISIONS.md, "Physics timestep")
+                              # on one day, every success as high or higher, the paper's score
+                              # about 0.01 lower (DECISIONS.md, "Physics timestep")
   eval_every: 409600
   eval_episodes: 5
   distill: {anneal_updates: 15, update_dtype: auto}
