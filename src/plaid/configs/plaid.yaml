@@ -68,10 +68,11 @@ train:
   eval_every: 409600
   eval_episodes: 5
   distill: {anneal_updates: 15, update_dtype: auto}
-# each expert scored on its own task, the final policy on all six and mixed, 30 episodes each:
+# each expert scored on its own task (20 episodes), the final policy on all six and mixed (30):
 # the cells of the forgetting table and the bars. Forgetting pairs the two on the expert's
-# terrains, so on 10 one fall of the final policy's moved gaps' score by -5.5 % where its 30
-# gave -1.9 % (run 13: docs/DECISIONS.md, "Experts scored on 30 terrains"). The distillations
-# between are not scored (`intermediate: learned` scores them too, 0.8 minutes more):
-# docs/DECISIONS.md, "The main job in 30 minutes"
-evaluation: {episodes: 30, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: experts}
+# terrains: on 10, one fall of the final policy's moved gaps' score by -5.5 % (run 13), on 20
+# by -2.8 %, under half a bar; 30 would cost evaluation and scoring 10.5 % of the job
+# (docs/DECISIONS.md, "Experts scored on 20 terrains"). The distillations between are not
+# scored (`intermediate: learned` scores them too, 0.8 minutes more): docs/DECISIONS.md, "The
+# main job in 30 minutes"
+evaluation: {episodes: 20, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: experts}
