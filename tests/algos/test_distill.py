@@ -129,6 +129,16 @@ def test_beta_half_mixes_per_env():
     assert 0.4 < same.mean() < 0.6
 
 
+def test_acting_labels_skip_the_experts_values():
+    n = 64
+    algo = make(DistillConfig(), env_tasks=["flat", "steps"] * (n // 2))
+    obs = np.random.default_rng(3).standard_normal((n, OBS_SIZE)).astype(np.float32)
+    mean, value = algo.expert_labels(obs, algo.env_task_ids)
+    mean_only, none = algo.expert_labels(obs, algo.env_task_ids, values=False)
+    assert none is None and value.shape == (n,)
+    assert torch.equal(mean, mean_only)  # the actions an expert acts with are unchanged
+
+
 # --- experts -----------------------------------------------------------------------------------
 
 def test_experts_stay_frozen():

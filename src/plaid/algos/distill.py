@@ -152,20 +152,22 @@ class Distill(BufferedAlgorithm):
     # --- gathering -----------------------------------------------------------------------------
 
     @torch.no_grad()
-    def expert_labels(self, obs: np.ndarray | Tensor,
-                      task_ids: np.ndarray) -> tuple[Tensor, Tensor]:
-        """Each row's own task expert's mean action ``(n, action_dim)`` and value ``(n,)``."""
+    def expert_labels(self, obs: np.ndarray | Tensor, task_ids: np.ndarray,
+                      values: bool = True) -> tuple[Tensor, Tensor | None]:
+        """Each row's own task expert's mean action ``(n, action_dim)`` and value ``(n,)``
+        (``None`` without ``values``: acting needs only the actions)."""
         obs = torch.as_tensor(np.asarray(obs), dtype=torch.float32)
         task_ids = np.asarray(task_ids)
         mean = torch.zeros(obs.shape[0], self.action_dim)
-        value = torch.zeros(obs.shape[0])
+        value = torch.zeros(obs.shape[0]) if values else None
         for k, task in enumerate(self.tasks):
             rows = np.flatnonzero(task_ids == k)
             if len(rows):
                 policy, critic = self.experts[task]
                 r = torch.from_numpy(rows)
                 mean[r] = policy(obs[r])
-                value[r] = critic(obs[r])
+                if value is not None:
+                    value[r] = critic(obs[r])
         return mean, value
 
     @torch.no_grad()
@@ -181,7 +183,7 @@ class Distill(BufferedAlgorithm):
         if use_expert.any():
             ids = np.flatnonzero(use_expert)
             actions[ids] = self.expert_labels(obs_t[torch.from_numpy(ids)],
-                                              self.env_task_ids[ids])[0].numpy()
+                                              self.env_task_ids[ids], values=False)[0].numpy()
         # labelled at the update (label_gathered): the experts are frozen
         self.dataset.add(obs=obs, task=self.env_task_ids,
                          expert_mean=np.zeros((self.num_envs, self.action_dim), np.float32),
