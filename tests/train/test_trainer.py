@@ -616,8 +616,38 @@ def test_the_pooled_rule_stops_on_the_success_of_the_last_evaluations_together(t
     one = Trainer(config, tmp_path / "one")
     one.evaluator = _Scripted([(1.0, 0.5)] * 8)
     assert one.run(progress=False)["steps"] == 2 * STEPS_PER_UPDATE
-    with pytest.raises(ValueError, match="stop_rule must be one of streak, pooled, got 'mean'"):
+    with pytest.raises(ValueError,
+                       match="stop_rule must be one of streak, pooled, confirm, got 'mean'"):
         dataclasses.replace(config, stop_rule="mean")
+
+
+def test_the_confirm_rule_evaluates_a_policy_at_the_bar_again_and_pools_its_episodes(tmp_path):
+    config = dataclasses.replace(TINY, total_steps=STEPS_PER_UPDATE * 8, eval_every=STEPS_PER_UPDATE,
+                                 checkpoint_every=STEPS_PER_UPDATE * 100, stop_success=0.9,
+                                 stop_patience=3, stop_rule="confirm")
+    # update 1: 0.8, below the bar, no repeat; update 2: 1.0, repeated twice at 0.8 and 0.8,
+    # (1.0 + 0.8 + 0.8) / 3 = 0.867 < 0.9; update 3: 1.0, repeated at 1.0 and 0.8, 0.933:
+    # learned. The repeats' scores (0.9) are higher, but a repeat never chooses best
+    script = [(0.8, 0.5), (1.0, 0.5), (0.8, 0.9), (0.8, 0.9), (1.0, 0.6), (1.0, 0.9),
+              (0.8, 0.9)]
+    trainer = Trainer(config, tmp_path / "run")
+    trainer.evaluator = _Scripted(script)
+    summary = trainer.run(progress=False)
+    assert summary["stopped"] == "learned" and summary["steps"] == 3 * STEPS_PER_UPDATE
+    assert trainer.recent_success == [1.0, 1.0, 0.8]
+    assert (summary["success"], summary["score"]) == (1.0, 0.6)  # the evaluation, not a repeat
+    assert len(set(trainer.evaluator.seeds)) == 7  # every repeat on terrains of its own
+    evals = read_csv(tmp_path / "run" / "eval.csv")
+    assert [int(float(r["repeat"])) for r in evals] == [0, 0, 1, 1, 0, 1, 1]
+    best = load_checkpoint(tmp_path / "run" / "checkpoints" / "best.pt")["trainer"]
+    assert (best["best_success"], best["best_score"]) == (1.0, 0.6)
+    assert best["steps"] == 3 * STEPS_PER_UPDATE
+    # a policy below the bar after one that failed its repeats leaves nothing to pool
+    low = Trainer(config, tmp_path / "low")
+    low.evaluator = _Scripted([(1.0, 0.5), (0.6, 0.5), (0.6, 0.5)] + [(0.8, 0.5)] * 7)
+    assert low.run(progress=False)["stopped"] == "budget" and low.recent_success == [0.8]
+    with pytest.raises(ValueError, match="needs eval_terrains 'fresh', got 'fixed'"):
+        dataclasses.replace(config, eval_terrains="fixed")
 
 
 def test_each_training_evaluation_has_its_own_terrains_and_resume_goes_on_counting(tmp_path):

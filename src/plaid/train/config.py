@@ -19,7 +19,7 @@ ALGOS = ("ppo", "ptd", "cacla", "distill")
 
 EVAL_TERRAINS = ("fresh", "fixed")
 """What :attr:`TrainConfig.eval_terrains` allows."""
-STOP_RULES = ("streak", "pooled")
+STOP_RULES = ("streak", "pooled", "confirm")
 """What :attr:`TrainConfig.stop_rule` allows."""
 
 
@@ -111,7 +111,12 @@ class TrainConfig:
     them reaches ``stop_success`` (with 5 episodes each and 0.9, every one of 10 episodes
     succeeds); ``pooled``: their episodes together do (at least 9 of those 10), the success
     of ``stop_patience`` x ``eval_episodes`` episodes, so that one fall in an evaluation does
-    not hold a learned skill for two more."""
+    not hold a learned skill for two more; ``confirm``: an evaluation that reaches
+    ``stop_success`` is repeated at once, on ``stop_patience - 1`` more evaluations' fresh
+    terrains, with the same weights, and the skill is learned when all of that policy's
+    episodes together reach it (with 5 episodes, 3 evaluations and 0.9: 14 of 15). The
+    repeats test one policy, where ``streak`` and ``pooled`` ask policies an update apart; they
+    do not choose ``best``. Needs ``eval_terrains: fresh``."""
     torch_threads: int = 2
     """Threads for PyTorch."""
     physics_threads: int = 0
@@ -174,6 +179,10 @@ class TrainConfig:
         if self.stop_rule not in STOP_RULES:
             raise ValueError(f"stop_rule must be one of {', '.join(STOP_RULES)}, got "
                              f"{self.stop_rule!r}")
+        if self.stop_rule == "confirm" and self.eval_terrains != "fresh":
+            raise ValueError("stop_rule 'confirm' evaluates the same weights again on other "
+                             "terrains: it needs eval_terrains 'fresh', got "
+                             f"{self.eval_terrains!r}")
         if self.stop_success and not self.eval_episodes:
             raise ValueError("stop_success needs training evaluations; eval_episodes is 0")
         if self.minutes < 0 or self.eval_every < 0:

@@ -194,12 +194,13 @@ class Trainer:
     @property
     def learned(self) -> bool:
         """The stopping rule has fired: the last ``stop_patience`` evaluations reached
-        ``stop_success``, each of them (``stop_rule: streak``) or together (``pooled``)."""
+        ``stop_success``, each of them (``stop_rule: streak``) or together (``pooled``; for
+        ``confirm`` they are one policy's evaluation and its repeats)."""
         c = self.config
         recent = self.recent_success
         if not c.stop_success or len(recent) < c.stop_patience:
             return False
-        if c.stop_rule == "pooled":  # every evaluation has eval_episodes: the mean pools them
+        if c.stop_rule in ("pooled", "confirm"):  # each has eval_episodes: the mean pools them
             return float(np.mean(recent)) >= c.stop_success - 1e-9
         return min(recent) >= c.stop_success
 
@@ -287,11 +288,31 @@ class Trainer:
         return self.summary()
 
     def _evaluate(self) -> dict:
+        c = self.config
+        policy = self.algo.policy.frozen()
+        result = self._evaluate_policy(policy)
+        if c.stop_rule != "confirm":
+            self.recent_success = (self.recent_success + [float(result["success"])])[
+                -c.stop_patience:]
+        else:  # a policy at the bar is evaluated again, on the next evaluations' terrains
+            self.recent_success = [float(result["success"])]
+            if c.stop_success and result["success"] >= c.stop_success - 1e-9:
+                for _ in range(c.stop_patience - 1):
+                    again = self._evaluate_policy(policy, repeat=True)
+                    self.recent_success.append(float(again["success"]))
+        if better((result["success"], result["score"]), (self.best_success, self.best_score)):
+            self.best_success, self.best_score = result["success"], result["score"]
+            self._save("best")
+        return result
+
+    def _evaluate_policy(self, policy, repeat: bool = False) -> dict:
+        """One training evaluation of ``policy`` on the next evaluation's terrains, logged
+        (``repeat``: it repeats the one before, for ``stop_rule: confirm``)."""
         start = time.perf_counter()
         c = self.config
         seed = evaluation_seed(c.eval_seed, self.evaluations) if c.eval_terrains == "fresh" \
             else c.eval_seed
-        results = self.evaluator.evaluate(self.algo.policy.frozen(), seed=seed)
+        results = self.evaluator.evaluate(policy, seed=seed)
         self.evaluations += 1
         if len(results) == 1:
             result = next(iter(results.values()))
@@ -307,15 +328,13 @@ class Trainer:
         result["steps"] = self.steps
         result["minutes"] = self.train_seconds / 60.0
         result["seed"] = seed
-        self.last_eval = result
+        if c.stop_rule == "confirm":  # which rows of eval.csv repeat the one before
+            result["repeat"] = int(repeat)
+        if not repeat:
+            self.last_eval = result
         row = {k: v for k, v in result.items() if isinstance(v, (int, float))}
         row.update({f"term_{k}": v for k, v in result["terms"].items()})
         self.logger.log(row, kind="eval")
-        self.recent_success = (self.recent_success + [float(result["success"])])[
-            -self.config.stop_patience:]
-        if better((result["success"], result["score"]), (self.best_success, self.best_score)):
-            self.best_success, self.best_score = result["success"], result["score"]
-            self._save("best")
         return result
 
     # --- persistence ---------------------------------------------------------------------------
