@@ -361,6 +361,33 @@ def test_spec_round_trip(kind):
     assert torch.equal(rebuilt(_obs(3)), net(_obs(3)))
 
 
+
+@pytest.mark.parametrize("kind", ["blind", "sighted"])
+def test_from_spec_skips_the_qr_and_draws_as_a_fresh_build(kind, monkeypatch):
+    """A rebuild whose weights are loaded next skips orthogonal_'s QR, yet leaves torch's
+    random stream where a fresh build leaves it: a run that loads a net trains as before."""
+    cfg = NetConfig(kind=kind, hidden=(32, 16))
+    for build in (lambda: build_policy(cfg, action_dim=5), lambda: build_value(cfg)):
+        torch.manual_seed(7)
+        fresh = build()
+        after_fresh = torch.get_rng_state()
+        spec = fresh.spec()
+
+        def no_qr(*args, **kwargs):
+            raise AssertionError("from_spec orthogonalised weights it is about to overwrite")
+
+        monkeypatch.setattr(torch.linalg, "qr", no_qr)
+        torch.manual_seed(7)
+        rebuilt = from_spec(spec)
+        assert torch.equal(torch.get_rng_state(), after_fresh)
+        monkeypatch.undo()
+        rebuilt.load_state_dict(fresh.state_dict())
+        obs = _obs(4, seed=2)
+        assert torch.equal(rebuilt(obs), fresh(obs))
+        w = fresh.net.layers[0].weight  # the fresh build's weights are orthogonal
+        assert torch.allclose(w.T @ w if w.shape[0] >= w.shape[1] else w @ w.T,
+                              2.0 * torch.eye(min(w.shape)), atol=1e-5)
+
 def test_from_spec_rejects_bad_specs():
     spec = build_policy(NetConfig(hidden=(8,))).spec()
     with pytest.raises(ValueError, match="module"):

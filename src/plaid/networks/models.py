@@ -14,7 +14,8 @@ Every module describes its architecture as a plain, JSON-ready dict (``spec()``)
 :func:`from_spec` rebuilds it, so a checkpoint is ``{"spec": m.spec(), "state": m.state_dict()}``
 with no pickled code. Weights start orthogonal (gain sqrt(2) for hidden layers and the terrain
 branch, 0.01 for the policy's output, 1 for the critic's), biases 0, drawn from torch's global
-RNG: seed it (``torch.manual_seed``) before building for reproducible nets.
+RNG: seed it (``torch.manual_seed``) before building for reproducible nets. :func:`from_spec`
+draws as a fresh build does but skips the orthogonalisation, since its weights are loaded next.
 """
 
 from __future__ import annotations
@@ -49,8 +50,16 @@ def _activation(name: str) -> nn.Module:
                          f"got {name!r}") from None
 
 
-def _init_layer(layer: nn.Module, gain: float) -> None:
-    nn.init.orthogonal_(layer.weight, gain=gain)
+def _init_layer(layer: nn.Module, gain: float, orthogonal: bool = True) -> None:
+    """Orthogonal weights of ``gain`` and zero biases. ``orthogonal=False``, for a net whose
+    weights are loaded next: the same normal draws as ``orthogonal_``'s, without its QR
+    factorisation (most of a rebuild's time), so that torch's random stream moves on as after
+    a fresh net and a run that loads a net computes what it did before."""
+    if orthogonal:
+        nn.init.orthogonal_(layer.weight, gain=gain)
+    else:
+        with torch.no_grad():
+            layer.weight.normal_(0.0, 1.0)
     nn.init.zeros_(layer.bias)
 
 
@@ -76,7 +85,7 @@ class BlindNet(nn.Module):
 
     def __init__(self, obs_dim: int = CHARACTER_SIZE, out_dim: int = 1,
                  hidden: Sequence[int] = (512, 256), activation: str = "relu",
-                 output_gain: float = 1.0) -> None:
+                 output_gain: float = 1.0, *, orthogonal: bool = True) -> None:
         super().__init__()
         self.obs_dim = int(obs_dim)
         self.out_dim = int(out_dim)
@@ -87,8 +96,8 @@ class BlindNet(nn.Module):
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:]))
         self.out = nn.Linear(sizes[-1], self.out_dim)
         for layer in self.layers:
-            _init_layer(layer, HIDDEN_GAIN)
-        _init_layer(self.out, output_gain)
+            _init_layer(layer, HIDDEN_GAIN, orthogonal)
+        _init_layer(self.out, output_gain, orthogonal)
 
     @property
     def input_dim(self) -> int:
@@ -135,7 +144,7 @@ class SightedNet(nn.Module):
     def __init__(self, char_dim: int = CHARACTER_SIZE, terrain_dim: int = TERRAIN_SAMPLES,
                  out_dim: int = 1, hidden: Sequence[int] = (512, 256), conv_filters: int = 8,
                  conv_width: int = 3, terrain_dense: int = 32, activation: str = "relu",
-                 output_gain: float = 1.0) -> None:
+                 output_gain: float = 1.0, *, orthogonal: bool = True) -> None:
         super().__init__()
         if not 1 <= conv_width <= terrain_dim:
             raise ValueError(f"conv_width must be in [1, terrain_dim={terrain_dim}]; "
@@ -173,8 +182,8 @@ class SightedNet(nn.Module):
                                     for a, b in zip(sizes[:-1], sizes[1:]))
         self.out = nn.Linear(sizes[-1], self.out_dim)
         for layer in (self.conv, self.terrain_fc, *self.layers):
-            _init_layer(layer, HIDDEN_GAIN)
-        _init_layer(self.out, output_gain)
+            _init_layer(layer, HIDDEN_GAIN, orthogonal)
+        _init_layer(self.out, output_gain, orthogonal)
 
     @property
     def input_dim(self) -> int:
@@ -405,13 +414,15 @@ _MODULE_KEYS = {
 
 
 def _net_from_spec(spec: dict) -> Net:
+    """The net of ``spec``, its weights to be loaded next (``orthogonal=False``)."""
     kind = spec.get("kind")
     if kind not in _NET_KEYS:
         raise ValueError(f"spec 'kind' must be one of {', '.join(map(repr, NET_KINDS))}; "
                          f"got {kind!r}")
     _check_keys(spec, _NET_KEYS[kind], f"a {kind} net")
     args = {k: v for k, v in spec.items() if k != "kind"}
-    return BlindNet(**args) if kind == "blind" else SightedNet(**args)
+    return BlindNet(**args, orthogonal=False) if kind == "blind" \
+        else SightedNet(**args, orthogonal=False)
 
 
 def _check_keys(spec: dict, allowed: set[str], what: str) -> None:
