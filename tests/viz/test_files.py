@@ -31,6 +31,36 @@ def test_save_gif_reads_back(tmp_path, model, gait, flat):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.gif"]
 
 
+def test_gif_keeps_a_few_colours_exactly(tmp_path):
+    """Frames of four colours, each in its own 8-level cell: one palette holds them all, and
+    every pixel reads back as it was written, in every frame."""
+    import imageio.v2 as imageio
+
+    colors = np.array([[237, 242, 250], [96, 120, 80], [200, 60, 40], [20, 20, 30]], np.uint8)
+    rng = np.random.default_rng(0)
+    frames = [colors[rng.integers(0, 4, size=(12, 20))] for _ in range(7)]
+    palette = files.gif_palette(frames)
+    assert sorted(map(tuple, palette.tolist())) == sorted(map(tuple, colors.tolist()))
+    path = save_animation(frames, tmp_path / "four.gif", fps=25)
+    back = imageio.mimread(path)
+    assert len(back) == 7
+    for got, want in zip(back, frames):
+        np.testing.assert_array_equal(np.asarray(got)[..., :3], want)
+    assert imageio.get_reader(path).get_meta_data()["duration"] == 40  # 4 cs: 25 fps
+
+
+def test_palette_indices_by_hand():
+    """A pixel takes the palette colour nearest its 8-level cell's centre: (100, 100, 100)
+    is in the cell centred on 100 (nearer black), (130, 130, 130) in the one on 132 (nearer
+    white: 123 against 132 from each end)."""
+    palette = np.array([[0, 0, 0], [255, 255, 255]], np.uint8)
+    frame = np.array([[[100, 100, 100], [130, 130, 130]],
+                      [[255, 0, 0], [0, 0, 0]]], np.uint8)
+    (idx,) = files.palette_indices([frame], palette)
+    # (255, 0, 0): centre (252, 4, 4), 252^2 + 2 * 4^2 from black, 3^2 + 2 * 251^2 from white
+    np.testing.assert_array_equal(idx, [[0, 1], [0, 0]])
+
+
 def test_save_mp4_reads_back(tmp_path, model, gait, flat):
     import imageio.v2 as imageio
 
@@ -58,8 +88,6 @@ def test_save_animation_rejects_bad_input(tmp_path):
 
 
 def test_writes_are_atomic(tmp_path, monkeypatch):
-    import imageio.v2 as imageio
-
     frame = np.full((8, 8, 3), 200, np.uint8)
     path = save_animation([frame, frame], tmp_path / "walk.gif")
     before = path.read_bytes()
@@ -69,7 +97,7 @@ def test_writes_are_atomic(tmp_path, monkeypatch):
             f.write(b"half a gif")
         raise OSError("disk full")
 
-    monkeypatch.setattr(imageio, "mimwrite", broken)
+    monkeypatch.setattr(files, "_write_gif", broken)
     with pytest.raises(OSError, match="disk full"):
         save_animation([frame] * 3, path)
     assert path.read_bytes() == before  # the old file is untouched

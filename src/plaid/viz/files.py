@@ -45,10 +45,59 @@ def _even(frames: Sequence[np.ndarray]) -> list[np.ndarray]:
     return out
 
 
+GIF_PALETTE_FRAMES = 20
+"""Frames, spread over the clip, whose colours choose a GIF's one palette."""
+
+
+def gif_palette(frames: Sequence[np.ndarray], colors: int = 256) -> np.ndarray:
+    """One palette for a whole clip, ``(k, 3)`` uint8 with ``k <= colors``: median cut over the
+    colours of up to :data:`GIF_PALETTE_FRAMES` frames spread over it. The side view draws few
+    colours (sky, ground, the parts and their antialiased edges), so one palette serves every
+    frame, where a palette per frame costs most of a GIF's writing time."""
+    from PIL import Image
+
+    step = max(1, -(-len(frames) // GIF_PALETTE_FRAMES))
+    mosaic = Image.fromarray(np.concatenate(list(frames[::step]), axis=0))
+    chosen = mosaic.quantize(colors=colors, method=Image.Quantize.MEDIANCUT,
+                             dither=Image.Dither.NONE)
+    used = len(chosen.getcolors(colors) or ())  # entries past the used ones are padding
+    return np.asarray(chosen.getpalette()[: 3 * max(used, 1)], dtype=np.uint8).reshape(-1, 3)
+
+
+def palette_indices(frames: Sequence[np.ndarray], palette: np.ndarray) -> list[np.ndarray]:
+    """Each frame as ``(H, W)`` uint8 indices of the nearest ``palette`` colour (squared RGB
+    distance), looked up in a table of 5 bits per channel: a pixel maps to the colour nearest
+    the centre of its 8 x 8 x 8 cell."""
+    centres = (np.indices((32, 32, 32)).reshape(3, -1).T * 8 + 4).astype(np.float32)
+    pal = palette.astype(np.float32)
+    table = np.argmin((pal * pal).sum(1) - 2.0 * centres @ pal.T, axis=1).astype(np.uint8)
+    out = []
+    for f in frames:
+        cell = (f >> 3).astype(np.intp)
+        out.append(table[(cell[..., 0] << 10) | (cell[..., 1] << 5) | cell[..., 2]])
+    return out
+
+
+def _write_gif(path: Path, frames: Sequence[np.ndarray], fps: float) -> None:
+    """A looping GIF of ``frames`` with one palette (:func:`gif_palette`) at ``path``."""
+    from PIL import Image
+
+    palette = gif_palette(frames)
+    flat = palette.ravel().tolist()
+    images = []
+    for idx in palette_indices(frames, palette):
+        image = Image.frombytes("P", (idx.shape[1], idx.shape[0]), idx.tobytes())
+        image.putpalette(flat)
+        images.append(image)
+    images[0].save(path, format="GIF", save_all=True, append_images=images[1:],
+                   duration=round(1000.0 / fps), loop=0)
+
+
 def save_animation(frames: Sequence[np.ndarray], path: str | os.PathLike,
                    fps: float | None = None) -> Path:
     """Write ``frames`` (``(H, W, 3)`` uint8) as a looping GIF (``.gif``) or an H.264 MP4
-    (``.mp4``), atomically. ``fps`` defaults to 25 for GIFs and 30 for MP4s."""
+    (``.mp4``), atomically. ``fps`` defaults to 25 for GIFs and 30 for MP4s; a GIF has one
+    palette for all its frames (:func:`gif_palette`)."""
     import imageio.v2 as imageio
 
     path = Path(path)
@@ -66,7 +115,7 @@ def save_animation(frames: Sequence[np.ndarray], path: str | os.PathLike,
         fps = GIF_FPS if fps is None else fps
 
         def write(tmp: Path) -> None:
-            imageio.mimwrite(tmp, frames, format="GIF", duration=1000.0 / fps, loop=0)
+            _write_gif(tmp, frames, fps)
     else:
         fps = MP4_FPS if fps is None else fps
 
