@@ -1,5 +1,5 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (28.6-30.2 minutes on a CPU with AVX2 only, runs 13-14; 28 with
+# sized for a 2-core laptop (29.4-30.2 minutes on a CPU with AVX2 only, runs 14-15; 28 with
 # AMX on run 3's height field and budgets). Budgets are env steps, fixed before the run, so a run
 # computes the same on any machine of one kind (its updates in bfloat16 where the CPU has it
 # natively, else float32: `update_dtype: auto`);
