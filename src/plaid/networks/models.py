@@ -53,7 +53,7 @@ def _activation(name: str) -> nn.Module:
 def _init_layer(layer: nn.Module, gain: float, orthogonal: bool = True) -> None:
     """Orthogonal weights of ``gain`` and zero biases. ``orthogonal=False``, for a net whose
     weights are loaded next: the same normal draws as ``orthogonal_``'s, without its QR
-    factorisation (most of a rebuild's time), so that torch's random stream moves on as after
+    factorisation (orthogonal_'s costly part), so that torch's random stream moves on as after
     a fresh net and a run that loads a net computes what it did before."""
     if orthogonal:
         nn.init.orthogonal_(layer.weight, gain=gain)
