@@ -9,6 +9,12 @@ with those falls: the incline, where 100 s at its pace cover less than the succe
 Reports, per variant, the training minutes and env steps until then (evaluation excluded), or
 ``null`` when the variant's budget ran out first, and its curve.
 
+A first crossing on a few episodes is partly luck, so two options judge a variant on more:
+``--to-budget`` trains every variant to its whole budget (the first crossing is still
+reported) and gives the mean success of its evaluations from ``--late-from`` env steps on;
+``--score-episodes N`` scores each variant's last policy on N episodes of the task's paper
+terrains (``--score-seed``, the main job's scoring seed by default), as ``plaid eval`` would.
+
     python benchmarks/transfer_sweep.py out/plaid/stages/tl_steps-s0-<key>/config.yaml \\
         --variant base: --variant lr1e-3:ppo.lr=1e-3 --variant envs128:num_envs=128 --json
 
@@ -46,15 +52,38 @@ def run_variant(config: TrainConfig, args, out: Path) -> dict:
         curve.append({"steps": result["steps"], "minutes": round(result["minutes"], 3),
                       "success": result["success"], "fall_rate": result["fall_rate"],
                       "distance": round(result["distance"], 1)})
-        return met(curve[-1], args)
+        return met(curve[-1], args) and not args.to_budget
 
     summary = trainer.run(progress=not args.json, stop_when=learned)
-    hit = bool(curve) and met(curve[-1], args)
-    return {"learned": hit,
-            "minutes_to_learn": curve[-1]["minutes"] if hit else None,
-            "steps_to_learn": curve[-1]["steps"] if hit else None,
-            "train_minutes": summary["minutes"], "steps_per_s": summary["steps_per_s"],
-            "curve": curve}
+    first = next((point for point in curve if met(point, args)), None)
+    result = {"learned": first is not None,
+              "minutes_to_learn": first["minutes"] if first else None,
+              "steps_to_learn": first["steps"] if first else None,
+              "train_minutes": summary["minutes"], "steps_per_s": summary["steps_per_s"],
+              "curve": curve}
+    if args.to_budget:
+        result["late_success"] = late_success(curve, args.late_from)
+    if args.score_episodes:
+        result["score"] = score(out, config, args)
+    return result
+
+
+def late_success(curve: list[dict], start: int) -> float | None:
+    """Mean success of the evaluations at ``start`` env steps or later (None if there are
+    none)."""
+    late = [point["success"] for point in curve if point["steps"] >= start]
+    return round(sum(late) / len(late), 4) if late else None
+
+
+def score(run: Path, config: TrainConfig, args) -> dict:
+    """The run's last policy on ``--score-episodes`` episodes of its task's paper terrains."""
+    from plaid.train.evaluate import Evaluator
+    from plaid.train.runner import load_policy
+
+    act, _ = load_policy(run, "latest")
+    env_config = dataclasses.replace(config.env_config, terrain=config.task, terrain_params={})
+    result = Evaluator(env_config, config.task, args.score_episodes, 100.0, args.score_seed)(act)
+    return {key: result[key] for key in ("episodes", "success", "fall_rate", "distance", "score")}
 
 
 def met(point: dict, args) -> bool:
@@ -80,6 +109,13 @@ def main() -> None:
                         help="learned by mean distance (m) instead of success")
     parser.add_argument("--max-steps", type=int, default=None,
                         help="budget of every variant (default: the stage's own)")
+    parser.add_argument("--to-budget", action="store_true",
+                        help="train every variant to its budget, not only until it has learned")
+    parser.add_argument("--late-from", type=int, default=0,
+                        help="with --to-budget: late_success averages the evaluations from here")
+    parser.add_argument("--score-episodes", type=int, default=0,
+                        help="score each variant's last policy on this many episodes (0: not)")
+    parser.add_argument("--score-seed", type=int, default=2000)
     parser.add_argument("--out", type=Path, default=None, help="parent of the variants' runs")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()

@@ -27,3 +27,11 @@ def test_learned_needs_few_falls_and_success_or_distance(sweep):
     assert sweep.met({**point, "distance": 60.0, "success": 0.0}, by_distance)
     assert not sweep.met({**point, "fall_rate": 0.2}, by_success)
     assert not sweep.met({**point, "success": 0.8}, by_success)
+
+
+def test_late_success_averages_the_evaluations_from_a_step_on(sweep):
+    curve = [{"steps": 100, "success": 0.0}, {"steps": 200, "success": 0.8},
+             {"steps": 300, "success": 0.9}]
+    assert sweep.late_success(curve, 200) == pytest.approx(0.85)
+    assert sweep.late_success(curve, 0) == pytest.approx(1.7 / 3, abs=1e-4)
+    assert sweep.late_success(curve, 301) is None
