@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import io
 import math
 
@@ -286,6 +287,7 @@ def test_load_state_dict_clears_a_partial_rollout():
     ("gamma", 1.5), ("gamma", -0.1), ("lam", 2.0),
     ("clip", 0.0), ("lr", -1e-3), ("desired_kl", 0.0),
     ("lr_schedule", "cosine"), ("update_dtype", "float16"),
+    ("policy_average", 1.0), ("policy_average", -0.1), ("policy_average", "0.9"),
 ])
 def test_config_validation_names_the_field(field, value):
     with pytest.raises(ValueError, match=rf"ppo\.{field}"):
@@ -303,3 +305,58 @@ def test_default_config_is_valid():
 def test_config_rejects_nonsensical_safeguards(field, value):
     with pytest.raises(ValueError, match=rf"ppo\.{field}"):
         PPOConfig(**{field: value})
+
+
+def _params(module: torch.nn.Module) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in module.parameters()]
+
+
+def test_the_averaged_policy_moves_part_of_the_way_to_the_trained_one():
+    cfg = dataclasses.replace(CONFIG, policy_average=0.75)
+    env, algo, obs = make(cfg)
+    assert algo.actor is not algo.policy
+    start = _params(algo.policy)
+    for a, b in zip(start, _params(algo.actor)):
+        assert torch.equal(a, b)  # the copy starts as the policy
+    rollout(env, algo, obs)
+    algo.update()
+    trained = _params(algo.actor)
+    assert any(not torch.equal(a, b) for a, b in zip(start, trained))
+    for s, t, avg in zip(start, trained, _params(algo.policy)):
+        torch.testing.assert_close(avg, 0.75 * s + 0.25 * t, rtol=0, atol=1e-6)
+    # both see the same observations: one normaliser, one set of statistics
+    for (name, a), b in zip(algo.policy.named_buffers(), algo.actor.buffers()):
+        assert torch.equal(a, b), name
+
+
+def test_averaging_leaves_the_training_as_it_was():
+    """The actor of an averaging learner learns exactly what the plain learner's policy
+    learns, from the same seed: acting, the rollout and the update are the actor's."""
+    runs = []
+    for average in (0.0, 0.9):
+        env, algo, obs = make(dataclasses.replace(CONFIG, policy_average=average))
+        for _ in range(2):
+            _, obs = rollout(env, algo, obs)
+            stats = algo.update()
+        runs.append((_params(algo.actor), stats))
+    (plain, plain_stats), (actor, actor_stats) = runs
+    for a, b in zip(plain, actor):
+        assert torch.equal(a, b)
+    assert plain_stats == actor_stats
+
+
+def test_an_averaging_state_round_trips_its_actor():
+    cfg = dataclasses.replace(CONFIG, policy_average=0.5)
+    env, algo, obs = make(cfg)
+    rollout(env, algo, obs)
+    algo.update()
+    state = copy.deepcopy(algo.state_dict())
+    torch.manual_seed(99)
+    other = PPO(build_policy(NET), build_value(NET), cfg, NUM_ENVS)
+    other.load_state_dict(state)
+    for a, b in zip(_params(algo.actor) + _params(algo.policy),
+                    _params(other.actor) + _params(other.policy)):
+        assert torch.equal(a, b)
+    plain = PPO(build_policy(NET), build_value(NET), CONFIG, NUM_ENVS).state_dict()
+    with pytest.raises(KeyError, match="policy_average 0"):
+        other.load_state_dict(plain)

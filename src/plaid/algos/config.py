@@ -67,6 +67,11 @@ class PPOConfig:
     """Weight of the entropy bonus."""
     normalize_advantages: bool = True
     """Standardise advantages in each minibatch."""
+    policy_average: float = 0.0
+    """Polyak average of the policy (0: off). PPO trains and acts with a copy of the policy,
+    and after each update the policy that is evaluated and saved moves ``1 - policy_average``
+    of the way to it: an exponential average of the trained policy's last ``1 /
+    (1 - policy_average)`` updates or so. The training itself is the same either way."""
     update_dtype: str = "float32"
     """Precision of the update's forward and backward passes: float32, or bfloat16 (CPU
     autocast: the layers' products in bfloat16, on the AMX units of CPUs that have them; the
@@ -92,6 +97,8 @@ class PPOConfig:
                 raise ValueError(f"ppo.{name} must be >= 0, got {getattr(self, name)}")
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"ppo.lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
+        if not (_number(self.policy_average) and 0.0 <= self.policy_average < 1.0):
+            raise ValueError(f"ppo.policy_average must be in [0, 1), got {self.policy_average!r}")
         check_update_dtype(self.update_dtype, "ppo")
 
 

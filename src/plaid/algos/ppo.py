@@ -3,10 +3,15 @@
 Rollouts of ``num_steps`` per env are gathered into time-major buffers. Before each update the
 observation normalisers take in the rollout, and the rollout's log-probabilities and values are
 computed afresh under them, so that the first ratio of every update is exactly 1.
+
+With ``policy_average`` > 0 the network that acts and learns is :attr:`PPO.actor`, a copy of
+the policy, and :attr:`PPO.policy` (what is evaluated and saved) is its Polyak average, moved
+``1 - policy_average`` of the way to the actor after each update.
 """
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -26,7 +31,9 @@ class PPO(Algorithm):
         self.policy, self.value, self.config = policy, value, config
         self.num_envs = num_envs
         self.lr = config.lr
-        params = [p for p in policy.parameters() if p.requires_grad]
+        # the network that acts and learns: the policy itself, or a copy the policy averages
+        self.actor = copy.deepcopy(policy) if config.policy_average > 0 else policy
+        params = [p for p in self.actor.parameters() if p.requires_grad]
         self.optimizer = torch.optim.Adam(
             [{"params": params}, {"params": list(value.parameters())}], lr=config.lr
         )
@@ -48,8 +55,8 @@ class PPO(Algorithm):
             t, n = self.config.num_steps, self.num_envs
             self._obs = np.zeros((t + 1, n, obs.shape[1]), dtype=np.float32)
         self._obs[self._t] = obs
-        mean = self.policy(torch.from_numpy(self._obs[self._t]))
-        actions = (mean + self.policy.std * torch.randn_like(mean)).numpy()
+        mean = self.actor(torch.from_numpy(self._obs[self._t]))
+        actions = (mean + self.actor.std * torch.randn_like(mean)).numpy()
         if self._actions is None:
             self._actions = np.zeros((self.config.num_steps,) + actions.shape, dtype=np.float32)
         self._actions[self._t] = actions
@@ -86,7 +93,7 @@ class PPO(Algorithm):
             for step, ids, final_obs in self._final:
                 next_values[step, torch.from_numpy(ids)] = self.value(torch.from_numpy(final_obs))
             with self._precision():  # as the epochs compute it: the first ratio is exactly 1
-                old_log_prob = self.policy.log_prob(flat_obs, actions)
+                old_log_prob = self.actor.log_prob(flat_obs, actions)
             adv, returns = losses.gae(
                 torch.from_numpy(self._rewards), values_all[:t], next_values,
                 torch.from_numpy(self._terminated), torch.from_numpy(self._ended),
@@ -105,7 +112,7 @@ class PPO(Algorithm):
             for start in range(0, size - mb + 1, mb):
                 idx = perm[start:start + mb]
                 with self._precision():
-                    dist = self.policy.distribution(flat_obs[idx])
+                    dist = self.actor.distribution(flat_obs[idx])
                     log_prob = dist.log_prob(actions[idx]).sum(-1)
                     new_values = self.value(flat_obs[idx])
                 a = adv[idx]
@@ -118,7 +125,7 @@ class PPO(Algorithm):
                 loss = pl + vl - cfg.entropy_coef * entropy
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
-                for module in (self.policy, self.value):
+                for module in (self.actor, self.value):
                     torch.nn.utils.clip_grad_norm_(module.parameters(), cfg.max_grad_norm)
                 self.optimizer.step()
                 kl = float(ps["approx_kl"])
@@ -138,6 +145,8 @@ class PPO(Algorithm):
             if stopped_early:
                 break
 
+        if self.actor is not self.policy:
+            self.average_policy()
         self.updates += 1
         self._t = 0
         self._final = []
@@ -145,12 +154,25 @@ class PPO(Algorithm):
         out.update(
             explained_variance=losses.explained_variance(old_values, returns),
             lr=self.lr,
-            std=float(self.policy.std.detach().mean()),
+            std=float(self.actor.std.detach().mean()),
             stopped_early=float(stopped_early),
             updates=float(self.updates),
         )
         check_finite(out, [k for k in out if k != "explained_variance"], "PPO")
         return out
+
+    @torch.no_grad()
+    def average_policy(self) -> None:
+        """The policy's weights (its std too) move ``1 - policy_average`` of the way to the
+        actor's."""
+        weight = 1.0 - self.config.policy_average
+        for averaged, trained in zip(self.policy.parameters(), self.actor.parameters()):
+            averaged.lerp_(trained, weight)
+
+    def feed_normalizers(self, obs: torch.Tensor) -> None:
+        super().feed_normalizers(obs)
+        if self.actor is not self.policy:
+            self.actor.update_normalizer(obs)
 
     def _precision(self) -> torch.autocast:
         """The update's autocast: bfloat16 products when ``update_dtype`` is bfloat16."""
@@ -162,9 +184,17 @@ class PPO(Algorithm):
         return {"optimizer": self.optimizer}
 
     def extra_state(self) -> dict[str, Any]:
-        return {"lr": self.lr}
+        state: dict[str, Any] = {"lr": self.lr}
+        if self.actor is not self.policy:
+            state["actor"] = self.actor.state_dict()
+        return state
 
     def load_extra_state(self, state) -> None:
         self.lr = float(state["lr"])
+        if self.actor is not self.policy:
+            if "actor" not in state:
+                raise KeyError("this PPO state has no trained actor: it was saved with "
+                               "ppo.policy_average 0, and cannot resume with it > 0")
+            self.actor.load_state_dict(state["actor"])
         self._t = 0
         self._final = []

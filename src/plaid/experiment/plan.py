@@ -157,6 +157,8 @@ def stage_key(config: TrainConfig, stage: Stage, upstream: dict[str, str]) -> st
         del data["env"]["ground"], data["env"]["ground_boxes"]
     if data["stop_rule"] == "streak":
         del data["stop_rule"]
+    if data["ppo"]["policy_average"] == 0:
+        del data["ppo"]["policy_average"]
     data["init"] = upstream.get(stage.init, "")
     data["experts"] = {t: upstream[s] for t, s in stage.experts}
     blob = json.dumps({"stage": [stage.name, stage.kind, list(stage.tasks)], "train": data},
