@@ -84,9 +84,13 @@ class Algorithm(ABC):
 
     def feed_normalizers(self, obs: torch.Tensor) -> None:
         """Both networks' observation normalisers take in ``obs`` ``(n, >= obs_dim)`` (each its
-        own leading features)."""
+        own leading features), and so does ``actor``'s where a learner trains a copy of the
+        policy that the policy averages (PPO's ``policy_average``, PTD's ``actor_average``)."""
         self.policy.update_normalizer(obs)
         self.value.update_normalizer(obs)
+        actor = getattr(self, "actor", self.policy)
+        if actor is not self.policy:
+            actor.update_normalizer(obs)
 
     # --- persistence ---------------------------------------------------------------------------
 

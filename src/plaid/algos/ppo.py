@@ -169,11 +169,6 @@ class PPO(Algorithm):
         for averaged, trained in zip(self.policy.parameters(), self.actor.parameters()):
             averaged.lerp_(trained, weight)
 
-    def feed_normalizers(self, obs: torch.Tensor) -> None:
-        super().feed_normalizers(obs)
-        if self.actor is not self.policy:
-            self.actor.update_normalizer(obs)
-
     def _precision(self) -> torch.autocast:
         """The update's autocast: bfloat16 products when ``update_dtype`` is bfloat16."""
         return update_precision(self.config.update_dtype)

@@ -210,11 +210,6 @@ class PTD(BufferedAlgorithm):
         for averaged, trained in zip(self._averaged, self.actor_params):
             averaged.lerp_(trained, weight)
 
-    def feed_normalizers(self, obs: torch.Tensor) -> None:
-        super().feed_normalizers(obs)
-        if self.actor is not self.policy:
-            self.actor.update_normalizer(obs)
-
     def update(self) -> dict[str, float]:
         threads = torch.get_num_threads()
         if self.config.update_threads:
