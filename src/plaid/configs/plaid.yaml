@@ -36,6 +36,11 @@ stages:                       # some skills get other budgets; a transfer stage 
                               # 0.92 one (60 episodes, docs/DECISIONS.md, "Gaps");
     env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # and trained, as the incline, on
                               # speed over the clip's pose (one seed: RESULTS.md, run 5)
+    ppo.policy_average: 0.95  # the expert it keeps is the average of its last ~20 updates,
+                              # not the last one (the same training: on seeds 0-2 the final
+                              # policy's gaps 0.83, 0.97, 0.90 against 0.97, 0.90, 0.87, mixed
+                              # falls 3-7 % against 3-23 %; DECISIONS.md, "The gaps expert's
+                              # settings, and an averaged PPO policy")
   # a distillation is scored right after it ends: an evaluation while it trains chooses nothing
   distill_incline: {eval_episodes: 0, stop_success: 0}
   distill_steps: {eval_episodes: 0, stop_success: 0}
