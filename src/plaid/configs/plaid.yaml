@@ -1,6 +1,7 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (29.4-30.2 minutes on a CPU with AVX2 only, runs 14-15; 28 with
-# AMX on run 3's height field and budgets). Budgets are env steps, fixed before the run, so a run
+# sized for a 2-core laptop (33.2 minutes on a CPU with AVX2 only on a slow day, run 16, about
+# 28.4 at run 15's speed, where the preset before took 29.4; 28 with AMX on run 3's height
+# field and budgets). Budgets are env steps, fixed before the run, so a run
 # computes the same on any machine of one kind (its updates in bfloat16 where the CPU has it
 # natively, else float32: `update_dtype: auto`);
 # docs/RESULTS.md has what each stage took. One update is 64 envs x 128 steps = 8,192 env steps.
