@@ -197,8 +197,8 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
 
 def test_the_main_jobs_keys_are_fixed(tmp_path):
     # `make run` computes run 16 (docs/RESULTS.md): run 14's preset with the gaps expert's
-    # averaged policy (`ppo.policy_average`). A change to what the preset computes must change this test, and RESULTS must say what the
-    # new preset measured
+    # averaged policy (`ppo.policy_average`). A change to what the preset computes must change
+    # this test, and RESULTS must say what the new preset measured
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, load_experiment("plaid"),
                                                      tmp_path)}
     assert keys == {"rl_flat": "84acba4097", "tl_incline": "d79c5ff755",

@@ -197,6 +197,15 @@ def update_precision(dtype: str) -> torch.autocast:
     return torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16)
 
 
+@torch.no_grad()
+def move_average(averaged: Iterable[torch.Tensor], trained: Iterable[torch.Tensor],
+                 average: float) -> None:
+    """A Polyak step: each averaged tensor moves ``1 - average`` of the way to its trained twin
+    (an exponential average over about the last ``1 / (1 - average)`` steps)."""
+    for a, t in zip(averaged, trained, strict=True):
+        a.lerp_(t, 1.0 - average)
+
+
 def check_finite(stats: Mapping[str, float], keys: Iterable[str], learner: str) -> None:
     """Raise ``FloatingPointError`` (naming ``learner`` and showing every stat) if one of
     ``keys`` in ``stats`` is NaN or infinite: training would go on from garbage weights."""

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from plaid.algos import losses
-from plaid.algos.base import Algorithm, check_finite, update_precision
+from plaid.algos.base import Algorithm, check_finite, move_average, update_precision
 from plaid.algos.config import LR_SCHEDULES, PPOConfig
 
 __all__ = ["LR_SCHEDULES", "PPO", "PPOConfig"]
@@ -161,13 +161,10 @@ class PPO(Algorithm):
         check_finite(out, [k for k in out if k != "explained_variance"], "PPO")
         return out
 
-    @torch.no_grad()
     def average_policy(self) -> None:
         """The policy's weights (its std too) move ``1 - policy_average`` of the way to the
         actor's."""
-        weight = 1.0 - self.config.policy_average
-        for averaged, trained in zip(self.policy.parameters(), self.actor.parameters()):
-            averaged.lerp_(trained, weight)
+        move_average(self.policy.parameters(), self.actor.parameters(), self.config.policy_average)
 
     def _precision(self) -> torch.autocast:
         """The update's autocast: bfloat16 products when ``update_dtype`` is bfloat16."""

@@ -61,7 +61,7 @@ import numpy as np
 import torch
 
 from plaid.algos import losses
-from plaid.algos.base import BufferedAlgorithm, check_finite
+from plaid.algos.base import BufferedAlgorithm, check_finite, move_average
 from plaid.algos.buffers import RingBuffer, new_rng
 from plaid.algos.config import OPTIMIZERS, PTDConfig
 
@@ -203,12 +203,9 @@ class PTD(BufferedAlgorithm):
             "actor_steps": float(bool(mask.any())),
         }
 
-    @torch.no_grad()
     def average_actor(self) -> None:
         """The acting policy's weights move ``1 - actor_average`` of the way to the actor's."""
-        weight = 1.0 - self.config.actor_average
-        for averaged, trained in zip(self._averaged, self.actor_params):
-            averaged.lerp_(trained, weight)
+        move_average(self._averaged, self.actor_params, self.config.actor_average)
 
     def update(self) -> dict[str, float]:
         threads = torch.get_num_threads()
