@@ -409,3 +409,31 @@ def test_the_boxes_follow_the_biped_and_go_back_to_the_start_at_a_reset():
     assert (np.abs(info["x"] - boxes.centres) <= boxes.half_window - REACH).all()
     env.reset()
     np.testing.assert_array_equal(boxes.centres, 0.0)
+
+
+def test_foothold_charges_a_toe_over_a_gap_in_training_and_never_in_evaluation():
+    reward = RewardConfig(foothold=0.25)
+    cfg = EnvConfig(terrain="gaps", ground="heightfield", reward=reward, episode_seconds=1.0)
+    assert cfg.for_evaluation().reward == RewardConfig()
+    rewards, hanging = {}, None
+    for name, config in (("shaped", cfg), ("plain", dataclasses.replace(cfg,
+                                                                        reward=RewardConfig()))):
+        env = BipedVectorEnv(2, config, num_threads=1, seed=5)
+        env.reset(seed=5)
+        # env 0's biped stands with its right toe over the middle of the first gap
+        heights, x = env.profiles[0].heights, env.config.grid.x
+        gap = x[np.flatnonzero(heights < -0.5)[0]] + 0.1
+        toe = env.physics.sole_points()[0, 1, 0] - env.physics.root_x()[0]
+        env.physics.qpos[0, 0] += gap - toe - env.physics.root_x()[0]
+        env.physics.forward()
+        _, r, term, _, info = env.step(np.zeros((2, NUM_JOINTS)))
+        assert not term.any()
+        rewards[name] = r
+        if name == "shaped":
+            hanging = info["hanging_soles"]
+        else:
+            assert "hanging_soles" not in info
+    assert hanging[0] >= 1 and hanging[1] == 0  # env 1 stands on the flat start
+    np.testing.assert_allclose(rewards["shaped"],
+                               rewards["plain"] * np.clip(1 - 0.25 * hanging, 0, 1))
+    assert rewards["shaped"][0] < rewards["plain"][0]

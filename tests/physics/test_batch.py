@@ -36,6 +36,9 @@ def test_named_queries_match_mujoco(physics):
         np.testing.assert_allclose(physics.com_forward_velocity(com_vel)[i],
                                    data.subtree_linvel[torso][0], atol=1e-9)
         np.testing.assert_allclose(pos[i, 0], data.xpos[torso][[0, 2]], atol=1e-12)
+        for k, geom in enumerate(("right_heel", "right_toe", "left_heel", "left_toe")):
+            np.testing.assert_allclose(physics.sole_points()[i, k],
+                                       data.geom_xpos[model.geom(geom).id][[0, 2]], atol=1e-12)
         knee = model.joint("left_knee")
         assert physics.joint_angles()[i, JOINTS.index("left_knee")] == data.qpos[knee.qposadr[0]]
     assert physics.root_x()[2] > physics.root_x()[1] > physics.root_x()[0]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from plaid.task.reward import (JOINT_WEIGHTS, TERMS, RewardConfig, RewardScales, RewardWeights,
-                               reward_terms, total_reward)
+                               hanging_soles, reward_terms, total_reward)
 
 
 def call(config=RewardConfig(), **changes):
@@ -89,3 +89,33 @@ def test_speed_gate_pays_for_progress_by_hand():
         total_reward(full, terms)
     with pytest.raises(ValueError, match="speed_gate"):
         RewardConfig(speed_gate=1.5)
+
+
+def test_hanging_soles_by_hand():
+    # level ground with a 30 cm gap, 90 cm deep, from x = 1.0 to 1.3 (samples 10 cm apart);
+    # the surface a foot stands on fills it to its rim
+    x = np.arange(0.0, 2.01, 0.1)
+    heights = np.where((x > 1.05) & (x < 1.25), -0.9, 0.0)[None].repeat(2, axis=0)
+    surface = np.zeros_like(heights)
+    r = 0.03
+    soles = np.array([
+        # over the gap with its bottom at the rim; 10 cm above it; on the ground; sunk in it
+        [[1.15, r], [1.15, r + 0.1], [0.5, r], [1.15, -0.3]],
+        # at the ground's level beside the gap (x = 0.9 and 1.4); 1 cm above the rim over it
+        [[0.9, r], [1.4, r], [1.15, r + 0.01], [1.15, r + 0.03]],
+    ])
+    np.testing.assert_array_equal(
+        hanging_soles(soles, r, heights, surface, x_min=0.0, dx=0.1), [2, 1])
+
+
+def test_foothold_takes_a_share_of_the_reward_per_hanging_sole_by_hand():
+    terms = {k: np.full(4, 0.8) for k in TERMS}  # a reward of 0.8 before the foothold
+    hanging = np.array([0, 1, 2, 5])
+    np.testing.assert_allclose(total_reward(RewardConfig(), terms, hanging=hanging), 0.8)
+    shaped = RewardConfig(foothold=0.25)
+    np.testing.assert_allclose(total_reward(shaped, terms, hanging=hanging),
+                               [0.8, 0.6, 0.4, 0.0])
+    with pytest.raises(ValueError, match="hanging"):
+        total_reward(shaped, terms)
+    with pytest.raises(ValueError, match="foothold"):
+        RewardConfig(foothold=-0.1)

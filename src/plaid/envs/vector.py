@@ -37,7 +37,7 @@ from plaid.physics.ground import GROUNDS, BoxGrounds
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
 from plaid.task import observations as obs_layout
 from plaid.task.curriculum import CurriculumConfig, next_levels, stalled, sunk
-from plaid.task.reward import RewardConfig, imitation_terms, total_reward
+from plaid.task.reward import RewardConfig, hanging_soles, imitation_terms, total_reward
 
 ACTION_MODES = ("absolute", "residual")
 
@@ -161,7 +161,8 @@ class EnvConfig:
         ranges), no training-only terrains, and the reward without its speed gate or training
         weights, so that the score is the imitation reward alone whatever shaping trained the
         policy."""
-        reward = dataclasses.replace(self.reward, speed_gate=0.0, train_weights=None)
+        reward = dataclasses.replace(self.reward, speed_gate=0.0, train_weights=None,
+                                     foothold=0.0)
         return dataclasses.replace(self, stall_seconds=0.0, sink_depth=0.0,
                                    curriculum=CurriculumConfig(), train_terrains={},
                                    reward=reward)
@@ -235,7 +236,8 @@ class BipedVectorEnv(VectorEnv):
         # the clip's body positions (end-effector reward) and velocities (first observations)
         self._clip_bodies = _clip_table(config.gait)
         self._heights = np.zeros((self.num_envs, grid.num_points))
-        self._surface = np.zeros((self.num_envs, grid.num_points))  # the sink rule's
+        self._surface = np.zeros((self.num_envs, grid.num_points))  # the sink rule's, foothold's
+        self._uses_surface = bool(config.sink_depth or config.reward.foothold)
         self._feet = np.array([BODIES.index("right_foot"), BODIES.index("left_foot")])
         self.profiles: list[TerrainProfile] = [TerrainProfile.flat(grid)] * self.num_envs
         if self._boxes is not None:
@@ -300,7 +302,7 @@ class BipedVectorEnv(VectorEnv):
                 self._write_terrain(i, profile)
                 self.profiles[i] = profile
                 self._heights[i] = profile.heights
-                if self.config.sink_depth:
+                if self._uses_surface:
                     self._surface[i] = terrains.surface(profile.heights, grid.dx)
                 changed = True
             elif self._boxes is not None:  # the same flat ground, under the start again
@@ -426,8 +428,12 @@ class BipedVectorEnv(VectorEnv):
                     self.config.sink_depth) \
             & ~fallen & ~failed & ~stall
         terminated = (fallen | failed | stall | sink) & active
+        hanging = None
+        if self.config.reward.foothold:
+            hanging = hanging_soles(physics.sole_points(), self.index.sole_radius, self._heights,
+                                    self._surface, grid.x_min, grid.dx)
         reward = np.where(terminated | ~active, 0.0,
-                          total_reward(self.config.reward, terms, com_forward))
+                          total_reward(self.config.reward, terms, com_forward, hanging))
         self._returns += reward
         end_of_terrain = x > grid.length - obs_layout.TERRAIN_AHEAD - 1.0
         truncated = ~terminated & active & (
@@ -440,6 +446,8 @@ class BipedVectorEnv(VectorEnv):
         info["physics_error"] = failed
         info["stalled"] = stall
         info["sunk"] = sink
+        if hanging is not None:
+            info["hanging_soles"] = hanging
         info["physics_errors"] = self.physics_errors
         info["x"] = x.copy()  # root x at the end of the step, before any reset
         out_obs = obs.astype(np.float32)
@@ -519,7 +527,7 @@ class BipedVectorEnv(VectorEnv):
             raise ValueError(f"env state has terrains of {heights.shape[1]} points, this env's "
                              f"grid has {self._heights.shape[1]}")
         self._heights[:] = heights
-        if self.config.sink_depth:
+        if self._uses_surface:
             self._surface[:] = terrains.surface(heights, grid.dx)
         self.physics.state[:] = state["physics"].numpy()
         # boxes around where they were laid (a state without them: around each root)

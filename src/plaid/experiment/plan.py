@@ -159,6 +159,8 @@ def stage_key(config: TrainConfig, stage: Stage, upstream: dict[str, str]) -> st
         del data["stop_rule"]
     if data["ppo"]["policy_average"] == 0:
         del data["ppo"]["policy_average"]
+    if data["env"]["reward"]["foothold"] == 0:
+        del data["env"]["reward"]["foothold"]
     data["init"] = upstream.get(stage.init, "")
     data["experts"] = {t: upstream[s] for t, s in stage.experts}
     blob = json.dumps({"stage": [stage.name, stage.kind, list(stage.tasks)], "train": data},

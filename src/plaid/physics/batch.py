@@ -35,6 +35,7 @@ class BatchPhysics:
         self._xpos, self._xipos = b.bind("xpos"), b.bind("xipos")
         self._cvel, self._com = b.bind("cvel"), b.bind("subtree_com")
         self._sensordata, self._force = b.bind("sensordata"), b.bind("actuator_force")
+        self._geom_xpos = b.bind("geom_xpos")
         ids = self.index.body_ids
         if not (np.diff(ids) == 1).all():
             raise ValueError("the biped's bodies must be MuJoCo bodies 1..12 in BODIES order")
@@ -130,6 +131,11 @@ class BatchPhysics:
         centre-of-mass velocities (:meth:`body_kinematics`'s third)."""
         # a sum along each row, not a matmul: the same numbers in a batch of any size
         return (com_velocities[..., 0] * self._mass_frac).sum(axis=-1)
+
+    def sole_points(self) -> np.ndarray:
+        """Centres (x, z) of each foot's heel and toe spheres, the only geoms of a foot that
+        touch the ground: ``(n, 4, 2)``, right heel, right toe, left heel, left toe."""
+        return self._geom_xpos[:, self.index.sole_geoms][..., ::2]
 
     def fallen(self) -> np.ndarray:
         """Envs where the ground touches a body other than the feet (the paper's fall)."""

@@ -176,11 +176,15 @@ class BipedIndex:
     end_effectors: np.ndarray  # (4,) indices into BODIES
     joint_range: np.ndarray  # (11, 2) rad
     total_mass: float
+    sole_geoms: np.ndarray  # (4,) geom ids of the right heel, right toe, left heel, left toe
+    sole_radius: float  # m, the radius of those spheres
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> "BipedIndex":
         joints = [model.joint(name) for name in JOINTS]
         ids = np.array([model.body(name).id for name in BODIES])
+        sole = np.array([model.geom(f"{side}_{end}").id for side in ("right", "left")
+                         for end in ("heel", "toe")])
         return cls(
             joint_qpos=np.array([j.qposadr[0] for j in joints]),
             joint_dof=np.array([j.dofadr[0] for j in joints]),
@@ -190,4 +194,6 @@ class BipedIndex:
             end_effectors=np.array([BODIES.index(b) for b in END_EFFECTORS]),
             joint_range=np.array([j.range for j in joints], dtype=np.float64),
             total_mass=float(model.body_mass[ids].sum()),
+            sole_geoms=sole,
+            sole_radius=float(model.geom_size[sole, 0].max()),
         )

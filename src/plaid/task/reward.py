@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from plaid.physics.biped import JOINTS
+from plaid.task.observations import sample_heights
 
 #: Joint weights in the pose error ("DiffWeight" of the released character): ankles 0.2, rest 0.3.
 JOINT_WEIGHTS = np.array([0.2 if j.endswith("ankle") else 0.3 for j in JOINTS])
@@ -92,10 +93,18 @@ class RewardConfig:
     weights is scored on the same reward as every other. None (the default, and the paper's):
     training is on ``weights``. The main job's incline expert pays speed more (docs/DECISIONS.md,
     "A faster climb")."""
+    foothold: float = 0.0
+    """Foothold shaping (training only, as ``train_weights``): each heel or toe sphere that
+    bears on nothing, at the ground's level over a gap (:func:`hanging_soles`), costs this
+    share of the step's reward, down to 0. It asks for feet placed clear of a gap's edges,
+    after Extreme Parkour's feet-edge penalty (Cheng et al. 2023); 0 (the default, and the
+    paper's): none."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.speed_gate <= 1.0:
             raise ValueError(f"reward.speed_gate must be in [0, 1], got {self.speed_gate!r}")
+        if not 0.0 <= self.foothold <= 1.0:
+            raise ValueError(f"reward.foothold must be in [0, 1], got {self.foothold!r}")
         if not self.target_speed > 0:
             raise ValueError(f"reward.target_speed must be > 0, got {self.target_speed!r}")
 
@@ -158,11 +167,30 @@ def imitation_terms(config: RewardConfig, physics, reference: tuple, clip_bodies
     )
 
 
+def hanging_soles(soles: np.ndarray, radius: float, heights: np.ndarray, surface: np.ndarray,
+                  x_min: float, dx: float, reach: float = 0.02, hole: float = 0.1) -> np.ndarray:
+    """How many of each env's heel and toe spheres bear on nothing, ``(n,)``: a sphere whose
+    bottom is at most ``reach`` above the surface under it (``surface``, the ground with its
+    gaps filled; below it counts too), where the ground itself lies more than ``hole`` below
+    that surface (a gap). ``soles`` ``(n, k, 2)`` are the spheres' centres (x, z), ``heights``
+    and ``surface`` ``(n, points)`` on the grid ``x_min + dx * i``.
+
+    A toe over a gap's near edge while its foot stands, or a heel short of the far edge as it
+    lands, is such a sphere; a foot swinging over a gap above ``reach`` is not.
+    """
+    x, bottom = soles[..., 0], soles[..., 1] - radius
+    ground = sample_heights(heights, slice(None), x_min, dx, x)
+    rim = sample_heights(surface, slice(None), x_min, dx, x)
+    return ((bottom < rim + reach) & (ground < rim - hole)).sum(axis=-1)
+
+
 def total_reward(config: RewardConfig, terms: dict[str, np.ndarray],
-                 com_velocity: np.ndarray | None = None) -> np.ndarray:
+                 com_velocity: np.ndarray | None = None,
+                 hanging: np.ndarray | None = None) -> np.ndarray:
     """The weighted sum of the terms (by ``RewardConfig.train_weights`` where set, else
     ``weights``), times the speed gate (``RewardConfig.speed_gate``) of the forward
-    centre-of-mass velocity when the gate is on."""
+    centre-of-mass velocity when the gate is on, times ``1 - foothold x hanging`` (at least 0)
+    for the count of ``hanging`` soles (:func:`hanging_soles`) when ``foothold`` is set."""
     w = config.train_weights or config.weights
     total = sum(getattr(w, name) * value for name, value in terms.items())
     if config.speed_gate:
@@ -170,4 +198,8 @@ def total_reward(config: RewardConfig, terms: dict[str, np.ndarray],
             raise ValueError("reward.speed_gate needs the forward centre-of-mass velocity")
         progress = np.clip(com_velocity / config.target_speed, 0.0, 1.0)
         total = total * (1.0 - config.speed_gate + config.speed_gate * progress)
+    if config.foothold:
+        if hanging is None:
+            raise ValueError("reward.foothold needs the count of hanging soles")
+        total = total * np.clip(1.0 - config.foothold * hanging, 0.0, 1.0)
     return total
