@@ -13,7 +13,10 @@ ground from 2 m behind the root to 1 m ahead of it where the episode ended:
 
 For each fall on an incline it also reports how far into the constant-slope run the root was
 and how far that run goes on ahead (``into_m``, ``to_end_m``), and the root's mean speed over
-the last second (negative: sliding back). Prints one JSON line with ``--json``.
+the last second (negative: sliding back). ``footholds`` says how the feet meet the gaps on
+the way: the steps with a heel or toe sphere that bears on nothing (at the ground's level over a
+gap, ``plaid.task.reward.hanging_soles``, what ``reward.foothold`` charges in training), per gap
+the root passed and as a share of all steps. Prints one JSON line with ``--json``.
 
     python benchmarks/falls.py --run out/plaid/stages/distill_gaps-s0-<key> --episodes 30 \\
         --seed 2000 --json
@@ -26,10 +29,14 @@ import argparse
 import collections
 import dataclasses
 
+import mujoco
 import numpy as np
 import torch
 
 from plaid.cli import eval_env_config
+from plaid.physics import terrain as terrains
+from plaid.physics.biped import BipedIndex, build_model
+from plaid.task.reward import hanging_soles
 from plaid.train.evaluate import Evaluator
 from plaid.train.runner import load_policy
 
@@ -85,8 +92,7 @@ def where_falls_are(result: dict, control_hz: float) -> dict:
         if not fell:
             continue
         profile, path = result["profiles"][i], result["trajectory"][i, :, 0]
-        # the recorded root x holds its last value once the episode has ended
-        last = int(np.flatnonzero(np.diff(path) != 0)[-1]) + 1 if np.ptp(path) > 0 else 0
+        last = episode_end(path)
         x = float(path[last])
         xs = profile.grid.x
         kind = classify(xs, profile.heights, x)
@@ -101,6 +107,37 @@ def where_falls_are(result: dict, control_hz: float) -> dict:
             fall.update(into_m=round(into, 2), to_end_m=round(to_end, 2))
         falls.append(fall)
     return {"falls": len(falls), "by_ground": dict(counts), "each": falls}
+
+
+def episode_end(path: np.ndarray) -> int:
+    """The last frame of a recorded root path that moved (it holds its value once ended)."""
+    return int(np.flatnonzero(np.diff(path) != 0)[-1]) + 1 if np.ptp(path) > 0 else 0
+
+
+def footholds(result: dict, model: mujoco.MjModel) -> dict:
+    """How often the recorded episodes' feet bear on nothing: steps with at least one hanging
+    sole, per gap the root passed and as a share of the steps walked."""
+    index, data = BipedIndex.of(model), mujoco.MjData(model)
+    hanging_steps, steps, gaps = 0, 0, 0
+    for i, profile in enumerate(result["profiles"]):
+        frames = result["trajectory"][i, : episode_end(result["trajectory"][i, :, 0]) + 1]
+        soles = np.empty((len(frames), len(index.sole_geoms), 2))
+        for t, qpos in enumerate(frames):
+            data.qpos[:] = qpos
+            mujoco.mj_kinematics(model, data)
+            soles[t] = data.geom_xpos[index.sole_geoms][:, ::2]
+        heights = np.repeat(profile.heights[None], len(frames), axis=0)
+        surface = np.repeat(terrains.surface(profile.heights, profile.grid.dx)[None],
+                            len(frames), axis=0)
+        hanging = hanging_soles(soles, index.sole_radius, heights, surface,
+                                profile.grid.x_min, profile.grid.dx)
+        hanging_steps += int((hanging > 0).sum())
+        steps += len(frames)
+        xs, drops = profile.grid.x, np.diff(profile.heights) < -GAP_DROP
+        gaps += int((xs[1:][drops] < frames[-1, 0]).sum())
+    return {"hanging_steps": hanging_steps, "gaps_passed": gaps,
+            "hanging_steps_per_gap": round(hanging_steps / max(gaps, 1), 3),
+            "hanging_share": round(hanging_steps / max(steps, 1), 4)}
 
 
 def main() -> None:
@@ -127,6 +164,7 @@ def main() -> None:
         "fall_rate": result["fall_rate"], "distance": round(result["distance"], 2),
         "success": result["success"],
         **where_falls_are(result, env_config.control_hz),
+        "footholds": footholds(result, build_model(env_config.grid, env_config.substeps)),
     }, args.json)
 
 

@@ -68,3 +68,23 @@ def test_where_falls_are_of_a_constructed_evaluation(falls):
     assert slid["to_end_m"] == pytest.approx(6.0, abs=0.05)
     assert flat["ground"] == "flat" and "into_m" not in flat
     assert flat["seconds"] == pytest.approx(1.0)
+
+
+def test_footholds_of_a_constructed_evaluation_by_hand(falls):
+    """In the model's own pose the heels stand 3 cm behind the root and the toes 17 cm ahead of
+    it, both at the ground's level. A gap lies from 5.5 to 5.8 m."""
+    from plaid.physics.biped import build_model
+
+    gap = np.where((XS > 5.5) & (XS < 5.8), -0.85, 0.0)
+    trajectory = np.zeros((3, 6, 14))
+    # toes at 5.17, 5.57, 5.67, 5.77 and 6.17 m, heels at 4.97, ..., 5.57 (over it), 5.97
+    trajectory[0, :, 0] = [5.0, 5.4, 5.5, 5.6, 6.0, 6.0]
+    trajectory[2, :, 0] = [5.4, 5.5, 5.5, 5.5, 5.5, 5.5]  # over the gap, but 10 cm up
+    trajectory[2, :, 1] = 0.1
+    profiles = [TerrainProfile(GRID, gap, "gaps"), TerrainProfile.flat(GRID),
+                TerrainProfile(GRID, gap, "gaps")]
+    out = falls.footholds({"trajectory": trajectory, "profiles": profiles},
+                          build_model(GRID, substeps=4))
+    # three hanging steps in episode 0; 5 + 1 + 2 steps walked; only episode 0 passed the gap
+    assert out == {"hanging_steps": 3, "gaps_passed": 1, "hanging_steps_per_gap": 3.0,
+                   "hanging_share": 0.375}
