@@ -449,6 +449,7 @@ class _EpisodeStats:
         self.falls = 0
         self.stalls = 0
         self.sinks = 0
+        self.hanging = None  # counted where the reward charges hanging soles (reward.foothold)
         self.errors = 0
         self.level = 0.0
         self.episodes = 0
@@ -463,6 +464,8 @@ class _EpisodeStats:
         self.falls += int(info["fallen"].sum())
         self.stalls += int(info["stalled"].sum())
         self.sinks += int(info["sunk"].sum())
+        if "hanging_soles" in info:
+            self.hanging = (self.hanging or 0) + int(info["hanging_soles"].sum())
         self.level += float(info["level"].sum())
         self.errors += int(info["physics_error"].sum())
         if "episode" in info:
@@ -478,6 +481,8 @@ class _EpisodeStats:
                    level=self.level / max(self.n, 1), episodes=self.episodes,
                    episode_length=self.lengths / self.episodes if self.episodes else float("nan"),
                    episode_return=self.returns / self.episodes if self.episodes else float("nan"))
+        if self.hanging is not None:  # hanging soles per env step, where the reward counts them
+            out["hanging_soles"] = self.hanging / max(self.n, 1)
         self._reset()
         return out
 
