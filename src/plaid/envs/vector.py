@@ -158,9 +158,9 @@ class EnvConfig:
 
     def for_evaluation(self) -> "EnvConfig":
         """This task as it is measured: no stall or sink termination, no curriculum (full
-        ranges), no training-only terrains, and the reward without its speed gate or training
-        weights, so that the score is the imitation reward alone whatever shaping trained the
-        policy."""
+        ranges), no training-only terrains, and the reward without its speed gate, training
+        weights or foothold shaping, so that the score is the imitation reward alone whatever
+        shaping trained the policy."""
         reward = dataclasses.replace(self.reward, speed_gate=0.0, train_weights=None,
                                      foothold=0.0)
         return dataclasses.replace(self, stall_seconds=0.0, sink_depth=0.0,

@@ -97,7 +97,7 @@ class RewardConfig:
     """Foothold shaping (training only, as ``train_weights``): each heel or toe sphere that
     bears on nothing, at the ground's level over a gap (:func:`hanging_soles`), costs this
     share of the step's reward, down to 0. It asks for feet placed clear of a gap's edges,
-    after Extreme Parkour's feet-edge penalty (Cheng et al. 2023); 0 (the default, and the
+    after Extreme Parkour's feet-edge reward (Cheng et al., 2023); 0 (the default, and the
     paper's): none."""
 
     def __post_init__(self) -> None:
