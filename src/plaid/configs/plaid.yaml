@@ -1,9 +1,10 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (33.2 minutes on a CPU with AVX2 only on a slow day, run 16, about
-# 28.4 at run 15's speed, where the preset before took 29.4; 28 with AMX on run 3's height
-# field and budgets). Budgets are env steps, fixed before the run, so a run
-# computes the same on any machine of one kind (its updates in bfloat16 where the CPU has it
-# natively, else float32: `update_dtype: auto`);
+# sized for a 2-core laptop (the preset before the gaps expert's foothold shaping: 33.2 minutes
+# on a CPU with AVX2 only on a slow day, run 16, about 28.4 at run 15's speed; this one's seed
+# 0 trains `tl_gaps` 0.41M env steps longer, about 1.5 minutes, and is not yet timed by a `make
+# run`; 28 with AMX on run 3's height field and budgets). Budgets are env steps, fixed
+# before the run, so a run computes the same on any machine of one kind (its updates in
+# bfloat16 where the CPU has it natively, else float32: `update_dtype: auto`);
 # docs/RESULTS.md has what each stage took. One update is 64 envs x 128 steps = 8,192 env steps.
 tasks: [flat, incline, steps, slopes, gaps]
 blind_tasks: [flat]           # the paper learns incline blind too; ours sees (docs/DECISIONS.md)
@@ -38,10 +39,12 @@ stages:                       # some skills get other budgets; a transfer stage 
     env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # and trained, as the incline, on
                               # speed over the clip's pose (one seed: RESULTS.md, run 5)
     ppo.policy_average: 0.95  # the expert it keeps is the average of its last ~20 updates,
-                              # not the last one (the same training: on seeds 0-2 the final
-                              # policy's gaps 0.83, 0.97, 0.90 against 0.97, 0.90, 0.87, mixed
-                              # falls 3-7 % against 3-23 %; DECISIONS.md, "The gaps expert's
-                              # settings, and an averaged PPO policy")
+                              # not the last one (DECISIONS.md, "The gaps expert's settings,
+                              # and an averaged PPO policy")
+    env.reward.foothold: 0.25 # and a heel or toe at the ground's level over a gap costs a
+                              # quarter of the step's reward, in training only: on seeds 0-2
+                              # the final policy crossed 30 of 30 gaps each, against 0.83,
+                              # 0.97, 0.90 (DECISIONS.md, "Feet clear of a gap's edges")
   # a distillation is scored right after it ends: an evaluation while it trains chooses nothing
   distill_incline: {eval_episodes: 0, stop_success: 0}
   distill_steps: {eval_episodes: 0, stop_success: 0}
