@@ -126,9 +126,10 @@ def footholds(result: dict, model: mujoco.MjModel) -> dict:
             data.qpos[:] = qpos
             mujoco.mj_kinematics(model, data)
             soles[t] = data.geom_xpos[index.sole_geoms][:, ::2]
-        heights = np.repeat(profile.heights[None], len(frames), axis=0)
-        surface = np.repeat(terrains.surface(profile.heights, profile.grid.dx)[None],
-                            len(frames), axis=0)
+        # every frame stands on the same profile: views of it, one row per frame, not copies
+        rows = (len(frames), len(profile.heights))
+        heights = np.broadcast_to(profile.heights, rows)
+        surface = np.broadcast_to(terrains.surface(profile.heights, profile.grid.dx), rows)
         hanging = hanging_soles(soles, index.sole_radius, heights, surface,
                                 profile.grid.x_min, profile.grid.dx)
         hanging_steps += int((hanging > 0).sum())
