@@ -1,10 +1,8 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (the preset before the gaps expert's foothold shaping: 33.2 minutes
-# on a CPU with AVX2 only on a slow day, run 16, about 28.4 at run 15's speed; this one's seed
-# 0 trains `tl_gaps` 0.41M env steps longer, about 1.5 minutes, and is not yet timed by a `make
-# run`; 28 with AMX on run 3's height field and budgets). Budgets are env steps, fixed
-# before the run, so a run computes the same on any machine of one kind (its updates in
-# bfloat16 where the CPU has it natively, else float32: `update_dtype: auto`);
+# sized for a 2-core laptop (30.7 minutes on a CPU with AVX2 only, run 17, on a day 1.05x
+# slower than run 15's; 28 with AMX on run 3's height field and budgets). Budgets are env
+# steps, fixed before the run, so a run computes the same on any machine of one kind (its
+# updates in bfloat16 where the CPU has it natively, else float32: `update_dtype: auto`);
 # docs/RESULTS.md has what each stage took. One update is 64 envs x 128 steps = 8,192 env steps.
 tasks: [flat, incline, steps, slopes, gaps]
 blind_tasks: [flat]           # the paper learns incline blind too; ours sees (docs/DECISIONS.md)
