@@ -196,9 +196,9 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
 
 
 def test_the_main_jobs_keys_are_fixed(tmp_path):
-    # `make run` computes the seed-0 row of BENCHMARKS.md's "The gaps expert with foothold
-    # shaping": run 16's preset with the gaps expert trained on `reward.foothold`. A change to
-    # what the preset computes must change this test, and the docs must say what it measured
+    # `make run` computes run 17 (docs/RESULTS.md): run 16's preset with the gaps expert
+    # trained on `reward.foothold`. A change to what the preset computes must change this
+    # test, and the docs must say what it measured
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, load_experiment("plaid"),
                                                      tmp_path)}
     assert keys == {"rl_flat": "84acba4097", "tl_incline": "d79c5ff755",
