@@ -298,6 +298,32 @@ def test_bfloat16_update_moves_the_student_as_the_float32_update_does():
     assert float(half.norm() / full.norm()) == pytest.approx(1.0, abs=0.1)
 
 
+def test_a_critic_not_distilled_leaves_the_policy_bit_for_bit_and_the_critic_as_it_started():
+    """``value_coef: 0`` skips the critic's labels, passes and normaliser: the policy's weights
+    and normaliser after two updates are those of ``value_coef: 1`` to the last bit (the same
+    rollouts, the same minibatches), and the critic's are its starting ones."""
+    students = {}
+    for coef in (1.0, 0.0):
+        algo = make(DistillConfig(num_steps=8, epochs=3, minibatch_size=16, lr=1e-3,
+                                  value_coef=coef), student_cfg=SIGHTED)
+        critic = snapshot(algo.value)
+        rng = np.random.default_rng(0)
+        for _ in range(2):
+            fake_rollout(algo, rng)
+            stats = algo.update()
+        assert np.isfinite(stats["loss"]) and stats["action_mse"] > 0
+        students[coef] = snapshot(algo.policy), snapshot(algo.value), stats, critic
+    (pol1, val1, stats1, start1), (pol0, val0, stats0, start0) = students[1.0], students[0.0]
+    for k in pol1:
+        assert torch.equal(pol1[k], pol0[k]), k
+    for k in start0:
+        assert torch.equal(val0[k], start0[k]), k
+    assert any(not torch.equal(val1[k], start1[k]) for k in start1)  # distilled, it moved
+    assert stats1["action_mse"] == stats0["action_mse"]
+    assert np.isfinite(stats1["value_mse"]) and np.isnan(stats0["value_mse"])
+    assert stats0["loss"] == stats0["action_mse"]  # the policy's loss alone
+
+
 # --- the dataset -------------------------------------------------------------------------------
 
 def test_dataset_aggregates_the_newest_states_and_latest_rollout_mode_clears():

@@ -317,6 +317,10 @@ def test_distill_loss_by_hand():
     assert not out["sq_per_sample"].requires_grad
     kl = losses.distill_loss(**_distill_inputs(), policy_loss="kl", value_coef=0.5)
     assert kl["loss"].item() == pytest.approx(2 * ln2 - 7 / 16 + 1.25)
+    # without a critic's values: the policy's loss alone, and no value_mse
+    bare = losses.distill_loss(**{**_distill_inputs(), "value": None, "expert_value": None},
+                               policy_loss="mse", value_coef=0.5)
+    assert bare["loss"].item() == pytest.approx(1.25) and "value_mse" not in bare
 
 
 def test_distill_loss_gradients_follow_the_chosen_policy_loss():

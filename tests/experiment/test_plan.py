@@ -196,16 +196,17 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
 
 
 def test_the_main_jobs_keys_are_fixed(tmp_path):
-    # `make run` computes run 17 (docs/RESULTS.md): run 16's preset with the gaps expert
-    # trained on `reward.foothold`. A change to what the preset computes must change this
-    # test, and the docs must say what it measured
+    # `make run` computes run 18 (docs/RESULTS.md): run 17's stages, but for the last
+    # distillation's critic, which it no longer distils (`distill.value_coef: 0`; the same
+    # policy). A change to what the preset computes must change this test, and the docs must
+    # say what it measured
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, load_experiment("plaid"),
                                                      tmp_path)}
     assert keys == {"rl_flat": "84acba4097", "tl_incline": "d79c5ff755",
                     "distill_incline": "e60d52e8e0", "tl_steps": "461582a78a",
                     "distill_steps": "ed4eb5bf1b", "tl_slopes": "dffbe44db3",
                     "distill_slopes": "227f618538", "tl_gaps": "60db08157b",
-                    "distill_gaps": "d68dc5055e"}
+                    "distill_gaps": "ba7585a176"}
 
 
 RUN_6 = Path(__file__).with_name("run6.yaml")

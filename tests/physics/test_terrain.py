@@ -627,3 +627,18 @@ def test_surface_of_a_gaps_terrain_is_its_surface_level():
     # rows of a batch are closed one by one
     both = np.stack([profile.heights, np.zeros_like(profile.heights)])
     np.testing.assert_array_equal(T.surface(both, profile.grid.dx), 0.0)
+
+
+def test_surface_equals_the_closing_of_each_window_computed_sample_by_sample():
+    """The log2(k)-pass window max and min give the direct per-window reduction's numbers, for
+    odd and even windows, windows of 1 and longer than a power of 2."""
+    rng = np.random.default_rng(7)
+    z = rng.normal(size=(2, 90))
+    for k in (1, 2, 3, 4, 5, 8, 9, 21, 33):
+        direct = np.array([[row[i:i + k].max() for i in range(90 - k + 1)] for row in z])
+        np.testing.assert_array_equal(T._sliding(z, k, np.maximum), direct)
+        direct = np.array([[row[i:i + k].min() for i in range(90 - k + 1)] for row in z])
+        np.testing.assert_array_equal(T._sliding(z, k, np.minimum), direct)
+    # the closing itself, by hand (dx 1, window 3): a hole 1 sample wide fills, one 3 wide stays
+    h = np.array([0.0, -1.0, 0.0, 0.0, -2.0, -2.0, -2.0, 0.0, 0.0])
+    np.testing.assert_array_equal(T.surface(h, 1.0, 3.0), [0, 0, 0, 0, -2, -2, -2, 0, 0])

@@ -207,7 +207,12 @@ class DistillConfig:
     loss: str = "mse"
     """Policy loss: "mse" between the means (the paper's) or "kl" (KL(expert || student))."""
     value_coef: float = 1.0
-    """Weight of the critic's regression onto the experts' values."""
+    """Weight of the critic's regression onto the experts' values; 0: the critic is not
+    distilled and stays as it started, weights and normaliser, and the update skips its
+    labels, forward and backward passes (the policy learns the same numbers either way: the
+    two are separate networks, each with its own clip, in one Adam). For a last distillation,
+    whose critic nothing learns from (docs/DECISIONS.md, "The last distillation keeps its
+    start's critic")."""
     dataset_size: int = 200_000
     """States the aggregate dataset holds (ring buffer of the newest); 0: the latest rollout."""
     max_grad_norm: float = 1.0

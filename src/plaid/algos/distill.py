@@ -33,6 +33,11 @@ which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new o
 
       policy loss + value_coef * mean((V_student(s) - V_expert(s))^2)
 
+  (``value_coef = 0``: the policy loss alone, and the critic is left as it started, weights
+  and normaliser: no value labels, forward or backward passes. The policy learns the same
+  numbers as with any ``value_coef``, since the critic is a network of its own with its own
+  clip, and Adam treats every parameter apart.)
+
   with the policy loss either ``mean((mu_student - mu_expert)^2)`` (``loss="mse"``, the paper's)
   or the closed-form ``KL(expert || student)`` of the two diagonal Gaussians, summed over the
   action dimensions and averaged over the minibatch (``loss="kl"``, the paper's future work;
@@ -206,23 +211,42 @@ class Distill(BufferedAlgorithm):
 
     # --- learning ------------------------------------------------------------------------------
 
+    @property
+    def distills_critic(self) -> bool:
+        """Whether the critic learns the experts' values (``value_coef > 0``)."""
+        return self.config.value_coef > 0
+
     def losses(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         """The student's losses on ``batch`` (the dataset's fields as tensors)."""
         obs = batch["obs"]
         mean = self.policy(obs).float()  # float32 under a bfloat16 autocast too
-        return distill_loss(mean, self.policy.log_std.expand_as(mean), self.value(obs).float(),
+        value = self.value(obs).float() if self.distills_critic else None
+        return distill_loss(mean, self.policy.log_std.expand_as(mean), value,
                             batch["expert_mean"], self.expert_log_std[batch["task"]],
                             batch["expert_value"], self.config.loss, self.config.value_coef)
 
     def label_gathered(self) -> None:
         """Give the states gathered since the last update their experts' labels: each expert's
-        mean action and value on the states of its own envs, one batch per expert."""
+        mean action and value (the value only where the critic is distilled) on the states of
+        its own envs, one batch per expert."""
         rows = self.dataset.newest(self.new_since_update)
         if len(rows):
             data = self.dataset
-            mean, value = self.expert_labels(data.obs[rows], data.task[rows])
+            mean, value = self.expert_labels(data.obs[rows], data.task[rows],
+                                             values=self.distills_critic)
             data.expert_mean[rows] = mean.numpy()
-            data.expert_value[rows] = value.numpy()
+            if value is not None:
+                data.expert_value[rows] = value.numpy()
+
+    def update_normalizers(self) -> None:
+        """The policy's normaliser, and the critic's where it is distilled, take in the states
+        gathered since the last update."""
+        if self.distills_critic:
+            super().update_normalizers()
+            return
+        rows = self.store.newest(self.new_since_update)
+        if len(rows):
+            self.policy.update_normalizer(torch.from_numpy(self.store.obs[rows]))
 
     def update(self) -> dict[str, float]:
         cfg = self.config
@@ -247,12 +271,14 @@ class Distill(BufferedAlgorithm):
                 self.optimizer.zero_grad(set_to_none=True)
                 out["loss"].backward()
                 if cfg.max_grad_norm:
-                    for params in (self.policy_params, self.value_params):
+                    for params in (self.policy_params, self.value_params)[
+                            :2 if self.distills_critic else 1]:
                         torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
-                self.optimizer.step()
+                self.optimizer.step()  # a critic without gradients is not stepped
                 self.grad_steps += 1
                 for k in rows:
-                    rows[k].append(float(out[k].detach()))
+                    if k in out:
+                        rows[k].append(float(out[k].detach()))
                 task = batch["task"].numpy()
                 np.add.at(task_sq, task, out["sq_per_sample"].numpy().astype(np.float64))
                 np.add.at(task_n, task, 1.0)

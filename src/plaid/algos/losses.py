@@ -107,11 +107,13 @@ def gaussian_kl(mean_p: Tensor, log_std_p: Tensor, mean_q: Tensor, log_std_q: Te
     return log_std_q - log_std_p + (var_p + (mean_p - mean_q) ** 2) / (2.0 * var_q) - 0.5
 
 
-def distill_loss(mean: Tensor, log_std: Tensor, value: Tensor, expert_mean: Tensor,
-                 expert_log_std: Tensor, expert_value: Tensor, policy_loss: str = "mse",
+def distill_loss(mean: Tensor, log_std: Tensor, value: Tensor | None, expert_mean: Tensor,
+                 expert_log_std: Tensor, expert_value: Tensor | None, policy_loss: str = "mse",
                  value_coef: float = 1.0) -> dict[str, Tensor]:
     """The student's distillation losses on a minibatch: student ``mean``, ``log_std``
-    ``(n, action_dim)`` and ``value`` ``(n,)`` against its experts' labels.
+    ``(n, action_dim)`` and ``value`` ``(n,)`` against its experts' labels. Without a
+    ``value`` (a critic that is not distilled) there is no ``value_mse`` and ``loss`` is the
+    policy's alone.
 
     * ``action_mse``: ``mean((mean - expert_mean)^2)`` over samples and action dimensions;
     * ``kl``: ``KL(expert || student)`` of the two diagonal Gaussians, summed over the action
@@ -126,10 +128,13 @@ def distill_loss(mean: Tensor, log_std: Tensor, value: Tensor, expert_mean: Tens
     sq = (mean - expert_mean) ** 2
     action_mse = sq.mean()
     kl = gaussian_kl(expert_mean, expert_log_std, mean, log_std).sum(-1).mean()
-    value_mse = ((value - expert_value) ** 2).mean()
     policy = action_mse if policy_loss == "mse" else kl
-    return {"loss": policy + value_coef * value_mse, "action_mse": action_mse,
-            "value_mse": value_mse, "kl": kl, "sq_per_sample": sq.detach().mean(-1)}
+    out = {"loss": policy, "action_mse": action_mse, "kl": kl,
+           "sq_per_sample": sq.detach().mean(-1)}
+    if value is not None:
+        out["value_mse"] = ((value - expert_value) ** 2).mean()
+        out["loss"] = policy + value_coef * out["value_mse"]
+    return out
 
 
 def explained_variance(predicted: torch.Tensor, target: torch.Tensor) -> float:

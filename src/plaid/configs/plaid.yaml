@@ -56,6 +56,9 @@ stages:                       # some skills get other budgets; a transfer stage 
     total_steps: 600000       # and twice the others' steps: on three seeds gaps 0.90 against
                               # 0.84 at 300k, the rest alike; 4.5 minutes more on an AVX2 CPU
                               # (DECISIONS.md, "The last distillation keeps gaps ...")
+    distill.value_coef: 0     # and it keeps its start's critic, which nothing learns from: the
+                              # same policy to the last bit, in 0.6x the update's time
+                              # (DECISIONS.md, "The last distillation keeps its start's critic")
 train:
   num_envs: 64
   ppo: {update_dtype: auto}   # the update's products in bfloat16 on a CPU with native bfloat16

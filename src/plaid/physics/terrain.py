@@ -96,8 +96,20 @@ def surface(heights: np.ndarray, dx: float, window: float = SURFACE_WINDOW) -> n
     pad = k - 1  # both passes' halves: beyond the ends the ground continues level
     z = np.concatenate([np.repeat(heights[..., :1], pad, -1), heights,
                         np.repeat(heights[..., -1:], pad, -1)], axis=-1)
-    window = np.lib.stride_tricks.sliding_window_view
-    return window(window(z, k, axis=-1).max(axis=-1), k, axis=-1).min(axis=-1)
+    return _sliding(_sliding(z, k, np.maximum), k, np.minimum)
+
+
+def _sliding(z: np.ndarray, k: int, op: np.ufunc) -> np.ndarray:
+    """``op`` (``np.maximum`` or ``np.minimum``) over every window of ``k`` samples along the
+    last axis: ``out[..., i] = op.reduce(z[..., i:i + k])``, the same numbers as the reduction
+    (either is exact), in about log2(k) array passes instead of k per sample: windows of 2, 4,
+    8, ... samples, then two overlapping windows of the largest power of 2 <= k."""
+    span, cur = 1, z
+    while 2 * span <= k:  # cur[..., i]: op over z[..., i:i + 2 span]
+        cur = op(cur[..., :cur.shape[-1] - span], cur[..., span:])
+        span *= 2
+    n = z.shape[-1] - k + 1
+    return op(cur[..., :n], cur[..., k - span:k - span + n])
 
 
 def _check(ok: bool, name: str, value: object, allowed: str) -> None:
