@@ -103,6 +103,32 @@ def test_the_laid_boxes_are_the_profile_around_the_centre(model, kind):
     assert (model.geom_pos[layout.boxes][laid:, 2] == PARK).all()
 
 
+@pytest.mark.parametrize("kind", ["slopes", "gaps"])
+def test_boxes_from_the_terrains_kept_pieces_are_those_of_its_window_to_the_bit(kind):
+    """A relay from the terrain's :func:`box_pieces`, computed once for the whole polyline,
+    writes the numbers a relay computing its window's pieces writes (sign bits too), and its
+    parked boxes are level boxes of (0.5, 0.5, 0.5) half sizes under the centre."""
+    profile = generate(kind, np.random.default_rng(4), GRID)
+    px, pz = G.polyline(GRID.x, profile.heights)
+    pieces = G.box_pieces(px, pz)
+    assert pieces.count == len(px) - 1
+    kept, fresh = (build_model(GRID, substeps=4, ground="boxes", ground_boxes=72)
+                   for _ in range(2))
+    layout = G.BoxLayout.of(kept, PARK)
+    for centre in (-5.0, 0.3, 17.2, 80.0, 159.9):
+        n = G.lay_boxes(kept, layout, px, pz, centre, 3.0, pieces)
+        assert G.lay_boxes(fresh, layout, px, pz, centre, 3.0) == n
+        for name in ("geom_size", "geom_pos", "geom_quat", "geom_aabb", "geom_rbound",
+                     "bvh_aabb"):
+            a, b = getattr(kept, name), getattr(fresh, name)
+            assert np.array_equal(a, b) and np.array_equal(np.signbit(a), np.signbit(b)), name
+        parked = slice(layout.boxes.start + n, layout.boxes.stop)
+        np.testing.assert_array_equal(kept.geom_size[parked], 0.5)
+        np.testing.assert_array_equal(kept.geom_pos[parked], [[centre, 0.0, PARK]] * (72 - n))
+        np.testing.assert_array_equal(kept.geom_quat[parked], [[1.0, 0.0, 0.0, 0.0]] * (72 - n))
+        np.testing.assert_array_equal(kept.geom_rbound[parked], math.sqrt(0.75))
+
+
 def test_too_many_pieces_for_the_boxes_is_an_error_that_says_what_to_raise():
     model = build_model(GRID, substeps=4, ground="boxes", ground_boxes=8)
     slopes = generate("slopes", np.random.default_rng(0), GRID)  # a piece every 10 cm

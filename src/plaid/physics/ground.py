@@ -18,6 +18,7 @@ are (tests compare every contact with a model compiled with the boxes there).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import mujoco
@@ -106,33 +107,46 @@ class BoxLayout:
         return cls(slice(first, first + count), ranges.ravel(), park_z)
 
 
+def _window_rows(px: np.ndarray, centre: float, half_window: float) -> tuple[int, int]:
+    """The first and one past the last piece of the polyline with corners ``px`` that reach
+    into ``centre +- half_window`` (at least one piece)."""
+    first = max(int(np.searchsorted(px, centre - half_window, side="right")) - 1, 0)
+    last = min(int(np.searchsorted(px, centre + half_window, side="left")), len(px) - 1)
+    return first, max(last, first + 1)
+
+
 def window(px: np.ndarray, pz: np.ndarray, centre: float, half_window: float
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The pieces of the polyline ``(px, pz)`` that reach into ``centre +- half_window``: their
     start and end points ``(x0, z0, x1, z1)``."""
-    first = max(int(np.searchsorted(px, centre - half_window, side="right")) - 1, 0)
-    last = min(int(np.searchsorted(px, centre + half_window, side="left")), len(px) - 1)
-    last = max(last, first + 1)
+    first, last = _window_rows(px, centre, half_window)
     return px[first:last], pz[first:last], px[first + 1:last + 1], pz[first + 1:last + 1]
 
 
-def lay_boxes(model: mujoco.MjModel, layout: BoxLayout, px: np.ndarray, pz: np.ndarray,
-              centre: float, half_window: float) -> int:
-    """Lay ``model``'s ground boxes on the pieces of the polyline ``(px, pz)`` within
-    ``half_window`` of ``centre`` (the rest parked far below), and recompute the world body's
-    bounding-volume tree. Returns the number of pieces laid."""
-    x0, z0, x1, z1 = window(px, pz, centre, half_window)
-    n, count = len(x0), layout.count
-    if n > count:
-        raise ValueError(
-            f"the terrain has {n} straight pieces within {half_window} m of x = {centre:.2f}, "
-            f"more than the model's {count} ground boxes: raise env.ground_boxes to {n} or more")
-    cos = np.ones(count)
-    sin = np.zeros(count)
-    half = np.empty((count, 3))
-    half[:, 0], half[:, 1], half[:, 2] = HALF_WIDTH, HALF_WIDTH, THICKNESS / 2
-    pos = np.empty((count, 3))
-    pos[:, 0], pos[:, 1], pos[:, 2] = centre, 0.0, layout.park_z
+@dataclass(frozen=True)
+class Pieces:
+    """The box of each straight piece of a polyline, computed once per terrain: a relay of the
+    window (:func:`lay_boxes`) copies rows of these instead of computing them again."""
+
+    x: np.ndarray  # (P + 1,) the polyline's corners along x
+    half: np.ndarray  # (P, 3) each box's half sizes
+    pos: np.ndarray  # (P, 3) its centre
+    quat: np.ndarray  # (P, 4) its orientation
+    rbound: np.ndarray  # (P,) its bounding sphere's radius
+    low: np.ndarray  # (P, 3) its world-frame bounds
+    high: np.ndarray  # (P, 3)
+
+    @property
+    def count(self) -> int:
+        return len(self.half)
+
+
+def _boxes(x0: np.ndarray, z0: np.ndarray, x1: np.ndarray, z1: np.ndarray, cos: np.ndarray,
+           sin: np.ndarray, half: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Fill ``cos``, ``sin``, ``half`` and ``pos`` (rows ``[:n]``, ``n = len(x0)``) with the
+    boxes of the pieces ``(x0, z0) -> (x1, z1)``, and return every row's quaternion, bounding
+    radius and world-frame bounds. Rows past ``n`` keep what the caller put there."""
+    n = len(x0)
     length = np.hypot(x1 - x0, z1 - z0)
     cos[:n], sin[:n] = (x1 - x0) / length, (z1 - z0) / length
     half[:n, 0] = length / 2
@@ -142,24 +156,80 @@ def lay_boxes(model: mujoco.MjModel, layout: BoxLayout, px: np.ndarray, pz: np.n
     pos[:n, 2] = 0.5 * (z0 + z1) - cos[:n] * (THICKNESS / 2)
     # a turn about y by -angle takes the box's x axis to the piece's direction (cos, 0, sin):
     # the quaternion (cos(angle / 2), 0, -sin(angle / 2), 0), from the half-angle formulas
-    quat = np.zeros((count, 4))
+    quat = np.zeros((len(cos), 4))
     quat[:, 0] = np.sqrt((1 + cos) / 2)
     quat[:, 2] = -np.sign(sin) * np.sqrt((1 - cos) / 2)
+    rbound = np.sqrt((half * half).sum(axis=1))
+    c, s = np.abs(cos), np.abs(sin)
+    extent = np.stack([c * half[:, 0] + s * half[:, 2], half[:, 1],
+                       s * half[:, 0] + c * half[:, 2]], axis=1)
+    return quat, rbound, pos - extent, pos + extent
+
+
+def _unit_boxes(count: int) -> tuple[np.ndarray, ...]:
+    """``cos``, ``sin``, ``half`` and ``pos`` of ``count`` level boxes of half size
+    (HALF_WIDTH, HALF_WIDTH, THICKNESS / 2) at the origin: a parked box's, before it is
+    moved."""
+    half = np.empty((count, 3))
+    half[:, 0], half[:, 1], half[:, 2] = HALF_WIDTH, HALF_WIDTH, THICKNESS / 2
+    return np.ones(count), np.zeros(count), half, np.zeros((count, 3))
+
+
+def box_pieces(px: np.ndarray, pz: np.ndarray) -> Pieces:
+    """The boxes of every straight piece of the polyline through the corners ``(px, pz)``."""
+    cos, sin, half, pos = _unit_boxes(len(px) - 1)
+    quat, rbound, low, high = _boxes(px[:-1], pz[:-1], px[1:], pz[1:], cos, sin, half, pos)
+    return Pieces(np.asarray(px), half, pos, quat, rbound, low, high)
+
+
+@functools.lru_cache(maxsize=8)
+def _parked(count: int) -> tuple[np.ndarray, ...]:
+    """What a parked box has before its position: half sizes, quaternion, bounding radius and
+    bounds relative to its centre, as :func:`_boxes` computes them for a level box."""
+    cos, sin, half, pos = _unit_boxes(count)
+    quat, rbound, low, high = _boxes(pos[:0, 0], pos[:0, 0], pos[:0, 0], pos[:0, 0], cos, sin,
+                                     half, pos)
+    for a in (half, quat, rbound, low, high):
+        a.flags.writeable = False
+    return half, quat, rbound, -low, high  # low and high are -extent and +extent
+
+
+def lay_boxes(model: mujoco.MjModel, layout: BoxLayout, px: np.ndarray, pz: np.ndarray,
+              centre: float, half_window: float, pieces: Pieces | None = None) -> int:
+    """Lay ``model``'s ground boxes on the pieces of the polyline ``(px, pz)`` within
+    ``half_window`` of ``centre`` (the rest parked far below), and recompute the world body's
+    bounding-volume tree. ``pieces``: the polyline's :func:`box_pieces`, if the caller keeps
+    them (else computed here). Returns the number of pieces laid."""
+    first, last = _window_rows(px, centre, half_window)
+    n, count = last - first, layout.count
+    if n > count:
+        raise ValueError(
+            f"the terrain has {n} straight pieces within {half_window} m of x = {centre:.2f}, "
+            f"more than the model's {count} ground boxes: raise env.ground_boxes to {n} or more")
+    if pieces is None:
+        pieces = box_pieces(px[first:last + 1], pz[first:last + 1])
+        first, last = 0, n
+    half_p, quat_p, rbound_p, extent_low, extent_high = _parked(count)
+    half, quat, rbound = half_p.copy(), quat_p.copy(), rbound_p.copy()
+    pos = np.empty((count, 3))
+    pos[:, 0], pos[:, 1], pos[:, 2] = centre, 0.0, layout.park_z
+    low = np.empty((count + 1, 3))  # a row past the end lets every range's end index the rows
+    high = np.empty((count + 1, 3))
+    low[count] = high[count] = 0.0
+    low[:count], high[:count] = pos - extent_low, pos + extent_high
+    rows = slice(first, last)
+    half[:n], pos[:n], quat[:n], rbound[:n] = (pieces.half[rows], pieces.pos[rows],
+                                               pieces.quat[rows], pieces.rbound[rows])
+    low[:n], high[:n] = pieces.low[rows], pieces.high[rows]
     boxes = layout.boxes
     model.geom_size[boxes] = half
     model.geom_pos[boxes] = pos
     model.geom_quat[boxes] = quat
     model.geom_aabb[boxes, 3:] = half
-    model.geom_rbound[boxes] = np.sqrt((half * half).sum(axis=1))
+    model.geom_rbound[boxes] = rbound
     # the compiler marked boxes laid flat as turned as their body: kinematics would ignore quat
     model.geom_sameframe[boxes] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
-    # the tree: each node bounds its boxes' world-frame bounds (a row past the end lets every
-    # range's end index the rows)
-    c, s = np.abs(cos), np.abs(sin)
-    extent = np.stack([c * half[:, 0] + s * half[:, 2], half[:, 1],
-                       s * half[:, 0] + c * half[:, 2]], axis=1)
-    low = np.vstack([pos - extent, np.zeros((1, 3))])
-    high = np.vstack([pos + extent, np.zeros((1, 3))])
+    # the tree: each node bounds its boxes' world-frame bounds
     lo = np.minimum.reduceat(low, layout.ranges)[::2]
     hi = np.maximum.reduceat(high, layout.ranges)[::2]
     model.bvh_aabb[:len(lo)] = np.concatenate([(lo + hi) / 2, (hi - lo) / 2], axis=1)
@@ -183,16 +253,20 @@ class BoxGrounds:
         self.half_window = float(half_window)
         n = len(models)
         self.lines: list[tuple[np.ndarray, np.ndarray]] = [(np.zeros(0), np.zeros(0))] * n
+        self.pieces: list[Pieces | None] = [None] * n
+        """Each env's :func:`box_pieces`, computed when it gets its terrain."""
         self.centres = np.zeros(n)
         """Where each env's window is centred (m along x)."""
 
     def set_profile(self, i: int, x: np.ndarray, heights: np.ndarray, centre: float) -> None:
         self.lines[i] = polyline(x, heights)
+        self.pieces[i] = box_pieces(*self.lines[i])
         self.lay(i, centre)
 
     def lay(self, i: int, centre: float) -> None:
         px, pz = self.lines[i]
-        lay_boxes(self.models[i], self.layout, px, pz, centre, self.half_window)
+        lay_boxes(self.models[i], self.layout, px, pz, centre, self.half_window,
+                  self.pieces[i])
         self.centres[i] = centre
 
     def follow(self, x: np.ndarray) -> bool:
