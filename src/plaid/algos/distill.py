@@ -271,8 +271,9 @@ class Distill(BufferedAlgorithm):
                 self.optimizer.zero_grad(set_to_none=True)
                 out["loss"].backward()
                 if cfg.max_grad_norm:
-                    for params in (self.policy_params, self.value_params)[
-                            :2 if self.distills_critic else 1]:
+                    nets = (self.policy_params, self.value_params) if self.distills_critic \
+                        else (self.policy_params,)
+                    for params in nets:
                         torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
                 self.optimizer.step()  # a critic without gradients is not stepped
                 self.grad_steps += 1

@@ -128,7 +128,6 @@ class Pieces:
     """The box of each straight piece of a polyline, computed once per terrain: a relay of the
     window (:func:`lay_boxes`) copies rows of these instead of computing them again."""
 
-    x: np.ndarray  # (P + 1,) the polyline's corners along x
     half: np.ndarray  # (P, 3) each box's half sizes
     pos: np.ndarray  # (P, 3) its centre
     quat: np.ndarray  # (P, 4) its orientation
@@ -179,19 +178,20 @@ def box_pieces(px: np.ndarray, pz: np.ndarray) -> Pieces:
     """The boxes of every straight piece of the polyline through the corners ``(px, pz)``."""
     cos, sin, half, pos = _unit_boxes(len(px) - 1)
     quat, rbound, low, high = _boxes(px[:-1], pz[:-1], px[1:], pz[1:], cos, sin, half, pos)
-    return Pieces(np.asarray(px), half, pos, quat, rbound, low, high)
+    return Pieces(half, pos, quat, rbound, low, high)
 
 
 @functools.lru_cache(maxsize=8)
 def _parked(count: int) -> tuple[np.ndarray, ...]:
-    """What a parked box has before its position: half sizes, quaternion, bounding radius and
-    bounds relative to its centre, as :func:`_boxes` computes them for a level box."""
+    """What ``count`` parked boxes have whatever their position, as :func:`_boxes` computes
+    it for level boxes (no pieces): half sizes, quaternion, bounding radius, and the extent of
+    their world-frame bounds either side of the centre (the bounds of a box at the origin)."""
     cos, sin, half, pos = _unit_boxes(count)
-    quat, rbound, low, high = _boxes(pos[:0, 0], pos[:0, 0], pos[:0, 0], pos[:0, 0], cos, sin,
-                                     half, pos)
-    for a in (half, quat, rbound, low, high):
+    none = pos[:0, 0]
+    quat, rbound, _, extent = _boxes(none, none, none, none, cos, sin, half, pos)
+    for a in (half, quat, rbound, extent):
         a.flags.writeable = False
-    return half, quat, rbound, -low, high  # low and high are -extent and +extent
+    return half, quat, rbound, extent
 
 
 def lay_boxes(model: mujoco.MjModel, layout: BoxLayout, px: np.ndarray, pz: np.ndarray,
@@ -209,14 +209,14 @@ def lay_boxes(model: mujoco.MjModel, layout: BoxLayout, px: np.ndarray, pz: np.n
     if pieces is None:
         pieces = box_pieces(px[first:last + 1], pz[first:last + 1])
         first, last = 0, n
-    half_p, quat_p, rbound_p, extent_low, extent_high = _parked(count)
+    half_p, quat_p, rbound_p, extent = _parked(count)
     half, quat, rbound = half_p.copy(), quat_p.copy(), rbound_p.copy()
     pos = np.empty((count, 3))
     pos[:, 0], pos[:, 1], pos[:, 2] = centre, 0.0, layout.park_z
     low = np.empty((count + 1, 3))  # a row past the end lets every range's end index the rows
     high = np.empty((count + 1, 3))
     low[count] = high[count] = 0.0
-    low[:count], high[:count] = pos - extent_low, pos + extent_high
+    low[:count], high[:count] = pos - extent, pos + extent
     rows = slice(first, last)
     half[:n], pos[:n], quat[:n], rbound[:n] = (pieces.half[rows], pieces.pos[rows],
                                                pieces.quat[rows], pieces.rbound[rows])
