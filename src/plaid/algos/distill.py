@@ -238,15 +238,12 @@ class Distill(BufferedAlgorithm):
             if value is not None:
                 data.expert_value[rows] = value.numpy()
 
-    def update_normalizers(self) -> None:
-        """The policy's normaliser, and the critic's where it is distilled, take in the states
-        gathered since the last update."""
+    def feed_normalizers(self, obs: Tensor) -> None:
+        """The policy's normaliser, and the critic's where it is distilled, take in ``obs``."""
         if self.distills_critic:
-            super().update_normalizers()
-            return
-        rows = self.store.newest(self.new_since_update)
-        if len(rows):
-            self.policy.update_normalizer(torch.from_numpy(self.store.obs[rows]))
+            super().feed_normalizers(obs)
+        else:
+            self.policy.update_normalizer(obs)
 
     def update(self) -> dict[str, float]:
         cfg = self.config
@@ -262,6 +259,8 @@ class Distill(BufferedAlgorithm):
         rows: dict[str, list[float]] = {"loss": [], "action_mse": [], "value_mse": [], "kl": []}
         task_sq = np.zeros(len(self.tasks))
         task_n = np.zeros(len(self.tasks))
+        clipped = (self.policy_params, self.value_params) if self.distills_critic \
+            else (self.policy_params,)
         for _ in range(cfg.epochs if mb else 0):
             perm = self.rng.permutation(size)[:per_pass]
             for start in range(0, per_pass - mb + 1, mb):
@@ -271,9 +270,7 @@ class Distill(BufferedAlgorithm):
                 self.optimizer.zero_grad(set_to_none=True)
                 out["loss"].backward()
                 if cfg.max_grad_norm:
-                    nets = (self.policy_params, self.value_params) if self.distills_critic \
-                        else (self.policy_params,)
-                    for params in nets:
+                    for params in clipped:
                         torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
                 self.optimizer.step()  # a critic without gradients is not stepped
                 self.grad_steps += 1
