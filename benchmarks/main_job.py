@@ -42,6 +42,25 @@ def stage_times(out: Path) -> list[dict]:
     return rows
 
 
+def summarise(rows: list[dict]) -> dict:
+    """The job's minutes from :func:`stage_times`'s rows: in all, by stage, training, and
+    evaluation and scoring, and that in its two parts: the stages' training evaluations, and
+    the scoring of their policies."""
+    total = sum(r["total_minutes"] for r in rows)
+    evaluations = sum(r["eval_minutes"] for r in rows)
+    scoring = sum(r["score_minutes"] for r in rows)
+    return {
+        "minutes": round(total, 2),
+        "stages": {r["stage"]: round(r["total_minutes"], 2) for r in rows},
+        "train_minutes": round(sum(r["train_minutes"] for r in rows), 2),
+        "eval_and_scoring_minutes": round(evaluations + scoring, 2),
+        "eval_and_scoring_share": round((evaluations + scoring) / total, 3) if total else None,
+        "training_eval_minutes": round(evaluations, 2),
+        "scoring_minutes": round(scoring, 2),
+        "stopped": {r["stage"]: r["stopped"] for r in rows},
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/plaid"))
@@ -51,18 +70,7 @@ def main() -> None:
     args = parser.parse_args()
     if not (args.out / "grid.json").is_file():
         parser.error(f"--out {args.out} is not an experiment directory (no grid.json)")
-    rows = stage_times(args.out)
-    total = sum(r["total_minutes"] for r in rows)
-    evaluation = sum(r["eval_minutes"] + r["score_minutes"] for r in rows)
-    result = {
-        "out": str(args.out),
-        "minutes": round(total, 2),
-        "stages": {r["stage"]: round(r["total_minutes"], 2) for r in rows},
-        "train_minutes": round(sum(r["train_minutes"] for r in rows), 2),
-        "eval_and_scoring_minutes": round(evaluation, 2),
-        "eval_and_scoring_share": round(evaluation / total, 3) if total else None,
-        "stopped": {r["stage"]: r["stopped"] for r in rows},
-    }
+    result = {"out": str(args.out), **summarise(stage_times(args.out))}
     if args.throughput:
         script = Path(__file__).with_name("train_throughput.py")
         line = subprocess.run([sys.executable, str(script), "--json"], check=True,

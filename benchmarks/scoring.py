@@ -8,9 +8,14 @@ With ``--threads-too`` the one pass runs again with PyTorch on 2 threads (the tr
 scoring used before issue 10): both wall clocks and their ratio. With ``--module-too`` it runs
 again with the policy called as a module (``policy(obs)``, how evaluations called it before the
 frozen copy, ``GaussianPolicy.frozen``): both wall clocks, their ratio, and whether the numbers
-agree.
+agree. With ``--parts`` it runs the one pass once more with its parts timed: the physics
+(``BatchPhysics.step``: ``mujoco.batch``'s steps and their failure checks), the env's Python
+around them, the policy's calls, and the evaluator's own loop. ``--tasks`` scores other tasks than the six (``--tasks gaps --episodes 5``
+is a training evaluation of the gaps expert).
 
     python benchmarks/scoring.py --run out/plaid/stages/distill_gaps-s0-<key> --json
+    python benchmarks/scoring.py --run out/plaid/stages/tl_gaps-s0-<key> --tasks gaps \
+        --episodes 5 --seed 1000 --parts --json
 """
 
 from __future__ import annotations
@@ -38,13 +43,17 @@ def main() -> None:
                         help="also time the one pass with PyTorch on 2 threads")
     parser.add_argument("--module-too", action="store_true",
                         help="also time the one pass with the policy called as a module")
+    parser.add_argument("--parts", action="store_true",
+                        help="also time the one pass's physics, env Python and policy apart")
+    parser.add_argument("--tasks", default=",".join(PAPER_TERRAINS),
+                        help="comma-separated tasks (default: the paper's six)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
     torch.set_num_threads(1)  # as the trainer's rollouts: mujoco.batch has the cores
     act, train = load_policy(args.run)
     env_config = dataclasses.replace(train.env_config, terrain_params={})
-    tasks = PAPER_TERRAINS
+    tasks = tuple(t for t in args.tasks.split(",") if t)
 
     start = time.perf_counter()
     one_by_one = {t: Evaluator(env_config, t, args.episodes, args.seconds, args.seed)(act)
@@ -77,6 +86,8 @@ def main() -> None:
         module = {"batched_minutes_module": round(module_time / 60.0, 3),
                   "frozen_speedup": round(module_time / together, 3),
                   "same_results_module": as_module == batched}
+    parts = timed_parts(Evaluator(env_config, tasks, args.episodes, args.seconds, args.seed),
+                        act) if args.parts else {}
     emit({
         "run": args.run,
         "tasks": list(tasks),
@@ -89,7 +100,34 @@ def main() -> None:
         "success": {t: r["success"] for t, r in batched.items()},
         **threads,
         **module,
+        **parts,
     }, args.json)
+
+
+def timed_parts(evaluator: Evaluator, act) -> dict:
+    """One :meth:`Evaluator.evaluate` of ``act`` with its parts timed (seconds): the physics'
+    steps, the env's step around them, the policy's calls, and the rest (the evaluator's loop)."""
+    env, physics = evaluator.env, evaluator.env.physics
+    seconds = {"physics": 0.0, "env": 0.0, "policy": 0.0}
+
+    def timed(name, fn):
+        def call(*a, **k):
+            start = time.perf_counter()
+            out = fn(*a, **k)
+            seconds[name] += time.perf_counter() - start
+            return out
+        return call
+
+    physics.step = timed("physics", physics.step)
+    env.step = timed("env", env.step)
+    start = time.perf_counter()
+    evaluator.evaluate(timed("policy", act))
+    total = time.perf_counter() - start
+    return {"parts_seconds": {
+        "total": round(total, 2), "physics": round(seconds["physics"], 2),
+        "env_python": round(seconds["env"] - seconds["physics"], 2),
+        "policy": round(seconds["policy"], 2),
+        "loop": round(total - seconds["env"] - seconds["policy"], 2)}}
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (30.7 minutes on a CPU with AVX2 only, run 17; run 18, the same
-# numbers with distill_gaps' critic skipped, 33.3 on a day 1.16x slower, about 28.8 at run
-# 17's speed; 28 with AMX on run 3's height field and budgets). Budgets are env
+# sized for a 2-core laptop (26.4 minutes on a CPU with AVX2 only, run 21; 33.3 and 37.0 for
+# the same numbers on days 1.16x and 1.28x slower than run 17's, whose 30.7 still distilled
+# distill_gaps' critic; 28 with AMX on run 3's height field and budgets). Budgets are env
 # steps, fixed before the run, so a run computes the same on any machine of one kind (its
 # updates in bfloat16 where the CPU has it natively, else float32: `update_dtype: auto`);
 # docs/RESULTS.md has what each stage took. One update is 64 envs x 128 steps = 8,192 env steps.
