@@ -30,7 +30,7 @@ from plaid.physics.terrain import PAPER_TERRAINS
 from plaid.train.evaluate import Evaluator
 from plaid.train.runner import load_policy, load_policy_module
 
-from _report import emit
+from _report import emit, timed
 
 
 def main() -> None:
@@ -109,19 +109,10 @@ def timed_parts(evaluator: Evaluator, act) -> dict:
     steps, the env's step around them, the policy's calls, and the rest (the evaluator's loop)."""
     env, physics = evaluator.env, evaluator.env.physics
     seconds = {"physics": 0.0, "env": 0.0, "policy": 0.0}
-
-    def timed(name, fn):
-        def call(*a, **k):
-            start = time.perf_counter()
-            out = fn(*a, **k)
-            seconds[name] += time.perf_counter() - start
-            return out
-        return call
-
-    physics.step = timed("physics", physics.step)
-    env.step = timed("env", env.step)
+    physics.step = timed(seconds, "physics", physics.step)
+    env.step = timed(seconds, "env", env.step)
     start = time.perf_counter()
-    evaluator.evaluate(timed("policy", act))
+    evaluator.evaluate(timed(seconds, "policy", act))
     total = time.perf_counter() - start
     return {"parts_seconds": {
         "total": round(total, 2), "physics": round(seconds["physics"], 2),

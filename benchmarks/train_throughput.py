@@ -30,7 +30,7 @@ from plaid.experiment.config import load_experiment
 from plaid.experiment.plan import plan, stage_config
 from plaid.train.runner import TrainConfig, Trainer
 
-from _report import emit
+from _report import emit, timed
 
 
 class FloorProbe:
@@ -116,16 +116,8 @@ def main() -> None:
     probe = FloorProbe(trainer.env.physics, args.probe_every)
     env_step, update = trainer.env.step, trainer.algo.update
 
-    def timed(name, fn):
-        def call(*a, **k):
-            t = time.perf_counter()
-            out = fn(*a, **k)
-            parts[name] += time.perf_counter() - t
-            return out
-        return call
-
-    trainer.env.step = timed("env", env_step)
-    trainer.algo.update = timed("update", update)
+    trainer.env.step = timed(parts, "env", env_step)
+    trainer.algo.update = timed(parts, "update", update)
     start = time.perf_counter()
     summary = trainer.run(progress=False)
     total = time.perf_counter() - start - probe.overhead
