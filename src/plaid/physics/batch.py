@@ -120,9 +120,11 @@ class BatchPhysics:
         com = self._com[ids, self._root_body][:, None, :]
         wy, lin = cvel[..., 1], cvel[..., 3:]
 
-        def at(points: np.ndarray) -> np.ndarray:
-            r = points - com
-            return np.stack([lin[..., 0] + wy * r[..., 2], lin[..., 2] - wy * r[..., 0]], -1)
+        def at(points: np.ndarray) -> np.ndarray:  # only the x and z of r = points - com
+            v = np.empty(points.shape[:-1] + (2,))
+            v[..., 0] = lin[..., 0] + wy * (points[..., 2] - com[..., 2])
+            v[..., 1] = lin[..., 2] - wy * (points[..., 0] - com[..., 0])
+            return v
 
         return xpos[..., ::2], at(xpos), at(self._xipos[ids, self._bodies])
 
