@@ -437,26 +437,3 @@ def test_foothold_charges_a_toe_over_a_gap_in_training_and_never_in_evaluation()
     np.testing.assert_allclose(rewards["shaped"],
                                rewards["plain"] * np.clip(1 - 0.25 * hanging, 0, 1))
     assert rewards["shaped"][0] < rewards["plain"][0]
-
-
-def test_the_clip_is_looked_up_once_a_step_and_every_row_is_the_tables():
-    env = BipedVectorEnv(4, EnvConfig(action_mode="residual", terrain="steps"), seed=3)
-    env.reset(seed=3)
-    table = env._gait_table
-    rows = []
-    lookup = table.lookup
-    table.lookup = lambda phase: rows.append(len(phase)) or lookup(phase)
-    resets = 0
-    for _ in range(40):  # the bipeds fall on steps with no action: resets change some phases
-        _, _, terminated, truncated, _ = env.step(np.zeros((4, 11)))
-        resets += int((terminated | truncated).sum())
-        ref = env._reference(env.phase())  # what the next step's targets read
-        for got, want in zip(ref, lookup(env.phase())):
-            np.testing.assert_array_equal(got, want)  # the table's, to the bit
-            assert not got.flags.writeable  # shared with the next call, never written
-    assert resets > 0
-    # the first step's targets and each step's reward look up all four; after that a reset
-    # env's rows are looked up twice (its first pose, then its targets), and nothing else is
-    assert sum(rows) == 4 * 41 + 2 * resets
-    phase = env.phase()
-    assert env._reference(phase) is env._reference(phase)  # the same phases: no lookup

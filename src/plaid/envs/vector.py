@@ -233,8 +233,6 @@ class BipedVectorEnv(VectorEnv):
         self.index = self.physics.index
         self.gait = ReferenceGait(config.gait)
         self._gait_table = GaitTable(self.gait)
-        self._reference_memo: tuple[np.ndarray, tuple[np.ndarray, ...]] | None = None
-        """The last :meth:`_reference`'s phases (mod 1) and clip values, read-only."""
         # the clip's body positions (end-effector reward) and velocities (first observations)
         self._clip_bodies = _clip_table(config.gait)
         self._heights = np.zeros((self.num_envs, grid.num_points))
@@ -382,36 +380,15 @@ class BipedVectorEnv(VectorEnv):
         the box), or zero (residual actions)."""
         if self.config.action_mode == "residual":
             return np.zeros((self.num_envs, NUM_JOINTS))
-        ref, _, _ = self._reference(self.phase())
+        ref, _, _ = self._gait_table.lookup(self.phase())
         return np.clip((ref - self._ctrl_mid) / self._ctrl_half, -1.0, 1.0)
 
     def _targets(self, actions: np.ndarray) -> np.ndarray:
         if self.config.action_mode == "absolute":
             return self._ctrl_mid + self._ctrl_half * actions
-        ref, _, _ = self._reference(self.phase())
+        ref, _, _ = self._gait_table.lookup(self.phase())
         return np.clip(ref + self.config.residual_scale * actions, self._ctrl_low,
                        self._ctrl_high)
-
-    def _reference(self, phase: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The clip's joint angles, joint velocities and root height at every env's ``phase``
-        (:meth:`GaitTable.lookup`), each row the previous call's where its phase (mod 1) is the
-        same: a step's reward and the next step's PD targets read the clip at one phase, so
-        each step looks the clip up once, not twice, and every number is the table's."""
-        frac = np.mod(phase, 1.0)  # what lookup reads: mod 1 again leaves it as it is
-        memo = self._reference_memo
-        if memo is not None and len(memo[0]) == len(frac):
-            stale = np.flatnonzero(memo[0] != frac)
-            if not len(stale):
-                return memo[1]
-            values = tuple(v.copy() for v in memo[1])
-            for v, new in zip(values, self._gait_table.lookup(frac[stale])):
-                v[stale] = new
-        else:
-            values = self._gait_table.lookup(frac)
-        for v in values:
-            v.flags.writeable = False
-        self._reference_memo = (frac, values)
-        return values
 
     def step(self, actions: np.ndarray):
         actions = np.asarray(actions, dtype=np.float64)
@@ -435,7 +412,7 @@ class BipedVectorEnv(VectorEnv):
         obs = self._obs
         frac_phase = np.mod(self.phase(), 1.0)
         com_forward = physics.com_forward_velocity(com_vel)
-        terms = imitation_terms(self.config.reward, physics, self._reference(frac_phase),
+        terms = imitation_terms(self.config.reward, physics, self._gait_table.lookup(frac_phase),
                                 self._clip_lookup(frac_phase), pos, com_forward,
                                 root_height=obs[:, 0])
         x = physics.root_x()
