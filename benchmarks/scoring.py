@@ -10,8 +10,8 @@ again with the policy called as a module (``policy(obs)``, how evaluations calle
 frozen copy, ``GaussianPolicy.frozen``): both wall clocks, their ratio, and whether the numbers
 agree. With ``--parts`` it runs the one pass once more with its parts timed: the physics
 (``BatchPhysics.step``: ``mujoco.batch``'s steps and their failure checks), the env's Python
-around them, the policy's calls, and the evaluator's own loop. ``--tasks`` scores other tasks than the six (``--tasks gaps --episodes 5``
-is a training evaluation of the gaps expert).
+around them, the policy's calls, and the evaluator's own loop. ``--tasks`` scores other tasks
+than the six (``--tasks gaps --episodes 5 --seed 1000`` is a training evaluation's shape).
 
     python benchmarks/scoring.py --run out/plaid/stages/distill_gaps-s0-<key> --json
     python benchmarks/scoring.py --run out/plaid/stages/tl_gaps-s0-<key> --tasks gaps \
