@@ -1,5 +1,5 @@
 # The main job (`make run` = `plaid run`): the PLAiD curriculum over the paper's five terrains,
-# sized for a 2-core laptop (26.4 minutes on a CPU with AVX2 only, run 21; 33.3 and 37.0 for
+# sized for a 2-core laptop (25.8 minutes on a CPU with AVX2 only, run 22; 33.3 and 37.0 for
 # the same numbers on days 1.16x and 1.28x slower than run 17's, whose 30.7 still distilled
 # distill_gaps' critic; 28 with AMX on run 3's height field and budgets). Budgets are env
 # steps, fixed before the run, so a run computes the same on any machine of one kind (its
