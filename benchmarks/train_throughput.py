@@ -6,6 +6,13 @@ physics floor: the training's own states (every ``--probe-every``-th step's), st
 ``mujoco.batch`` of the same models with the same controls while the training runs (its time
 left out of the training's). ``ratio`` = training / floor.
 
+It also bounds the ratio by the update's products: the FLOPs of one update (one more, untimed,
+on the last rollout, counted by PyTorch's ``FlopCounterMode``: its matrix products, forward and
+backward), the rate they ran at, and the rate of the networks' largest product alone (a
+minibatch through the hidden layers, in the update's dtype, on the trainer's threads, best of
+30). ``ratio_free_update`` is the ratio with the update taking no time; ``ratio_update_at_gemm``
+with the update's FLOPs all run at that product's rate (no optimiser, no elementwise work).
+
 The trainer is the main job's by default: ``--preset plaid``'s ``--stage`` (its first, flat from
 scratch with a blind net; a transfer stage such as ``tl_steps`` gets a sighted net, fresh
 weights of the same shapes); ``--preset none`` is ``TrainConfig()``'s defaults.
@@ -24,6 +31,8 @@ import time
 
 import mujoco
 import mujoco.batch
+import torch
+from torch.utils.flop_counter import FlopCounterMode
 
 from plaid.config import ConfigError, apply_overrides
 from plaid.experiment.config import load_experiment
@@ -75,6 +84,31 @@ class FloorProbe:
         return self.probes * self.physics.num_envs / self.seconds if self.seconds else math.nan
 
 
+def update_flops(algo) -> int:
+    """The FLOPs of one update of ``algo`` (its matrix products, forward and backward) on the
+    observations of the rollout its buffer holds: one more update, run under PyTorch's
+    ``FlopCounterMode``. (An update forgets its rollout's ended episodes, so this one values
+    no last observations: a few rows of the thousands.)"""
+    counter = FlopCounterMode(display=False)
+    with counter:
+        algo.update()
+    return int(counter.get_total_flops())
+
+
+def gemm_rate(m: int, k: int, n: int, dtype: torch.dtype = torch.float32,
+              repeats: int = 30) -> float:
+    """FLOP/s of PyTorch's product ``(m, k) @ (k, n)`` in ``dtype`` on its current threads, the
+    best of ``repeats`` after a warm-up."""
+    a, b = torch.randn(m, k, dtype=dtype), torch.randn(k, n, dtype=dtype)
+    a @ b
+    best = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        a @ b
+        best = min(best, time.perf_counter() - start)
+    return 2.0 * m * k * n / best
+
+
 def base_config(preset: str, stage: str | None) -> tuple[str, TrainConfig]:
     """The name and training config of ``stage`` of ``preset``'s plaid chain (no start, no
     experts)."""
@@ -123,6 +157,14 @@ def main() -> None:
     total = time.perf_counter() - start - probe.overhead
     env_time = parts["env"] - probe.overhead
     train_rate = summary["steps"] / total
+    flops = update_flops(trainer.algo)  # untimed, after the training
+    dtype = torch.bfloat16 if trainer.config.ppo.update_dtype == "bfloat16" else torch.float32
+    hidden = config.net.hidden
+    torch.set_num_threads(config.torch_threads)  # the update's threads
+    gemm = gemm_rate(min(config.ppo.minibatch_size, per_update), hidden[0],
+                     hidden[1] if len(hidden) > 1 else hidden[0], dtype)
+    updates_done = summary["updates"]
+    without_update = total - parts["update"]
     result = {
         "preset": args.preset, "stage": stage, "algo": config.algo,
         "net": config.net.kind, "update_dtype": trainer.config.ppo.update_dtype,
@@ -134,6 +176,12 @@ def main() -> None:
         "share_env": env_time / total,
         "share_update": parts["update"] / total,
         "share_other": 1.0 - (env_time + parts["update"]) / total,
+        "update_gflop": round(flops / 1e9, 3),
+        "update_gflop_per_s": round(flops * updates_done / parts["update"] / 1e9, 1),
+        "gemm_gflop_per_s": round(gemm / 1e9, 1),
+        "ratio_free_update": summary["steps"] / without_update / probe.steps_per_s,
+        "ratio_update_at_gemm": summary["steps"] / (without_update + flops * updates_done / gemm)
+        / probe.steps_per_s,
         "updates": summary["updates"],
         "samples_per_update": per_update,
         "hidden": list(config.net.hidden),

@@ -51,3 +51,28 @@ def test_the_probe_steps_a_copy_and_leaves_the_training_its_own(bench):
     assert probe.steps_per_s == pytest.approx(2 * 2 / probe.seconds)
     with pytest.raises(ValueError, match="probe-every"):
         bench.FloorProbe(physics, every=0)
+
+
+def test_an_updates_flops_are_its_products_forward_and_backward(bench, tmp_path):
+    from plaid.algos.ppo import PPOConfig
+    from plaid.networks import NetConfig
+    from plaid.train.runner import TrainConfig, Trainer
+    config = TrainConfig(task="flat", num_envs=4, total_steps=64, eval_every=0, eval_episodes=0,
+                         ppo=PPOConfig(num_steps=16, epochs=1, minibatch_size=64),
+                         net=NetConfig(hidden=(32, 32)), torch_threads=1, physics_threads=1)
+    trainer = Trainer(config, tmp_path)
+    trainer.run(progress=False)
+    # blind nets read 54 features: policy 54-32-32-11, value 54-32-32-1; 2 FLOPs per multiply-add
+    policy, value = 2 * (54 * 32 + 32 * 32 + 32 * 11), 2 * (54 * 32 + 32 * 32 + 32 * 1)
+    expected = (17 * 4 * value         # the values of the 16 + 1 steps' observations
+                + 64 * policy          # the old log-probabilities
+                + 2 * 64 * (policy + value)  # one minibatch of 64: forward, weight gradients
+                + 64 * 2 * (32 * 32 + 32 * 11 + 32 * 32 + 32 * 1))  # input gradients past layer 1
+    assert bench.update_flops(trainer.algo) == expected
+
+
+def test_the_gemm_rate_is_the_products_flops_over_its_best_time(bench, monkeypatch):
+    ticks = iter(range(1000))
+    monkeypatch.setattr(bench.time, "perf_counter", lambda: float(next(ticks)) ** 1.5)
+    # every call one tick later: the first timing (0 -> 1) is the shortest, 1 s
+    assert bench.gemm_rate(8, 4, 2, repeats=5) == pytest.approx(2 * 8 * 4 * 2 / 1.0)
