@@ -8,9 +8,9 @@ left out of the training's). ``ratio`` = training / floor.
 
 It also bounds the ratio by the update's products: the FLOPs of one update (one more, untimed,
 on the last rollout, counted by PyTorch's ``FlopCounterMode``: its matrix products, forward and
-backward), the rate they ran at, and the rate of the networks' largest product alone (a
-minibatch through the hidden layers, in the update's dtype, on the trainer's threads, best of
-30). ``ratio_free_update`` is the ratio with the update taking no time; ``ratio_update_at_gemm``
+backward), the rate they ran at, and the rate of the hidden layers' product alone (a
+minibatch of ``hidden[0]`` features through ``hidden[0] x hidden[1]`` weights, in the update's
+dtype, on the trainer's threads, best of 30). ``ratio_free_update`` is the ratio with the update taking no time; ``ratio_update_at_gemm``
 with the update's FLOPs all run at that product's rate (no optimiser, no elementwise work).
 
 The trainer is the main job's by default: ``--preset plaid``'s ``--stage`` (its first, flat from

@@ -74,5 +74,5 @@ def test_an_updates_flops_are_its_products_forward_and_backward(bench, tmp_path)
 def test_the_gemm_rate_is_the_products_flops_over_its_best_time(bench, monkeypatch):
     ticks = iter(range(1000))
     monkeypatch.setattr(bench.time, "perf_counter", lambda: float(next(ticks)) ** 1.5)
-    # every call one tick later: the first timing (0 -> 1) is the shortest, 1 s
+    # the clock's k-th reading is k ** 1.5: the first timing (0 -> 1 s) is the shortest
     assert bench.gemm_rate(8, 4, 2, repeats=5) == pytest.approx(2 * 8 * 4 * 2 / 1.0)
