@@ -44,3 +44,34 @@ def test_a_stage_not_finished_is_left_out(bench, tmp_path):
     (tmp_path / "grid.json").write_text(json.dumps(
         {"chains": {"plaid": {"0": [done, {"name": "tl_steps", "dir": "stages/tl_steps-s0-x"}]}}}))
     assert [r["stage"] for r in bench.stage_times(tmp_path)] == ["rl_flat"]
+
+
+def test_the_plot_is_a_png_of_a_bar_per_stage(bench, tmp_path):
+    import matplotlib.image
+
+    rows = [{"stage": "rl_flat", "train_minutes": 1.0, "eval_minutes": 0.0, "score_minutes": 0.25,
+             "total_minutes": 1.25, "stopped": "budget"},
+            {"stage": "tl_steps", "train_minutes": 2.5, "eval_minutes": 0.5, "score_minutes": 0.75,
+             "total_minutes": 3.75, "stopped": "learned"}]
+    path = bench.plot_minutes(rows, tmp_path / "img" / "minutes.png")
+    assert path == tmp_path / "img" / "minutes.png"
+    image = matplotlib.image.imread(path)
+    assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] == 800  # 8 in at 100 dpi
+    assert sorted(p.name for p in path.parent.iterdir()) == ["minutes.png"]  # no temp file left
+
+
+def test_the_command_draws_the_plot_and_refuses_other_formats(bench, tmp_path):
+    import subprocess
+    import sys
+
+    done = _stage(tmp_path, "rl_flat", 1.0, 0.0, 0.25)
+    (tmp_path / "grid.json").write_text(json.dumps({"chains": {"plaid": {"0": [done]}}}))
+    script = str(bench.__file__)
+    out = subprocess.run([sys.executable, script, "--out", str(tmp_path), "--plot",
+                          str(tmp_path / "m.png"), "--json"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["plot"] == str(tmp_path / "m.png")
+    assert (tmp_path / "m.png").stat().st_size > 0
+    bad = subprocess.run([sys.executable, script, "--out", str(tmp_path), "--plot",
+                          str(tmp_path / "m.svg")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "--plot must name a .png file" in bad.stderr

@@ -19,8 +19,7 @@ import numpy as np  # noqa: E402
 from plaid.experiment.manifest import GridView, StageEntry  # noqa: E402
 from plaid.experiment.measures import (MEASURES, MISSING, expert_stage, matrix,  # noqa: E402
                                        method_label, nanmean)
-from plaid.io import atomic_path  # noqa: E402
-from plaid.viz.plots import read_csv  # noqa: E402
+from plaid.viz.plots import read_csv, save_png  # noqa: E402
 
 FILES = {"matrix": "matrix.png", "figure2": "figure2_learning.png",
          "figure3": "figure3_distillation.png", "figure5": "figure5_tl_only.png"}
@@ -83,13 +82,7 @@ def _method_color(grid: GridView, method: str) -> str:
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
-    fig.tight_layout()
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png", dpi=100)
-    finally:
-        plt.close(fig)
-    return path
+    return save_png(fig, path, dpi=100)
 
 
 def plot_matrix(grid: GridView, path: Path) -> Path:

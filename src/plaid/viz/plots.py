@@ -57,11 +57,17 @@ def learning_curves(runs: Sequence[str | os.PathLike], path: str | os.PathLike,
         ax.legend(fontsize=8)
     if title:
         fig.suptitle(title)
+    return save_png(fig, path)
+
+
+def save_png(fig: plt.Figure, path: str | os.PathLike, **savefig) -> Path:
+    """Lay ``fig`` out tight, write it as the PNG ``path`` atomically (``savefig``: more of
+    ``Figure.savefig``'s arguments) and close it; returns the path."""
     fig.tight_layout()
     path = Path(path)
     try:
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png")
+            fig.savefig(tmp, format="png", **savefig)
     finally:
         plt.close(fig)
     return path
