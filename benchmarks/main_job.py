@@ -74,11 +74,7 @@ def plot_minutes(rows: list[dict], path: Path, label: str = "") -> Path:
     """Draw :func:`stage_times`'s rows as stacked horizontal bars (the first stage on top) into
     the PNG ``path``, written atomically, titled with the totals after ``label``; returns
     ``path``."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from plaid.viz.plots import save_png
+    from plaid.viz.plots import plt, save_png  # matplotlib on its Agg backend
 
     summary = summarise(rows)
     fig, ax = plt.subplots(figsize=(8.0, 0.45 * len(rows) + 1.6))

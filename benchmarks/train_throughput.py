@@ -10,8 +10,9 @@ It also bounds the ratio by the update's products: the FLOPs of one update (one 
 on the last rollout, counted by PyTorch's ``FlopCounterMode``: its matrix products, forward and
 backward), the rate they ran at, and the rate of the hidden layers' product alone (a
 minibatch of ``hidden[0]`` features through ``hidden[0] x hidden[1]`` weights, in the update's
-dtype, on the trainer's threads, best of 30). ``ratio_free_update`` is the ratio with the update taking no time; ``ratio_update_at_gemm``
-with the update's FLOPs all run at that product's rate (no optimiser, no elementwise work).
+dtype, on the trainer's threads, best of 30). ``ratio_free_update`` is the ratio with the
+update taking no time; ``ratio_update_at_gemm`` with the update's FLOPs all run at that
+product's rate (no optimiser, no elementwise work).
 
 The trainer is the main job's by default: ``--preset plaid``'s ``--stage`` (its first, flat from
 scratch with a blind net; a transfer stage such as ``tl_steps`` gets a sighted net, fresh
@@ -157,14 +158,15 @@ def main() -> None:
     total = time.perf_counter() - start - probe.overhead
     env_time = parts["env"] - probe.overhead
     train_rate = summary["steps"] / total
-    flops = update_flops(trainer.algo)  # untimed, after the training
+    trainer.algo.update = update  # the counted update is not one of the timed ones
+    flops = update_flops(trainer.algo)
     dtype = torch.bfloat16 if trainer.config.ppo.update_dtype == "bfloat16" else torch.float32
     hidden = config.net.hidden
     torch.set_num_threads(config.torch_threads)  # the update's threads
     gemm = gemm_rate(min(config.ppo.minibatch_size, per_update), hidden[0],
                      hidden[1] if len(hidden) > 1 else hidden[0], dtype)
-    updates_done = summary["updates"]
     without_update = total - parts["update"]
+    update_at_gemm = flops * summary["updates"] / gemm  # seconds
     result = {
         "preset": args.preset, "stage": stage, "algo": config.algo,
         "net": config.net.kind, "update_dtype": trainer.config.ppo.update_dtype,
@@ -177,10 +179,10 @@ def main() -> None:
         "share_update": parts["update"] / total,
         "share_other": 1.0 - (env_time + parts["update"]) / total,
         "update_gflop": round(flops / 1e9, 3),
-        "update_gflop_per_s": round(flops * updates_done / parts["update"] / 1e9, 1),
+        "update_gflop_per_s": round(flops * summary["updates"] / parts["update"] / 1e9, 1),
         "gemm_gflop_per_s": round(gemm / 1e9, 1),
         "ratio_free_update": summary["steps"] / without_update / probe.steps_per_s,
-        "ratio_update_at_gemm": summary["steps"] / (without_update + flops * updates_done / gemm)
+        "ratio_update_at_gemm": summary["steps"] / (without_update + update_at_gemm)
         / probe.steps_per_s,
         "updates": summary["updates"],
         "samples_per_update": per_update,
