@@ -13,19 +13,31 @@ agree. With ``--parts`` it runs the one pass once more with its parts timed: the
 around them, the policy's calls, and the evaluator's own loop. ``--tasks`` scores other tasks
 than the six (``--tasks gaps --episodes 5 --seed 1000`` is a training evaluation's shape).
 
+With ``--stages OUT`` (an experiment directory, such as ``make run``'s ``out/plaid``) it scores
+every scored stage of the experiment again, on the tasks and episodes its ``result.json`` holds:
+stage by stage (``evaluation.score_at: stage``), then every stage in one pass
+(``evaluation.score_at: end``, ``plaid.experiment.stage.score_policies``). Reports both wall
+clocks, their ratio, whether the two agree, and whether they agree with the stored results.
+
     python benchmarks/scoring.py --run out/plaid/stages/distill_gaps-s0-<key> --json
     python benchmarks/scoring.py --run out/plaid/stages/tl_gaps-s0-<key> --tasks gaps \
         --episodes 5 --seed 1000 --parts --json
+    python benchmarks/scoring.py --stages out/plaid --json
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import time
+from pathlib import Path
 
 import torch
 
+from plaid.experiment.config import load_experiment
+from plaid.experiment.manifest import load_grid
+from plaid.experiment.stage import score_policies
 from plaid.physics.terrain import PAPER_TERRAINS
 from plaid.train.evaluate import Evaluator
 from plaid.train.runner import load_policy, load_policy_module
@@ -35,7 +47,10 @@ from _report import emit, timed
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--run", required=True, help="run or stage directory, or checkpoint")
+    where = parser.add_mutually_exclusive_group(required=True)
+    where.add_argument("--run", help="run or stage directory, or checkpoint")
+    where.add_argument("--stages", type=Path,
+                       help="experiment directory: its stages by stage, then in one pass")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--seconds", type=float, default=100.0)
     parser.add_argument("--seed", type=int, default=2000)
@@ -51,6 +66,9 @@ def main() -> None:
     args = parser.parse_args()
 
     torch.set_num_threads(1)  # as the trainer's rollouts: mujoco.batch has the cores
+    if args.stages is not None:
+        emit(stages_together(args.stages), args.json)
+        return
     act, train = load_policy(args.run)
     env_config = dataclasses.replace(train.env_config, terrain_params={})
     tasks = tuple(t for t in args.tasks.split(",") if t)
@@ -102,6 +120,52 @@ def main() -> None:
         **module,
         **parts,
     }, args.json)
+
+
+def scored_stages(out: Path) -> list[tuple[Path, list[str], int]]:
+    """``(stage_dir, tasks, episodes)`` of every scored stage of the experiment in ``out``, in
+    the order its chains list them, from each ``result.json``'s scores."""
+    grid, stages, seen = load_grid(out), [], set()
+    for method in grid.methods:
+        for seed in grid.seeds:
+            for entry in grid.chain(method, seed):
+                scores = (grid.result(entry) or {}).get("scores") or {}
+                if entry.dir in seen or not scores:
+                    continue
+                seen.add(entry.dir)
+                counts = {s["episodes"] for s in scores.values()}
+                if len(counts) != 1:
+                    raise ValueError(f"{entry.dir}: tasks scored on different episode counts "
+                                     f"{sorted(counts)}")
+                stages.append((out / entry.dir, list(scores), counts.pop()))
+    return stages
+
+
+def stages_together(out: Path) -> dict:
+    """The experiment's scored stages scored stage by stage, then in one pass: the minutes of
+    each way, and whether the numbers agree with each other and with the stored results."""
+    evaluation = load_experiment(out / "experiment.yaml").evaluation
+    stages = scored_stages(out)
+    if not stages:
+        raise SystemExit(f"{out}: no scored stage")
+    start = time.perf_counter()
+    alone = [score_policies([stage], evaluation)[0][0] for stage in stages]
+    by_stage = time.perf_counter() - start
+    start = time.perf_counter()
+    together = score_policies(stages, evaluation)
+    one_pass = time.perf_counter() - start
+    stored = [json.loads((d / "result.json").read_text())["scores"] for d, _, _ in stages]
+    return {
+        "out": str(out),
+        "stages": [d.name for d, _, _ in stages],
+        "episodes": sum(len(tasks) * n for _, tasks, n in stages),
+        "by_stage_minutes": round(by_stage / 60.0, 3),
+        "one_pass_minutes": round(one_pass / 60.0, 3),
+        "speedup": round(by_stage / one_pass, 3),
+        "one_pass_shares": [round(m, 3) for _, m in together],
+        "same_results": [s for s, _ in together] == alone,
+        "same_as_stored": [s for s, _ in together] == stored,
+    }
 
 
 def timed_parts(evaluator: Evaluator, act) -> dict:

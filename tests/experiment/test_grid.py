@@ -191,3 +191,50 @@ def test_intermediate_scoring_and_distillations_without_evaluation_run_and_repor
     report = write_report(tmp_path)
     assert report.is_file()
     assert summary(load_grid(tmp_path), "plaid")["forgetting"]["incline"] is not None
+
+
+def test_scoring_every_stage_at_the_end_gives_the_numbers_of_scoring_each_as_it_ends(tmp_path):
+    each, end = tmp_path / "each", tmp_path / "end"
+    assert run_grid(build_grid(tiny(), each, ["plaid"], [0]), progress=False,
+                    log=lambda _: None).ok
+    logs = []
+    at_end = tiny(evaluation={**TINY["evaluation"], "score_at": "end"})
+    outcome = run_grid(build_grid(at_end, end, ["plaid"], [0]), progress=False,
+                       log=logs.append)
+    assert outcome.ok and len(outcome.ran) == 3
+    assert scores(end) == scores(each) and len(scores(end)) == 3
+    # the stages finished unscored, then one pass scored the three
+    assert sum("not scored yet" in line for line in logs) == 3
+    assert "scoring 3 stage(s) in one pass" in logs
+    results = [read_result(d) for d in sorted((end / "stages").iterdir())]
+    for r in results:  # each stage's share of the pass is in its minutes
+        assert r["score_minutes"] > 0
+        assert r["total_minutes"] == pytest.approx(
+            r["summary"]["minutes"] + r["summary"]["eval_minutes"] + r["score_minutes"],
+            abs=2e-3)
+
+
+def test_a_run_stopped_before_its_scoring_at_the_end_only_scores_when_run_again(tmp_path):
+    at_end = tiny(evaluation={**TINY["evaluation"], "score_at": "end"})
+    assert run_grid(build_grid(at_end, tmp_path, ["plaid"], [0]), progress=False,
+                    log=lambda _: None).ok
+    scored = scores(tmp_path)
+    for d in (tmp_path / "stages").iterdir():  # as if killed after training, before scoring
+        result = read_result(d)
+        result.update(scores={}, score_minutes=0.0)
+        (d / "result.json").write_text(json.dumps(result))
+    trained = {d.name: (d / "checkpoints" / "best.pt").stat().st_mtime_ns
+               for d in (tmp_path / "stages").iterdir()}
+    logs = []
+    again = run_grid(build_grid(at_end, tmp_path, ["plaid"], [0]), progress=False,
+                     log=logs.append)
+    assert again.ok and again.ran == [] and len(again.done) == 3
+    assert scores(tmp_path) == scored
+    assert {d.name: (d / "checkpoints" / "best.pt").stat().st_mtime_ns
+            for d in (tmp_path / "stages").iterdir()} == trained
+    assert "scoring 3 stage(s) in one pass" in logs
+
+
+def test_score_at_must_name_stage_or_end():
+    with pytest.raises(Exception, match="score_at must be one of stage, end"):
+        tiny(evaluation={**TINY["evaluation"], "score_at": "later"})

@@ -53,6 +53,31 @@ def test_each_term_by_hand():
     np.testing.assert_allclose(call(torque_fraction=tau)["torque"], math.exp(-2.0 * 0.25))
 
 
+def test_a_rows_terms_do_not_depend_on_the_batch_it_is_in():
+    # the inputs laid out as the env makes them: the bodies' (x, z) a strided view of MuJoCo's
+    # (x, y, z), the end effectors picked from it, the clip's bodies (x, z, vx, vz)
+    rng = np.random.default_rng(3)
+    n, ee = 64, [3, 5, 8, 11]
+    xpos, clip = rng.normal(size=(n, 12, 3)), rng.normal(size=(n, 12, 4))
+    rest = dict(joint_angles=rng.normal(size=(n, 11)), ref_angles=rng.normal(size=(n, 11)),
+                joint_velocities=rng.normal(size=(n, 11)),
+                ref_velocities=rng.normal(size=(n, 11)), com_velocity=rng.normal(size=n),
+                root_height=rng.normal(size=n), ref_root_height=rng.normal(size=n),
+                torque_fraction=rng.random((n, 11)))
+
+    def terms(rows):
+        bodies = xpos[rows][..., ::2]
+        return reward_terms(RewardConfig(), end_effectors=bodies[:, ee] - bodies[:, :1],
+                            ref_end_effectors=clip[rows][:, ee, :2],
+                            **{k: v[rows] for k, v in rest.items()})
+
+    full = terms(slice(None))
+    for i in range(n):  # each row alone: the same bits (the end effectors differed in 11 of 64)
+        alone = terms(slice(i, i + 1))
+        for term in TERMS:
+            assert alone[term][0] == full[term][i], (term, i)
+
+
 def test_weights_must_sum_to_one_and_be_non_negative():
     with pytest.raises(ValueError, match="sum to 1"):
         RewardWeights(pose=0.9)

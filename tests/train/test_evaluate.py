@@ -99,16 +99,49 @@ def test_bad_success_fraction_is_rejected():
 
 def test_several_tasks_in_one_pass_give_the_numbers_of_each_task_alone():
     tasks = ("flat", "steps", "gaps")
-
-    def wobble(obs: np.ndarray) -> np.ndarray:  # depends on the observation, so on the terrain
-        return 0.3 * np.tanh(obs[:, 54:65] * 5.0) + 0.1 * np.sin(obs[:, 49:50] * 6.0)
-
     together = Evaluator(EVAL_ENV, tasks, 3, 2.0, seed=21, num_threads=1).evaluate(wobble)
     assert list(together) == list(tasks)
     for task in tasks:
         alone = Evaluator(EVAL_ENV, task, 3, 2.0, seed=21, num_threads=1)(wobble)
         assert together[task] == alone, task
     assert together["steps"]["scores"] != together["gaps"]["scores"]
+
+
+def wobble(obs: np.ndarray) -> np.ndarray:  # depends on the observation, so on the terrain
+    return 0.3 * np.tanh(obs[:, 54:65] * 5.0) + 0.1 * np.sin(obs[:, 49:50] * 6.0)
+
+
+def sway(obs: np.ndarray) -> np.ndarray:  # another policy
+    return 0.2 * np.cos(obs[:, 54:65] * 3.0)
+
+
+def test_blocks_of_several_policies_in_one_pass_give_each_blocks_numbers_alone():
+    # two policies, flat scored twice (2 and 3 episodes): each block is an evaluator alone
+    blocks = [("flat", 2, wobble), ("steps", 2, wobble), ("flat", 3, sway), ("gaps", 1, sway)]
+    joint = Evaluator(EVAL_ENV, [t for t, _, _ in blocks], [c for _, c, _ in blocks], 2.0,
+                      seed=21, num_threads=1)
+    assert joint.env.num_envs == 8
+    assert [(b.start, b.stop) for b in joint.blocks] == [(0, 2), (2, 4), (4, 7), (7, 8)]
+    results = joint.evaluate_blocks([p for _, _, p in blocks])
+    for (task, count, policy), result in zip(blocks, results):
+        alone = Evaluator(EVAL_ENV, task, count, 2.0, seed=21, num_threads=1)(policy)
+        assert result == alone, (task, count)
+    # the same terrains: the first two flat episodes of sway's block are wobble's two
+    assert results[0]["episodes"] == 2 and results[2]["episodes"] == 3
+    assert results[0]["scores"] != results[2]["scores"][:2]  # other policy, same terrains
+    with pytest.raises(ValueError, match="one policy per block"):
+        joint.evaluate_blocks([wobble])
+    with pytest.raises(ValueError, match="evaluate_blocks"):
+        joint.evaluate(wobble)
+
+
+def test_bad_blocks_are_rejected_with_what_is_allowed():
+    with pytest.raises(ValueError, match="one count or one per task"):
+        Evaluator(EVAL_ENV, ("flat", "steps"), [2], 1.0)
+    with pytest.raises(ValueError, match="episodes must be >= 1"):
+        Evaluator(EVAL_ENV, ("flat", "steps"), [2, 0], 1.0)
+    with pytest.raises(ValueError, match="distinct"):
+        Evaluator(EVAL_ENV, ("flat", "flat"), 2, 1.0)
 
 
 def test_the_trainings_own_terrain_params_apply_to_its_task_only():

@@ -47,6 +47,7 @@ class Budget:
 
 
 INTERMEDIATE_SCORING = ("all", "learned", "experts")
+SCORE_AT = ("stage", "end")
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,11 @@ class StageEval:
     the cells that forgetting and each expert's bar are computed from, each stage that learns a
     new task on that task (the stages between, distillations, are not scored). A chain's final
     policy is always scored on every task."""
+    score_at: str = "stage"
+    """When stages are scored: ``stage``, each as it finishes (its ``result.json`` has its
+    scores at once); ``end``, every stage of the run in one pass after its last stage, each
+    stage's episodes a block of their own with the same numbers, so that the per-step costs of
+    a pass are paid once, not once per stage (``plaid.experiment.stage.score_stages``)."""
 
     def __post_init__(self) -> None:
         for name in ("episodes", "final_episodes"):
@@ -87,6 +93,9 @@ class StageEval:
             raise ValueError(f"seconds must be > 0, got {self.seconds!r}")
         if self.checkpoint not in ("best", "latest"):
             raise ValueError(f"checkpoint must be 'best' or 'latest', got {self.checkpoint!r}")
+        if self.score_at not in SCORE_AT:
+            raise ValueError(f"score_at must be one of {', '.join(SCORE_AT)}, got "
+                             f"{self.score_at!r}")
         if self.intermediate not in INTERMEDIATE_SCORING:
             raise ValueError(f"intermediate must be one of {', '.join(INTERMEDIATE_SCORING)}, "
                              f"got {self.intermediate!r}")

@@ -33,7 +33,8 @@ import yaml
 from plaid.config import ConfigError, differences, to_dict
 from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
 from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
-from plaid.experiment.stage import missing_scores, read_result, run_stage, scoring_episodes
+from plaid.experiment.stage import (missing_scores, read_result, run_stage, score_stages,
+                                    scoring_episodes)
 from plaid.io import atomic_write_text
 
 MANIFEST = "grid.json"
@@ -203,8 +204,7 @@ class _Progress:
         self.count += 1  # stages finished earlier also tell how long a step takes
         self.finished_steps += self.steps.pop(job.dir)
         self.finished_minutes += stage_minutes(result)
-        scores = ", ".join(f"{t} {result['scores'][t]['score']:.3f}"
-                           for t in result["tasks"] if t in result["scores"])
+        scores = _scores_line(result)
         how = f"{stage_minutes(result):.1f} min" if ran else "already done"
         self.log(f"[{self.count}/{self.total}] {self.label(job)}: {scores} ({how}); "
                  f"{self.state(running)}; {self.eta()}")
@@ -352,10 +352,12 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
                 out.append(job)
         return out
 
-    for job in list(pending.values()):  # finished earlier: nothing to run
+    evaluation = grid.config.evaluation
+    at_end = evaluation.score_at == "end"
+    for job in list(pending.values()):  # finished earlier: nothing to run (or only to score)
         result = read_result(job.dir)
-        if result is not None and not missing_scores(result, job.eval_tasks,
-                                                     scoring_episodes(job, grid.config.evaluation)):
+        if result is not None and (at_end or not missing_scores(
+                result, job.eval_tasks, scoring_episodes(job, evaluation))):
             pending.pop(job.dir)
             settle(job, result, None, False)
     try:
@@ -374,5 +376,38 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
                 settle(job, result, error, True)
     finally:
         backend.close()
+    if at_end:
+        _score_at_end(grid, [j for j in jobs if j.dir in finished], outcome, log)
     outcome.minutes = (time.perf_counter() - start) / 60.0
     return outcome
+
+
+def _score_at_end(grid: Grid, jobs: list[StageJob], outcome: Outcome,
+                  log: Callable[[str], None]) -> None:
+    """``evaluation.score_at: end``: every finished stage that misses scores, scored in one
+    pass in this process (``plaid.experiment.stage.score_stages``); a failure of the pass is
+    the outcome's, under ``scoring``."""
+    evaluation = grid.config.evaluation
+    todo = [j for j in jobs
+            if missing_scores(read_result(j.dir), j.eval_tasks, scoring_episodes(j, evaluation))]
+    if not todo:
+        return
+    log(f"scoring {len(todo)} stage(s) in one pass")
+    start = time.perf_counter()
+    try:
+        updated = score_stages(todo, evaluation)
+    except Exception:  # noqa: BLE001 - reported like a stage's failure
+        outcome.failed["scoring"] = traceback.format_exc()
+        log(f"scoring: FAILED: {outcome.failed['scoring'].strip().splitlines()[-1]}")
+        return
+    for job in todo:
+        result = updated.get(job.dir)
+        if result is not None:
+            log(f"scored {grid.label(job)}: {_scores_line(result)}")
+    log(f"scored {len(todo)} stage(s) in {(time.perf_counter() - start) / 60.0:.1f} min")
+
+
+def _scores_line(result: dict) -> str:
+    """A stage's scores on the tasks it learned, for the log (or that it is scored later)."""
+    return ", ".join(f"{t} {result['scores'][t]['score']:.3f}" for t in result["tasks"]
+                     if t in result["scores"]) or "not scored yet"

@@ -56,32 +56,82 @@ def score_policy(stage_dir: Path, tasks, evaluation: StageEval, episodes: int | 
                  num_threads: int = 0) -> dict[str, dict[str, Any]]:
     """Success, falls, distance, speed and the paper's score of a stage's policy on each task,
     on ``episodes`` (default ``evaluation.episodes``) terrains from ``evaluation.seed``."""
-    if not tasks:  # a stage that is not scored (StageEval.intermediate)
-        return {}
-    act, train = load_policy(stage_dir, evaluation.checkpoint)
-    env_config = dataclasses.replace(train.env_config, terrain_params={})
-    episodes = episodes or evaluation.episodes
-    scores = {}
-    results = Evaluator(env_config, tuple(tasks), episodes, evaluation.seconds, evaluation.seed,
-                        num_threads, evaluation.success_fraction).evaluate(act)
-    for task, result in results.items():  # every task in one pass, as task by task
-        scores[task] = {k: round(float(result[k]), 6) for k in SCORE_KEYS}
-        scores[task].update({k: result[k] for k in ("episodes", "success_ci", "fall_rate_ci",
-                                                     "scores", "successes", "falls", "distances")})
-    return scores
+    return score_policies([(stage_dir, tasks, episodes)], evaluation, num_threads)[0][0]
+
+
+def score_policies(stages, evaluation: StageEval, num_threads: int = 0
+                   ) -> list[tuple[dict[str, dict[str, Any]], float]]:
+    """:func:`score_policy` of several stages, ``(stage_dir, tasks, episodes)`` each, in as few
+    passes as their envs allow: one when they are scored on the same env (every stage of a
+    chain; the configs differ only in what training alone uses), each stage's episodes a block
+    of its own acted on by its own policy, so that every number is the one its stage scored
+    alone gives (``Evaluator.evaluate_blocks``). Returns each stage's (scores, minutes): the
+    minutes are its pass's, shared among the pass's stages by the env seconds their episodes
+    ran, so that they add up to the passes' wall clock."""
+    groups: list[tuple[Any, list[int]]] = []  # (scoring env, the stages scored on it)
+    policies, blocks = [], []
+    for i, (stage_dir, tasks, episodes) in enumerate(stages):
+        tasks = tuple(tasks)
+        blocks.append([(t, episodes or evaluation.episodes) for t in tasks])
+        if not tasks:  # a stage that is not scored (StageEval.intermediate)
+            policies.append(None)
+            continue
+        act, train = load_policy(stage_dir, evaluation.checkpoint)
+        policies.append(act)
+        # what scoring uses of the env: the evaluation's env, terrains at their defaults
+        env = dataclasses.replace(train.env_config.for_evaluation(), terrain=tasks[0],
+                                  terrain_params={}, episode_seconds=evaluation.seconds)
+        same = [g for g in groups if _same_scoring_env(g[0], env)]
+        if same:
+            same[0][1].append(i)
+        else:
+            groups.append((env, [i]))
+    out: list[tuple[dict, float]] = [({}, 0.0) for _ in stages]
+    for env, members in groups:
+        start = time.perf_counter()
+        pass_blocks = [b for i in members for b in blocks[i]]
+        results = Evaluator(env, [t for t, _ in pass_blocks], [c for _, c in pass_blocks],
+                            evaluation.seconds, evaluation.seed, num_threads,
+                            evaluation.success_fraction).evaluate_blocks(
+            [policies[i] for i in members for _ in blocks[i]])
+        minutes = (time.perf_counter() - start) / 60.0
+        env_seconds = [r["seconds"] * r["episodes"] for r in results]
+        total = sum(env_seconds) or 1.0
+        for i in members:
+            mine, results = results[:len(blocks[i])], results[len(blocks[i]):]
+            share, env_seconds = sum(env_seconds[:len(mine)]), env_seconds[len(mine):]
+            out[i] = ({r["task"]: _kept(r) for r in mine}, minutes * share / total)
+    return out
+
+
+def _same_scoring_env(a, b) -> bool:
+    """Whether two stages are scored on the same env: their evaluation envs equal but for the
+    ``terrain`` field, which (terrain parameters at their defaults) names the env's first task
+    and nothing else."""
+    return dataclasses.replace(a, terrain=b.terrain) == b
+
+
+def _kept(result: dict) -> dict[str, Any]:
+    """The numbers of an evaluation's result that a stage's result keeps (see SCORE_KEYS)."""
+    kept = {k: round(float(result[k]), 6) for k in SCORE_KEYS}
+    kept.update({k: result[k] for k in ("episodes", "success_ci", "fall_rate_ci", "scores",
+                                        "successes", "falls", "distances")})
+    return kept
 
 
 def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
               torch_threads: int | None = None, physics_threads: int | None = None) -> dict:
-    """Train ``job`` (or resume it), score it on ``job.eval_tasks`` and write its result."""
+    """Train ``job`` (or resume it), score it on ``job.eval_tasks`` and write its result. With
+    ``evaluation.score_at: end`` the stage is not scored here: its result is written with the
+    scores still missing, and the grid scores every such stage after its last one
+    (:func:`score_stages`)."""
     done = read_result(job.dir)
     episodes = scoring_episodes(job, evaluation)
+    later = evaluation.score_at == "end"
     if done is not None:
-        missing = missing_scores(done, job.eval_tasks, episodes)
-        if missing:
-            done["scores"].update(score_policy(job.dir, missing, evaluation, episodes,
-                                               physics_threads or 0))
-            _write_result(job.dir, done)
+        if not later and missing_scores(done, job.eval_tasks, episodes):
+            score_stages([job], evaluation, physics_threads or 0)
+            done = read_result(job.dir)
         return done
     missing_inputs = [str(d) for d in job.depends if read_result(d) is None]
     if missing_inputs:
@@ -98,7 +148,8 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     summary = Trainer(config, job.dir, resume=resume).run(progress=progress,
                                                            stop_when=_fault_hook(job))
     train_done = time.perf_counter()
-    scores = score_policy(job.dir, job.eval_tasks, evaluation, episodes, config.physics_threads)
+    scores = {} if later else score_policy(job.dir, job.eval_tasks, evaluation, episodes,
+                                           config.physics_threads)
     stage = job.stage
     score_minutes = (time.perf_counter() - train_done) / 60.0
     result = {
@@ -114,6 +165,32 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     }
     _write_result(job.dir, result)
     return result
+
+
+def score_stages(jobs, evaluation: StageEval, num_threads: int = 0) -> dict[Path, dict]:
+    """Score every finished stage of ``jobs`` that misses scores, all in one pass
+    (:func:`score_policies`), and add them to its ``result.json`` (its ``score_minutes`` and
+    ``total_minutes`` grow by its share of the pass); returns the updated results by stage
+    directory."""
+    todo = []
+    for job in jobs:
+        result = read_result(job.dir)
+        episodes = scoring_episodes(job, evaluation)
+        if result is not None:
+            missing = missing_scores(result, job.eval_tasks, episodes)
+            if missing:
+                todo.append((job, result, missing, episodes))
+    scored = score_policies([(job.dir, missing, episodes) for job, _, missing, episodes in todo],
+                            evaluation, num_threads)
+    updated = {}
+    for (job, result, _, _), (scores, minutes) in zip(todo, scored):
+        result["scores"].update(scores)
+        result["score_minutes"] = round(result.get("score_minutes", 0.0) + minutes, 3)
+        if "total_minutes" in result:
+            result["total_minutes"] = round(result["total_minutes"] + minutes, 3)
+        _write_result(job.dir, result)
+        updated[job.dir] = result
+    return updated
 
 
 def _fault_hook(job: StageJob):

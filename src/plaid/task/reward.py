@@ -128,10 +128,12 @@ def reward_terms(
     to the root; heights ``(n,)``; ``torque_fraction`` ``(n, 11)``, torque over its limit.
     """
     s = config.scales
-    # sums along each row, not matmuls: a row's numbers do not depend on the batch it is in
+    # sums along each row, not matmuls: a row's numbers do not depend on the batch it is in;
+    # and one axis at a time: ``sum(axis=(1, 2))`` sums a batch of one row as one run of 8 (in
+    # pairs), a larger batch axis by axis, so a lone row's term differed in its last bit
     pose_err = (((joint_angles - ref_angles) ** 2) * JOINT_WEIGHTS).sum(axis=-1)
     vel_err = (((joint_velocities - ref_velocities) ** 2) * JOINT_WEIGHTS).sum(axis=-1)
-    ee_err = ((end_effectors - ref_end_effectors) ** 2).sum(axis=(1, 2))
+    ee_err = ((end_effectors - ref_end_effectors) ** 2).sum(axis=2).sum(axis=1)
     return {
         "pose": np.exp(-s.pose * pose_err),
         "joint_velocity": np.exp(-s.joint_velocity * vel_err),

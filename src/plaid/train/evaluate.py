@@ -78,36 +78,58 @@ class Evaluator:
     episodes on exactly the terrains and starts a one-task evaluator with the same seed gives
     them, and the policy called on each task's block of observations alone, so that every number
     is the same as task by task. ``__call__`` evaluates the one task, :meth:`evaluate` every task
-    (task -> result)."""
+    (task -> result).
 
-    def __init__(self, env_config: EnvConfig, task: str | Sequence[str], episodes: int = 10,
-                 seconds: float = 100.0, seed: int = 1000, num_threads: int = 0,
-                 success_fraction: float = SUCCESS_FRACTION, torch_threads: int = 1):
-        if episodes < 1:
+    ``episodes`` may also give each task's count (a sequence as long as ``task``), and a task
+    may then come more than once: each entry is a *block* of the pass, and
+    :meth:`evaluate_blocks` evaluates a policy of its own on each, so that several policies
+    (the stages of a chain) are scored in one pass, every number the one an evaluator of that
+    block alone gives."""
+
+    def __init__(self, env_config: EnvConfig, task: str | Sequence[str],
+                 episodes: int | Sequence[int] = 10, seconds: float = 100.0, seed: int = 1000,
+                 num_threads: int = 0, success_fraction: float = SUCCESS_FRACTION,
+                 torch_threads: int = 1):
+        self.tasks = (task,) if isinstance(task, str) else tuple(task)
+        counts = (episodes,) * len(self.tasks) if isinstance(episodes, (int, np.integer)) \
+            else tuple(episodes)
+        if not self.tasks:
+            raise ValueError("tasks must be one or more tasks, got none")
+        if len(counts) != len(self.tasks):
+            raise ValueError(f"episodes must be one count or one per task ({len(self.tasks)}), "
+                             f"got {len(counts)}")
+        if any(isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 1
+               for c in counts):
             raise ValueError(f"episodes must be >= 1, got {episodes}")
+        if isinstance(episodes, (int, np.integer)) and len(set(self.tasks)) != len(self.tasks):
+            raise ValueError(f"tasks must be distinct, got {list(self.tasks)} (a task evaluated "
+                             f"twice needs a count per task: each is then a block of its own)")
         if round(seconds * env_config.control_hz) < 1:
             raise ValueError(f"evaluation episodes must last at least one control step "
                              f"(1/{env_config.control_hz:g} s), got {seconds} s")
         if not 0.0 <= success_fraction <= 1.0:
             raise ValueError(f"success_fraction must be in [0, 1], got {success_fraction}")
-        self.tasks = (task,) if isinstance(task, str) else tuple(task)
-        if not self.tasks or len(set(self.tasks)) != len(self.tasks):
-            raise ValueError(f"tasks must be one or more distinct tasks, got {list(self.tasks)}")
         # terrain_params belong to the env's own terrain; every other task gets its defaults
         config = dataclasses.replace(env_config.for_evaluation(), episode_seconds=seconds)
         if env_config.terrain not in self.tasks:
             config = dataclasses.replace(config, terrain=self.tasks[0], terrain_params={})
         self.success_fraction = success_fraction
-        self.env = BipedVectorEnv(episodes * len(self.tasks), config,
-                                  terrains_per_env=[t for t in self.tasks for _ in range(episodes)],
+        self.counts = tuple(int(c) for c in counts)
+        """Episodes of each block (each entry of ``tasks``)."""
+        edges = np.cumsum((0,) + self.counts)
+        self.blocks = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+        """Each block's envs."""
+        self.env = BipedVectorEnv(int(edges[-1]), config,
+                                  terrains_per_env=[t for t, c in zip(self.tasks, self.counts)
+                                                    for _ in range(c)],
                                   num_threads=num_threads, seed=seed,
-                                  seed_keys=list(range(episodes)) * len(self.tasks),
+                                  seed_keys=[k for c in self.counts for k in range(c)],
                                   autoreset=False)
         self.seed = seed
         self.torch_threads = int(torch_threads)
         """PyTorch threads while evaluating (1: see :meth:`evaluate`)."""
         self.task = self.tasks[0]
-        self.episodes = episodes
+        self.episodes = self.counts[0]
 
     def __call__(self, policy: Policy, record: bool = False) -> dict:
         """The result of the one task (see :meth:`evaluate` for several)."""
@@ -124,17 +146,29 @@ class Evaluator:
         a second PyTorch thread spins against ``mujoco.batch``'s threads between the policy's
         small products, which made scoring 1.3x slower (docs/DECISIONS.md), and a fixed count
         makes an evaluation's numbers the same whatever the caller's."""
+        if len(set(self.tasks)) != len(self.tasks):
+            raise ValueError(f"tasks {list(self.tasks)} repeat; use evaluate_blocks()")
+        results = self.evaluate_blocks([policy] * len(self.tasks), record, seed)
+        return dict(zip(self.tasks, results))
+
+    def evaluate_blocks(self, policies: Sequence[Policy], record: bool = False,
+                        seed: int | None = None) -> list[dict]:
+        """Each block's result, its episodes acted on by its own policy (``policies``, one per
+        block, in order), all in one pass; see :meth:`evaluate`."""
+        if len(policies) != len(self.blocks):
+            raise ValueError(f"one policy per block: {len(self.blocks)} blocks, got "
+                             f"{len(policies)} policies")
         threads = torch.get_num_threads()
         torch.set_num_threads(self.torch_threads)
         try:
-            return self._evaluate(policy, record, self.seed if seed is None else int(seed))
+            return self._evaluate(list(policies), record,
+                                  self.seed if seed is None else int(seed))
         finally:
             torch.set_num_threads(threads)
 
-    def _evaluate(self, policy: Policy, record: bool, seed: int) -> dict[str, dict]:
-        env = self.env
-        n, blocks = env.num_envs, [slice(i * self.episodes, (i + 1) * self.episodes)
-                                   for i in range(len(self.tasks))]
+    def _evaluate(self, policies: list[Policy], record: bool, seed: int) -> list[dict]:
+        env, blocks = self.env, self.blocks
+        n = env.num_envs
         obs, _ = env.reset(seed=seed)
         max_steps = env.config.max_episode_steps
         alive = np.ones(n, dtype=bool)
@@ -147,8 +181,8 @@ class Evaluator:
         trajectory = [env.qpos()] if record else None
         profiles = list(env.profiles)
         for _ in range(max_steps):
-            actions = np.concatenate([policy(obs[b]) for b in blocks]) if len(blocks) > 1 \
-                else policy(obs)
+            actions = np.concatenate([p(obs[b]) for p, b in zip(policies, blocks)]) \
+                if len(blocks) > 1 else policies[0](obs)
             obs, reward, terminated, truncated, info = env.step(actions)
             total += np.where(alive, reward, 0.0)
             for k in TERMS:
@@ -163,11 +197,11 @@ class Evaluator:
                 break
         scores = total / max_steps
         seconds = steps * env.config.control_dt
-        results = {}
-        for task, b in zip(self.tasks, blocks):
+        results = []
+        for task, episodes, b in zip(self.tasks, self.counts, blocks):
             result = {
                 "task": task,
-                "episodes": self.episodes,
+                "episodes": episodes,
                 **locomotion_measures(fell[b], (x_end - x_start)[b], seconds[b],
                                       env.config.episode_seconds, env.config.reward.target_speed,
                                       self.success_fraction),
@@ -181,5 +215,5 @@ class Evaluator:
             if record:
                 result["trajectory"] = np.stack(trajectory, axis=1)[b]  # (episodes, T + 1, 14)
                 result["profiles"] = profiles[b]
-            results[task] = result
+            results.append(result)
         return results
