@@ -86,7 +86,7 @@ train:
 # (docs/DECISIONS.md, "Experts scored on 20 terrains"). The distillations between are not
 # scored (`intermediate: learned` scores them too, 0.8 minutes more): docs/DECISIONS.md, "The
 # main job in 30 minutes". All six policies are scored after the last stage, in one pass of 280
-# bipeds with every number the same: 1.10x faster than one pass per stage (docs/DECISIONS.md,
+# bipeds with every number the same: 1.10-1.21x faster than one pass per stage (docs/DECISIONS.md,
 # "Every stage scored in one pass at the end")
 evaluation: {episodes: 20, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: experts,
              score_at: end}
