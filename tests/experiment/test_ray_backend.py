@@ -52,6 +52,19 @@ def test_a_tiny_grid_on_ray_gives_the_local_results(tmp_path, cluster):
     assert again.ran == [] and len(again.done) == 4  # finished stages are skipped
 
 
+def test_on_ray_each_stage_is_scored_by_its_own_task_even_with_score_at_end(tmp_path, cluster):
+    config = tiny(evaluation={"episodes": 2, "final_episodes": 3, "seconds": 0.5,
+                              "score_at": "end"})
+    logs = []
+    on_ray = run_grid(build_grid(config, tmp_path / "ray", ["plaid"], [0]), log=logs.append,
+                      backend=ray_backend(config))
+    assert on_ray.ok and len(on_ray.ran) == 3
+    assert not any("not scored yet" in line or "one pass" in line for line in logs)
+    local = run_grid(build_grid(config, tmp_path / "local", ["plaid"], [0]), progress=False,
+                     log=lambda _: None)  # scored at the end, here
+    assert local.ok and scores(tmp_path / "ray") == scores(tmp_path / "local")
+
+
 def test_a_killed_worker_is_retried_from_its_checkpoint_and_nothing_is_lost(tmp_path, cluster):
     config = _with_train(tiny(tasks=["flat", "steps"], transfer={"steps": STEPS * 6}),
                          {"checkpoint_every": STEPS * 2, "eval_every": STEPS * 2})

@@ -233,6 +233,10 @@ class Backend:
 
     slots: int = 1
     cores_per_stage: int = 1
+    score_at_end: bool = True
+    """Whether this backend honours ``evaluation.score_at: end`` (the stages scored after the
+    last, in one pass in the grid's own process); one that does not has its stages score
+    themselves as they end, with the same numbers."""
 
     def describe(self) -> str:
         raise NotImplementedError
@@ -353,7 +357,7 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
         return out
 
     evaluation = grid.config.evaluation
-    at_end = evaluation.score_at == "end"
+    at_end = evaluation.score_at == "end" and backend.score_at_end
     for job in list(pending.values()):  # finished earlier: nothing to run (or only to score)
         result = read_result(job.dir)
         if result is not None and (at_end or not missing_scores(

@@ -17,6 +17,7 @@ it are skipped and the rest of the grid goes on.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from typing import Any
 
@@ -43,7 +44,14 @@ def _stage_task(job: StageJob, evaluation: StageEval, threads: int) -> dict:
 
 
 class RayBackend(Backend):
-    """Stages as Ray tasks on a cluster (``address``) or on a local Ray instance."""
+    """Stages as Ray tasks on a cluster (``address``) or on a local Ray instance.
+
+    Every stage is scored by the task that trained it, whatever ``evaluation.score_at`` says:
+    ``end`` would score the whole grid in the driver, which may be a small head node, one
+    stage after another, where the workers score theirs side by side. The numbers are the
+    same either way."""
+
+    score_at_end = False
 
     def __init__(self, evaluation: StageEval, address: str | None = None,
                  cpus_per_stage: int = 1, retries: int = 2, num_cpus: int | None = None):
@@ -53,7 +61,7 @@ class RayBackend(Backend):
             raise ValueError(f"retries must be >= 0, got {retries}")
         ray = import_ray()
         self.ray = ray
-        self.evaluation = evaluation
+        self.evaluation = dataclasses.replace(evaluation, score_at="stage")
         self.cpus_per_stage = self.cores_per_stage = cpus_per_stage
         self.retries = retries
         self.started_here = not ray.is_initialized()
