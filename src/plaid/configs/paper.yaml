@@ -102,4 +102,5 @@ stages:
   distill_steps: {eval_episodes: 0}
   distill_slopes: {eval_episodes: 0}
   distill_gaps: {eval_episodes: 0}
-evaluation: {episodes: 20, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: experts}
+evaluation: {episodes: 20, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: experts,
+             score_at: end}     # as the main job's: every stage scored in one pass at the end
