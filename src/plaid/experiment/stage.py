@@ -129,9 +129,8 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     episodes = scoring_episodes(job, evaluation)
     later = evaluation.score_at == "end"
     if done is not None:
-        if not later and missing_scores(done, job.eval_tasks, episodes):
-            score_stages([job], evaluation, physics_threads or 0)
-            done = read_result(job.dir)
+        if not later:  # the tasks it misses, if any (plaid add-skill)
+            done = score_stages([job], evaluation, physics_threads or 0).get(job.dir, done)
         return done
     missing_inputs = [str(d) for d in job.depends if read_result(d) is None]
     if missing_inputs:
