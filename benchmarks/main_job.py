@@ -72,8 +72,8 @@ def summarise(rows: list[dict]) -> dict:
 
 def plot_minutes(rows: list[dict], path: Path, label: str = "") -> Path:
     """Draw :func:`stage_times`'s rows as stacked horizontal bars (the first stage on top) into
-    the PNG ``path``, written atomically, titled with the totals after ``label``; returns
-    ``path``."""
+    the PNG ``path``, written atomically, titled with ``label`` over a line of the totals;
+    returns ``path``."""
     from plaid.viz.plots import plt, save_png  # matplotlib on its Agg backend
 
     summary = summarise(rows)
@@ -94,7 +94,7 @@ def plot_minutes(rows: list[dict], path: Path, label: str = "") -> Path:
     totals = (f"{summary['minutes']:.2f} minutes of stages, evaluation and scoring "
               f"{summary['eval_and_scoring_minutes']:.2f}"
               + (f" ({100 * share:.1f} %)" if share is not None else ""))
-    ax.set_title(f"{label}: {totals}" if label else totals, fontsize=10)
+    ax.set_title(f"{label}\n{totals}" if label else totals, fontsize=10)
     ax.legend(loc="lower right", fontsize=8)
     return save_png(fig, path, dpi=100)
 
