@@ -148,7 +148,7 @@ def test_dump_yaml_reads_back_identically():
 
 
 def test_configs_written_by_pyyaml_read_back_identically():
-    # run directories and experiments write their config with PyYAML's safe_dump
+    # run directories and experiments written before dump_yaml have PyYAML's safe_dump text
     import yaml
 
     from plaid.experiment.config import ExperimentConfig, load_experiment, presets

@@ -21,7 +21,7 @@ import yaml
 
 from plaid.algos.ppo import PPOConfig
 from plaid.cli import main
-from plaid.config import from_dict, to_dict
+from plaid.config import from_dict, load_yaml, parse_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
 from plaid.networks import NetConfig
 from plaid.task.reward import TERMS
@@ -81,7 +81,7 @@ def test_tiny_run_writes_config_logs_and_checkpoints(tiny_run):
     assert sorted(p.name for p in out.iterdir()) == [
         "checkpoints", "config.yaml", "eval.csv", "progress.csv", "tb"]
     # config.yaml is the run's config
-    assert from_dict(TrainConfig, yaml.safe_load((out / "config.yaml").read_text())) == TINY
+    assert load_yaml(out / "config.yaml", TrainConfig) == TINY
 
     rows = read_csv(out / "progress.csv")
     assert [int(r["updates"]) for r in rows] == [1, 2, 3, 4, 5, 6]
@@ -385,9 +385,9 @@ def test_a_run_written_before_eval_terrains_resumes_with_fixed_terrains(tiny_run
     # no evaluation count in its trainer state; every evaluation was on eval_seed's terrains
     run = tmp_path / "old"
     shutil.copytree(tiny_run[0], run)
-    saved = yaml.safe_load((run / "config.yaml").read_text())
+    saved = parse_yaml((run / "config.yaml").read_text())
     del saved["eval_terrains"]
-    (run / "config.yaml").write_text(yaml.safe_dump(saved, sort_keys=False))
+    (run / "config.yaml").write_text(yaml.safe_dump(saved, sort_keys=False))  # as runs were
     path = run / "checkpoints" / "latest.pt"
     data = load_checkpoint(path)
     del data["trainer"]["config"]["eval_terrains"], data["trainer"]["evaluations"]
@@ -398,7 +398,7 @@ def test_a_run_written_before_eval_terrains_resumes_with_fixed_terrains(tiny_run
     with pytest.raises(CheckpointError, match="eval_terrains"):  # not what it was written with
         Trainer(TINY, run, resume=True)
     assert main(["train", "--out", str(run), "--resume", "--no-progress"]) == 0
-    assert yaml.safe_load((run / "config.yaml").read_text()) == saved  # its config untouched
+    assert parse_yaml((run / "config.yaml").read_text()) == saved  # its config untouched
 
 
 def test_resolve_prefers_best_then_latest(tiny_run, tmp_path):
@@ -433,6 +433,16 @@ def test_init_min_std_raises_only_the_dimensions_below_it(tiny_run, tmp_path):
     assert torch.equal(kept.algo.policy.log_std.detach().exp(), init_std)
     with pytest.raises(ValueError, match="init_min_std"):
         dataclasses.replace(cfg, init_min_std=-0.1)
+
+
+def test_a_run_from_a_number_like_path_reads_its_config_back(tiny_run, tmp_path, monkeypatch):
+    # `1e5` is a string to YAML 1.1 (PyYAML writes it bare) and a number to YAML 1.2, which
+    # plaid reads: config.yaml is written to read back as the same config
+    shutil.copytree(tiny_run[0], tmp_path / "1e5")
+    monkeypatch.chdir(tmp_path)
+    cfg = dataclasses.replace(TINY, init="1e5", total_steps=STEPS_PER_UPDATE, eval_every=0)
+    Trainer(cfg, tmp_path / "from_1e5")
+    assert load_yaml(tmp_path / "from_1e5" / "config.yaml", TrainConfig) == cfg
 
 
 def test_transfer_blind_to_sighted_keeps_the_function(tiny_run, tmp_path):
@@ -729,7 +739,7 @@ def test_an_auto_update_dtype_is_resolved_and_written_as_the_dtype_used(native, 
     trainer = Trainer(config, tmp_path / "run")
     assert trainer.config.ppo.update_dtype == want == trainer.algo.config.update_dtype
     assert trainer.config.distill.update_dtype == "float32"  # not auto: as it was
-    written = yaml.safe_load((tmp_path / "run" / "config.yaml").read_text())
+    written = parse_yaml((tmp_path / "run" / "config.yaml").read_text())
     assert written["ppo"]["update_dtype"] == want
 
 

@@ -28,9 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-import yaml
-
-from plaid.config import ConfigError, differences, to_dict
+from plaid.config import ConfigError, differences, dump_yaml, to_dict
 from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
 from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
 from plaid.experiment.stage import (missing_scores, read_result, run_stage, score_stages,
@@ -156,8 +154,7 @@ def write_manifest(grid: Grid, mode: str = "extend") -> Path:
     manifest = {"tasks": list(grid.config.tasks), "eval_tasks": list(grid.config.eval_tasks),
                 "methods": methods, "seeds": seeds, "chains": chains}
     grid.out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(grid.out / "experiment.yaml",
-                      yaml.safe_dump(to_dict(grid.config), sort_keys=False))
+    atomic_write_text(grid.out / "experiment.yaml", dump_yaml(to_dict(grid.config)))
     return atomic_write_text(path, json.dumps(manifest, indent=1) + "\n")
 
 

@@ -22,12 +22,11 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 
 from plaid.algos.base import Algorithm, resolve_update_dtype
 from plaid.algos.distill import Distill
 from plaid.algos.ppo import PPO
-from plaid.config import differences, to_dict
+from plaid.config import differences, dump_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv
 from plaid.io import atomic_write_text
 from plaid.networks import build_policy, build_value, from_spec, inject_terrain
@@ -183,8 +182,7 @@ class Trainer:
         else:
             self.obs, _ = self.env.reset(seed=config.seed)
             self.out_dir.mkdir(parents=True, exist_ok=True)
-            (self.out_dir / "config.yaml").write_text(yaml.safe_dump(to_dict(config),
-                                                                     sort_keys=False))
+            atomic_write_text(self.out_dir / "config.yaml", dump_yaml(to_dict(config)))
             if clip_fit is not None:
                 atomic_write_text(self.out_dir / CLIP_FIT, json.dumps(clip_fit) + "\n")
         self.logger = RunLogger(self.out_dir, resume_step)
