@@ -21,7 +21,7 @@ import yaml
 
 from plaid.algos.ppo import PPOConfig
 from plaid.cli import main
-from plaid.config import from_dict, load_yaml, parse_yaml, to_dict
+from plaid.config import load_yaml, parse_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
 from plaid.networks import NetConfig
 from plaid.task.reward import TERMS

@@ -230,10 +230,14 @@ class Backend:
 
     slots: int = 1
     cores_per_stage: int = 1
-    score_at_end: bool = True
-    """Whether this backend honours ``evaluation.score_at: end`` (the stages scored after the
-    last, in one pass in the grid's own process); one that does not has its stages score
-    themselves as they end, with the same numbers."""
+    evaluation: StageEval
+    """How the backend's stages are scored: with ``score_at: end`` they leave it to the grid,
+    which scores them after the last, in one pass in its own process; with ``stage`` each
+    stage scores itself as it ends, with the same numbers."""
+
+    @property
+    def score_at_end(self) -> bool:
+        return self.evaluation.score_at == "end"
 
     def describe(self) -> str:
         raise NotImplementedError
@@ -354,7 +358,7 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
         return out
 
     evaluation = grid.config.evaluation
-    at_end = evaluation.score_at == "end" and backend.score_at_end
+    at_end = backend.score_at_end
     for job in list(pending.values()):  # finished earlier: nothing to run (or only to score)
         result = read_result(job.dir)
         if result is not None and (at_end or not missing_scores(

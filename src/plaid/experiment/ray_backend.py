@@ -51,8 +51,6 @@ class RayBackend(Backend):
     stage after another, where the workers score theirs side by side. The numbers are the
     same either way."""
 
-    score_at_end = False
-
     def __init__(self, evaluation: StageEval, address: str | None = None,
                  cpus_per_stage: int = 1, retries: int = 2, num_cpus: int | None = None):
         if cpus_per_stage < 1:
