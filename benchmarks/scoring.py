@@ -164,8 +164,15 @@ def stages_together(out: Path) -> dict:
         "speedup": round(by_stage / one_pass, 3),
         "one_pass_shares": [round(m, 3) for _, m in together],
         "same_results": [s for s, _ in together] == alone,
-        "same_as_stored": [s for s, _ in together] == stored,
+        # the numbers, not the settings record (which results of an older plaid lack)
+        "same_as_stored": [_numbers(s) for s, _ in together] == [_numbers(s) for s in stored],
     }
+
+
+def _numbers(scores: dict) -> dict:
+    """A stage's scores by task without the settings each records (``scoring``)."""
+    return {task: {k: v for k, v in score.items() if k != "scoring"}
+            for task, score in scores.items()}
 
 
 def timed_parts(evaluator: Evaluator, act) -> dict:

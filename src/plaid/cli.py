@@ -280,15 +280,35 @@ def _train_config(args: argparse.Namespace):
     changed = [k for k in differences(to_dict(saved), to_dict(config))
                if k.split(".")[0] not in RUNTIME_FIELDS]
     if changed:
-        given = ([f"--config {args.config}"] if args.config is not None else []) \
-            + (["--set"] if args.overrides else []) \
-            + [f"--{'steps' if k == 'total_steps' else k}" for k in flags]
+        given = _changing_options(args, flags, changed)
         raise ConfigError(f"--resume continues {args.out} with its own config, and "
                           f"{', '.join(given)} would make it a different config "
                           f"({', '.join(changed)} differ); drop them (only "
                           f"{' and '.join(RUNTIME_FIELDS)} may change), or train a new run "
                           f"into another --out")
     return config
+
+
+def _changing_options(args: argparse.Namespace, flags: dict, changed: list[str]) -> list[str]:
+    """The options of a ``--resume`` command that change its run's config (``changed``, the
+    dotted fields that differ): the flags and ``--set`` fields among them, and ``--config``
+    for the rest; every option given when none of them names a field."""
+    flag = {k: f"--{'steps' if k == 'total_steps' else k}" for k in flags}
+    sets = [o.partition("=")[0].strip() for o in args.overrides]
+    named = [flag[k] for k in flags if k in changed]
+    named += [f"--set {k}" for k in sets if k in changed]
+    rest = set(changed) - set(flags) - set(sets)
+    if args.config is not None and (rest or not named):
+        named.insert(0, f"--config {args.config}")
+    return named or [*flag.values(), *(["--set"] if sets else [])]
+
+
+def _set_aside(run_dir: Path) -> Path | None:
+    """Move the run ``run_dir`` holds (any of :data:`RUN_FILES`) aside, never over it: where it
+    went (:func:`_move_aside`), or None when it holds none."""
+    if any((run_dir / name).exists() for name in RUN_FILES):
+        return _move_aside(run_dir)
+    return None
 
 
 def _move_aside(out: Path) -> Path:
@@ -411,6 +431,9 @@ def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str,
     from plaid.viz.policy import render_policy
 
     run_dir = out / "flat_run"
+    aside = _set_aside(run_dir)
+    if aside is not None:
+        print(f"    moved the earlier demo's run in {run_dir} to {aside}", flush=True)
     config = dataclasses.replace(TrainConfig(), seed=seed, total_steps=steps, eval_every=0,
                                  eval_episodes=10)
     summary = Trainer(config, run_dir).run(progress=True)

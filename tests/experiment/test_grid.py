@@ -11,11 +11,11 @@ import pytest
 import yaml
 
 from plaid.config import from_dict
-from plaid.experiment.config import METHODS, ExperimentConfig
+from plaid.experiment.config import METHODS, ExperimentConfig, StageEval
 from plaid.experiment.grid import build_grid, run_grid
 from plaid.experiment.manifest import load_grid
 from plaid.experiment.measures import summary
-from plaid.experiment.stage import read_result
+from plaid.experiment.stage import missing_scores, read_result
 
 STEPS = 4 * 16  # env steps per update of the tiny config
 
@@ -233,6 +233,59 @@ def test_a_run_stopped_before_its_scoring_at_the_end_only_scores_when_run_again(
     assert {d.name: (d / "checkpoints" / "best.pt").stat().st_mtime_ns
             for d in (tmp_path / "stages").iterdir()} == trained
     assert "scoring 3 stage(s) in one pass" in logs
+
+
+@pytest.mark.parametrize("score_at", ["stage", "end"])
+def test_scores_made_with_other_scoring_settings_are_made_again_and_training_is_kept(
+        tmp_path, score_at):
+    first = tiny(evaluation={**TINY["evaluation"], "score_at": score_at})
+    assert run_grid(build_grid(first, tmp_path, ["plaid"], [0]), progress=False,
+                    log=lambda _: None).ok
+    before = scores(tmp_path)
+    for by_task in before.values():
+        for score in by_task.values():
+            assert score["scoring"] == {"seconds": 0.5, "seed": 2000, "success_fraction": 0.8,
+                                        "checkpoint": "best"}
+    trained = {d.name: (d / "checkpoints" / "best.pt").stat().st_mtime_ns
+               for d in (tmp_path / "stages").iterdir()}
+    # what --replace with another episode length leaves: the same stages (keys), new scoring
+    shorter = tiny(evaluation={**TINY["evaluation"], "score_at": score_at, "seconds": 0.3})
+    again = run_grid(build_grid(shorter, tmp_path, ["plaid"], [0]), progress=False,
+                     log=lambda _: None)
+    assert again.ok  # scored again (`ran` when each stage is scored as it ends), not trained
+    assert len(again.ran) + len(again.done) == 3
+    assert {d.name: (d / "checkpoints" / "best.pt").stat().st_mtime_ns
+            for d in (tmp_path / "stages").iterdir()} == trained
+    after = scores(tmp_path)
+    assert after.keys() == before.keys()
+    for name, by_task in after.items():
+        assert by_task.keys() == before[name].keys()
+        for task, score in by_task.items():
+            assert score["scoring"]["seconds"] == 0.3
+            assert score["seconds"] <= 0.3 + 1e-9 < before[name][task]["seconds"] + 1e-9
+    # a fresh directory scored at 0.3 s gives the same numbers
+    fresh = tmp_path / "fresh"
+    assert run_grid(build_grid(shorter, fresh, ["plaid"], [0]), progress=False,
+                    log=lambda _: None).ok
+    assert scores(fresh) == after
+
+
+def test_missing_scores_by_task_episodes_and_settings():
+    settings = {"seconds": 100.0, "seed": 2000, "success_fraction": 0.8, "checkpoint": "best"}
+    result = {"scores": {
+        "flat": {"success": 1.0, "episodes": 30, "scoring": settings},
+        "steps": {"success": 1.0, "episodes": 10, "scoring": settings},
+        "slopes": {"success": 1.0, "episodes": 20, "scoring": {**settings, "seed": 7}},
+        "gaps": {"success": 1.0, "episodes": 20},  # an older plaid's: no settings
+        "incline": {"score": 0.5, "episodes": 20, "scoring": settings},  # no success
+    }}
+    tasks = ["flat", "steps", "slopes", "gaps", "incline", "mixed"]
+    evaluation = StageEval(episodes=20, seconds=100.0, seed=2000)
+    assert missing_scores(result, tasks, 20, evaluation) == [
+        "steps", "slopes", "gaps", "incline", "mixed"]  # flat: more episodes than asked
+    assert missing_scores(result, tasks, 20) == ["steps", "incline", "mixed"]
+    assert missing_scores(result, tasks, 10, StageEval(seed=7)) == [
+        "flat", "steps", "gaps", "incline", "mixed"]
 
 
 def test_score_at_must_name_stage_or_end():

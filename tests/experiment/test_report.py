@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -107,3 +108,20 @@ def test_the_report_has_a_success_table_for_every_method(out: Path) -> None:
     names, _, values = matrix(load_grid(out), "plaid", "success")
     assert names == CHAINS["plaid"]
     np.testing.assert_allclose(values[1], [0.6, 1.0, 0.2])  # tl_incline: flat 1 and 0.2
+
+
+def test_the_report_says_how_its_scores_were_made(out: Path) -> None:
+    assert "Scored:" not in write_report(out).read_text()  # an older plaid's results: no line
+    settings = {"seconds": 20.0, "seed": 2000, "success_fraction": 0.8, "checkpoint": "best"}
+    paths = sorted(out.glob("stages/*/result.json"))
+    for i, path in enumerate(paths):
+        result = json.loads(path.read_text())
+        for score in result["scores"].values():  # the first stage's with 100 s episodes
+            score["scoring"] = {**settings, "seconds": 100.0} if i == 0 else settings
+        path.write_text(json.dumps(result))
+    md = write_report(out).read_text()
+    n = 3 * (len(paths) - 1)  # three evaluation tasks per stage
+    assert (f"Scored: episodes of 20 s on terrains from seed 2000, success at 80 % of the "
+            f"target distance, each stage's `best` checkpoint ({n} of the scores).") in md
+    assert "Scored: episodes of 100 s on terrains from seed 2000" in md
+    assert "(3 of the scores)." in md

@@ -378,6 +378,14 @@ def test_resume_with_a_changed_config_on_the_command_line(tiny_run, tmp_path, ca
                  "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert "eval_episodes" in err and "different config" in err
+    assert "--set eval_episodes would make it" in err
+    # the run's own task and another budget: only the flag that changes it is named
+    task = TINY.task
+    assert main(["train", "--out", str(run), "--resume", "--task", task, "--minutes", "7",
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "and --minutes would make it a different config (minutes differ)" in err
+    assert "--task" not in err
 
 
 def test_a_run_written_before_eval_terrains_resumes_with_fixed_terrains(tiny_run, tmp_path):

@@ -100,7 +100,10 @@ def _add_merge_flags(parser) -> None:
                                            "add this config's beside them")
     group.add_argument("--replace", dest="merge", action="store_const", const="replace",
                        help="--out holds another config: make this config the experiment's "
-                            "(stages no chain uses any more are listed, never deleted)")
+                            "(stages no chain uses any more are listed, never deleted; "
+                            "scores made with another episode length, seed, success "
+                            "fraction or checkpoint are made again, on more episodes than "
+                            "asked kept)")
 
 
 def _check_directory(grid, mode: str) -> None:

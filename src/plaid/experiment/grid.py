@@ -31,8 +31,7 @@ from typing import Callable
 from plaid.config import ConfigError, differences, dump_yaml, to_dict
 from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
 from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
-from plaid.experiment.stage import (missing_scores, read_result, run_stage, score_stages,
-                                    scoring_episodes)
+from plaid.experiment.stage import job_missing_scores, read_result, run_stage, score_stages
 from plaid.io import atomic_write_text
 
 MANIFEST = "grid.json"
@@ -361,8 +360,7 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
     at_end = backend.score_at_end
     for job in list(pending.values()):  # finished earlier: nothing to run (or only to score)
         result = read_result(job.dir)
-        if result is not None and (at_end or not missing_scores(
-                result, job.eval_tasks, scoring_episodes(job, evaluation))):
+        if result is not None and (at_end or not job_missing_scores(job, result, evaluation)):
             pending.pop(job.dir)
             settle(job, result, None, False)
     try:
@@ -394,7 +392,7 @@ def _score_at_end(grid: Grid, jobs: list[StageJob], outcome: Outcome,
     the outcome's, under ``scoring``."""
     evaluation = grid.config.evaluation
     todo = [j for j in jobs
-            if missing_scores(read_result(j.dir), j.eval_tasks, scoring_episodes(j, evaluation))]
+            if job_missing_scores(j, read_result(j.dir), evaluation)]
     if not todo:
         return
     log(f"scoring {len(todo)} stage(s) in one pass")

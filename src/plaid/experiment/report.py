@@ -18,11 +18,13 @@ turns the Markdown into the self-contained HTML page.
 
 Definitions:
 
-- **success**: the fraction of a policy's 100 s evaluation episodes that covered at least 80 %
-  of the distance the target speed covers (80 m at 1 m/s) without falling; the measure of a
-  skill. A stage's ``result.json`` holds it for every evaluation task, with the fall rate, the
-  mean distance (m), the speed while upright and 95 % intervals.
-- **score** (the paper's measure): a policy's mean reward per control step over 100 s
+- **success**: the fraction of a policy's evaluation episodes (the paper's 100 s unless
+  ``evaluation.seconds`` says otherwise: "Scored" below) that covered at least 80 %
+  (``evaluation.success_fraction``) of the distance the target speed covers (80 m in 100 s at
+  1 m/s) without falling; the measure of a skill. A stage's ``result.json`` holds it for every
+  evaluation task, with the fall rate, the mean distance (m), the speed while upright, 95 %
+  intervals and the settings it was scored with.
+- **score** (the paper's measure): a policy's mean reward per control step over its
   evaluation episodes, in [0, 1] (0 after a fall), as in the paper (section 8.2). Imitating the
   clip on the spot earns most of it, so it never stands alone.
 - **final policy** of a (method, seed): the last stage of its chain.
@@ -268,6 +270,26 @@ def _definitions() -> list[str]:
     return [b.replace("``", "`") for b in bullets]
 
 
+def _scoring(grid: GridView) -> list[str]:
+    """How this experiment's scores were made, from the settings each score records (none for
+    the results of an older plaid): one line per distinct setting."""
+    counts: dict[tuple, int] = {}
+    for result in grid.results.values():
+        for score in result.get("scores", {}).values():
+            if isinstance(score.get("scoring"), dict):
+                key = tuple(sorted(score["scoring"].items()))
+                counts[key] = counts.get(key, 0) + 1
+    lines = []
+    for key, n in counts.items():
+        c = dict(key)
+        lines.append(
+            f"Scored: episodes of {c.get('seconds', '?'):g} s on terrains from seed "
+            f"{c.get('seed', '?')}, success at {100 * c.get('success_fraction', math.nan):g} % "
+            f"of the target distance, each stage's `{c.get('checkpoint', '?')}` checkpoint"
+            + (f" ({n} of the scores)" if len(counts) > 1 else "") + ".")
+    return lines + [""] if lines else []
+
+
 def _image(caption: str, path: Path | None, report_dir: Path, absent: str = "") -> list[str]:
     """An image's Markdown line (its path relative to the report), or ``absent`` without one."""
     if path is None:
@@ -283,7 +305,7 @@ def _markdown(grid: GridView, report_dir: Path, figures: dict[str, Path | None],
         f"Experiment `{grid.out}`: curriculum {' → '.join(grid.tasks)}; every policy is also "
         f"scored on {zero_shot} (never trained on); methods {', '.join(grid.methods)}; seeds "
         f"{', '.join(map(str, grid.seeds))}.", "",
-        "## Definitions", "", *_definitions(), "",
+        "## Definitions", "", *_definitions(), "", *_scoring(grid),
         "Cells are mean ± std over seeds (no ± with one seed), `[n=k]` where a cell has fewer "
         f"seeds than its row, and the paper's value in parentheses; {MISSING} is not finished.",
         "",

@@ -44,12 +44,36 @@ def scoring_episodes(job: StageJob, evaluation: StageEval) -> int:
     return evaluation.final_episodes if job.final else evaluation.episodes
 
 
-def missing_scores(result: dict, tasks, episodes: int = 1) -> list[str]:
+SCORING_FIELDS = ("seconds", "seed", "success_fraction", "checkpoint")
+"""The fields of :class:`StageEval` that a score's numbers depend on, besides its episodes:
+each task's score keeps them (``scoring``), and a score made with others is made again."""
+
+
+def scoring_settings(evaluation: StageEval) -> dict[str, Any]:
+    """What a score made under ``evaluation`` records of it (:data:`SCORING_FIELDS`)."""
+    return {k: getattr(evaluation, k) for k in SCORING_FIELDS}
+
+
+def missing_scores(result: dict, tasks, episodes: int = 1,
+                   evaluation: StageEval | None = None) -> list[str]:
     """The tasks a finished stage's result has not been scored on (yet), or on fewer than
-    ``episodes`` episodes, or without the locomotion measures (results of an older plaid)."""
+    ``episodes`` episodes, or without the locomotion measures (results of an older plaid), or,
+    given ``evaluation``, with other scoring settings than its (:data:`SCORING_FIELDS`: an
+    episode length, terrain seed, success fraction or checkpoint changed by ``--replace``, or
+    a score of an older plaid that did not record them). A score on more episodes than asked
+    is kept: a stage that is one chain's final policy and another's intermediate is scored
+    on the final policy's episodes once, not again on fewer."""
     have = result["scores"]
+    settings = None if evaluation is None else scoring_settings(evaluation)
     return [t for t in tasks if t not in have or "success" not in have[t]
-            or have[t].get("episodes", 0) < episodes]
+            or have[t].get("episodes", 0) < episodes
+            or (settings is not None and have[t].get("scoring") != settings)]
+
+
+def job_missing_scores(job: StageJob, result: dict, evaluation: StageEval) -> list[str]:
+    """:func:`missing_scores` of ``job``'s finished ``result`` under ``evaluation``: its
+    tasks, on its episodes (:func:`scoring_episodes`), with its settings."""
+    return missing_scores(result, job.eval_tasks, scoring_episodes(job, evaluation), evaluation)
 
 
 def score_policy(stage_dir: Path, tasks, evaluation: StageEval, episodes: int | None = None,
@@ -100,7 +124,8 @@ def score_policies(stages, evaluation: StageEval, num_threads: int = 0
         for i in members:
             mine, results = results[:len(blocks[i])], results[len(blocks[i]):]
             share, env_seconds = sum(env_seconds[:len(mine)]), env_seconds[len(mine):]
-            out[i] = ({r["task"]: _kept(r) for r in mine}, minutes * share / total)
+            out[i] = ({r["task"]: {**_kept(r), "scoring": scoring_settings(evaluation)}
+                       for r in mine}, minutes * share / total)
     return out
 
 
@@ -174,11 +199,10 @@ def score_stages(jobs, evaluation: StageEval, num_threads: int = 0) -> dict[Path
     todo = []
     for job in jobs:
         result = read_result(job.dir)
-        episodes = scoring_episodes(job, evaluation)
         if result is not None:
-            missing = missing_scores(result, job.eval_tasks, episodes)
+            missing = job_missing_scores(job, result, evaluation)
             if missing:
-                todo.append((job, result, missing, episodes))
+                todo.append((job, result, missing, scoring_episodes(job, evaluation)))
     scored = score_policies([(job.dir, missing, episodes) for job, _, missing, episodes in todo],
                             evaluation, num_threads)
     updated = {}
