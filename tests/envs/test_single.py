@@ -74,3 +74,34 @@ def test_the_unwrapped_env_has_no_time_limit_and_episode_seconds_is_refused():
     assert env.config.max_episode_steps > 10 ** 9
     with pytest.raises(ValueError, match="max_episode_steps"):
         gym.make("plaid/Biped-flat-v0", episode_seconds=0.2)
+
+
+def test_an_ended_episode_stays_as_it_ended_until_reset():
+    from plaid.envs.single import BipedEnv
+
+    env = BipedEnv("steps", render_mode="rgb_array")
+    env.reset(seed=2)
+    for _ in range(300):  # no action: the biped falls within a few seconds
+        obs, reward, terminated, truncated, info = env.step(np.zeros(11))
+        if terminated or truncated:
+            break
+    assert terminated and info["fallen"] and reward == 0.0
+    assert env._vec.qpos()[0, 0] == info["x"]  # the state rendered is the one that fell
+    frame = env.render()
+    np.testing.assert_array_equal(env.render(), frame)
+    terrain = env._vec.profiles[0].heights.copy()
+    env.reset()  # one new terrain per episode, drawn here
+    assert not np.array_equal(env._vec.profiles[0].heights, terrain)
+    assert env._vec.qpos()[0, 0] == 0.0
+
+
+def test_the_single_env_reports_its_level_errors_and_frame_rate():
+    from plaid.envs.single import BipedEnv
+    from plaid.envs.vector import EnvConfig
+
+    env = BipedEnv("flat", EnvConfig(control_hz=60))
+    assert env.metadata["render_fps"] == 60 and BipedEnv.metadata["render_fps"] == 30
+    env.reset(seed=0)
+    assert env.level == 1.0 and env.physics_errors == 0
+    with pytest.raises(ValueError, match="no options"):
+        env.reset(options={"reset_mask": [True]})

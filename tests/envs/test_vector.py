@@ -136,7 +136,7 @@ def test_fall_terminates_with_zero_reward_and_resets():
     assert info["_final_obs"][0] and not info["_final_obs"][1]
     assert info["final_obs"][0, 0] < 0.4  # the torso was low when it fell
     assert obs[0, 0] > 0.8  # the next episode starts standing
-    assert info["episode"]["_r"][0] and info["episode"]["l"][0] >= 1
+    assert info["_ended_episode"].tolist() == [True, False] and info["ended_episode"]["l"][0] >= 1
     assert env._steps[0] == 0
 
 
@@ -147,7 +147,7 @@ def test_time_limit_truncates():
         _, _, terminated, truncated, info = env.step(tracking_actions(env))
         assert not terminated.any()
         assert truncated.all() == (t == 14)
-    assert (info["episode"]["l"] == 15).all()
+    assert (info["ended_episode"]["l"] == 15).all() and info["_ended_episode"].all()
 
 
 def test_physics_failure_is_contained():
@@ -360,7 +360,7 @@ def test_without_autoreset_an_ended_env_stays_as_it_ended_and_the_rest_go_on():
     env, steps = run(autoreset=False)
     _, reset_steps = run(autoreset=True)
     end = next(t for t, s in enumerate(steps) if s[2][0])
-    assert end < 11 and steps[end][4]["episode"]["_r"].tolist() == [True, False]
+    assert end < 11 and steps[end][4]["_ended_episode"].tolist() == [True, False]
     state = env.physics.state[0].copy()
     for t in range(end + 1, 12):
         obs, reward, terminated, truncated, _ = steps[t]
@@ -437,3 +437,99 @@ def test_foothold_charges_a_toe_over_a_gap_in_training_and_never_in_evaluation()
     np.testing.assert_allclose(rewards["shaped"],
                                rewards["plain"] * np.clip(1 - 0.25 * hanging, 0, 1))
     assert rewards["shaped"][0] < rewards["plain"][0]
+
+
+# --- Gymnasium's conventions: partial resets, wrappers, make_vec ---------------------------------
+
+
+def test_a_reset_mask_resets_those_envs_alone_as_a_full_seeded_reset_would():
+    env = BipedVectorEnv(3, EnvConfig(terrain="steps"), seed=0)
+    env.reset(seed=3)
+    heights = env._heights.copy()
+    for _ in range(5):
+        env.step(tracking_actions(env))
+    state = env.physics.state.copy()
+    obs, info = env.reset(seed=5, options={"reset_mask": np.array([False, True, False])})
+    assert info == {} and env._steps.tolist() == [5, 0, 5]
+    np.testing.assert_array_equal(env.physics.state[[0, 2]], state[[0, 2]])  # untouched
+    np.testing.assert_array_equal(env._heights[[0, 2]], heights[[0, 2]])
+    full = BipedVectorEnv(3, EnvConfig(terrain="steps"), seed=0)
+    full_obs, _ = full.reset(seed=5)
+    np.testing.assert_array_equal(env._heights[1], full._heights[1])  # env 1's child of seed 5
+    np.testing.assert_array_equal(obs[1], full_obs[1])
+    assert not np.array_equal(env._heights[1], heights[1])
+
+
+@pytest.mark.parametrize("call, error, match", [
+    (dict(options={"mask": True}), ValueError, r"\['mask'\].*'reset_mask'"),
+    (dict(options={"reset_mask": np.array([1, 0])}), ValueError, r"boolean array of shape \(2,\)"),
+    (dict(options={"reset_mask": np.array([True])}), ValueError, r"shape \(2,\)"),
+    (dict(seed=[0, 1]), TypeError, "seed must be an int"),
+    (dict(seed=1.5), TypeError, "seed must be an int"),
+])
+def test_bad_reset_arguments_are_clear_errors(call, error, match):
+    with pytest.raises(error, match=match):
+        BipedVectorEnv(2, seed=0).reset(**call)
+
+
+def test_the_autoreset_mode_in_metadata_is_the_one_it_follows():
+    assert BipedVectorEnv(1).metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    assert BipedVectorEnv(1, autoreset=False).metadata["autoreset_mode"] == \
+        AutoresetMode.DISABLED
+    assert BipedVectorEnv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP  # the class's
+
+
+def test_gymnasiums_episode_statistics_wrap_it_and_count_what_the_env_counts():
+    from gymnasium.wrappers.vector import RecordEpisodeStatistics
+
+    env = RecordEpisodeStatistics(BipedVectorEnv(2, EnvConfig(episode_seconds=0.5), seed=0))
+    env.reset(seed=0)
+    total = np.zeros(2)
+    for _ in range(15):  # 0.5 s at 30 Hz
+        _, reward, _, truncated, info = env.step(tracking_actions(env.unwrapped))
+        total += reward
+    assert truncated.all() and info["_episode"].all()
+    assert info["episode"]["l"].tolist() == [15, 15]
+    np.testing.assert_allclose(info["episode"]["r"], total, rtol=1e-6)
+    np.testing.assert_allclose(info["ended_episode"]["r"], total, rtol=1e-12)
+
+
+def test_a_closed_env_says_so():
+    env = BipedVectorEnv(1, seed=0)
+    env.reset(seed=0)
+    env.close()
+    env.close()  # twice is fine
+    with pytest.raises(RuntimeError, match="closed"):
+        env.step(np.zeros((1, NUM_JOINTS)))
+    with pytest.raises(RuntimeError, match="closed"):
+        env.reset(seed=0)
+
+
+def test_a_seeded_reset_repeats_the_terrains_with_the_curriculum_on():
+    from plaid.task.curriculum import CurriculumConfig
+
+    config = EnvConfig(terrain="steps", episode_seconds=1.0,
+                       curriculum=CurriculumConfig(enabled=True, start=0.3))
+    env = BipedVectorEnv(2, config, seed=0)
+    env.reset(seed=0)
+    heights = env._heights.copy()
+    for _ in range(90):  # three 1 s episodes: the levels move
+        env.step(tracking_actions(env))
+    assert not np.allclose(env.levels, 0.3)
+    env.reset(seed=0)
+    np.testing.assert_allclose(env.levels, 0.3)
+    np.testing.assert_array_equal(env._heights, heights)
+
+
+def test_make_vec_builds_one_batch_of_the_registered_terrain():
+    import gymnasium as gym
+
+    import plaid  # noqa: F401  (registers the ids)
+
+    env = gym.make_vec("plaid/Biped-gaps-v0", num_envs=3, seed=0)
+    assert isinstance(env, BipedVectorEnv) and env.num_envs == 3
+    assert env.terrains == ("gaps",) * 3
+    assert env.config.max_episode_steps == 3000  # the spec's 100 s
+    short = gym.make_vec("plaid/Biped-flat-v0", num_envs=2, max_episode_steps=6,
+                         action_mode="residual")
+    assert short.config.max_episode_steps == 6 and short.config.action_mode == "residual"

@@ -1,14 +1,15 @@
 """Environments: the vectorised biped env and single envs registered with Gymnasium."""
 
 from plaid.envs.single import BipedEnv
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.vector import BipedVectorEnv, EnvConfig, make_vector_env
 
-__all__ = ["BipedEnv", "BipedVectorEnv", "EnvConfig", "register_envs"]
+__all__ = ["BipedEnv", "BipedVectorEnv", "EnvConfig", "make_vector_env", "register_envs"]
 
 
 def register_envs() -> None:
     """Register ``plaid/Biped-<terrain>-v0`` for each of the paper's terrains, with the paper's
-    100 s episodes as ``max_episode_steps`` (Gymnasium's TimeLimit truncates them)."""
+    100 s episodes as ``max_episode_steps`` (Gymnasium's TimeLimit truncates them), and
+    :func:`plaid.envs.vector.make_vector_env` as the vector entry point (``gym.make_vec``)."""
     import gymnasium as gym
 
     from plaid.envs.single import MAX_EPISODE_STEPS
@@ -18,6 +19,7 @@ def register_envs() -> None:
         env_id = f"plaid/Biped-{terrain}-v0"
         if env_id not in gym.registry:
             gym.register(env_id, entry_point="plaid.envs.single:BipedEnv",
+                         vector_entry_point="plaid.envs.vector:make_vector_env",
                          kwargs={"terrain": terrain}, max_episode_steps=MAX_EPISODE_STEPS)
 
 

@@ -30,6 +30,15 @@ NO_TIME_LIMIT_SECONDS = 1e9
 
 
 class BipedEnv(gym.Env):
+    """One biped on ``terrain`` (``plaid/Biped-<terrain>-v0``), in ``config`` (an
+    :class:`EnvConfig`; its ``terrain`` is replaced by ``terrain``) with ``overrides`` of its
+    fields. Observations ``(104,)`` float32, actions ``(11,)`` in [-1, 1]
+    (docs/MODEL.md); ``render_mode="rgb_array"`` draws the side view.
+
+    An episode that ends stays as it ended until :meth:`reset` (the inner vector env's
+    ``autoreset=False``): ``render`` shows its last state, and ``reset`` draws the next
+    terrain. ``reset(seed=s)`` gives the same terrains and starts for the same ``s``."""
+
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(self, terrain: str = "flat", config: EnvConfig | None = None,
@@ -44,13 +53,28 @@ class BipedEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not one of "
                              f"{self.metadata['render_modes']}")
+        self.metadata = {**self.metadata, "render_fps": config.control_hz}
         self.render_mode = render_mode
-        self._vec = BipedVectorEnv(1, config)
+        self._vec = BipedVectorEnv(1, config, autoreset=False)
         self.config = config
         self.observation_space = self._vec.single_observation_space
         self.action_space = self._vec.single_action_space
 
+    @property
+    def physics_errors(self) -> int:
+        """Physics failures since the last reset (each ends its episode)."""
+        return self._vec.physics_errors
+
+    @property
+    def level(self) -> float:
+        """The terrain's difficulty in [0, 1] for this and the next episode (1 without the
+        curriculum; with it, set when an episode ends and back to its start at a seeded
+        reset)."""
+        return float(self._vec.levels[0])
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if options:
+            raise ValueError(f"BipedEnv.reset takes no options, got {sorted(options)}")
         super().reset(seed=seed)
         obs, _ = self._vec.reset(seed=seed)  # without a seed, its generators continue
         return obs[0], {}
@@ -62,10 +86,7 @@ class BipedEnv(gym.Env):
                              f"got {action.shape}")
         obs, reward, terminated, truncated, info = self._vec.step(action[None])
         out = {k: (v[0] if isinstance(v, np.ndarray) and v.shape[:1] == (1,) else v)
-               for k, v in info.items() if k not in ("final_obs", "_final_obs", "episode")}
-        if terminated[0] or truncated[0]:
-            # the vector env has already started the next episode: report the last state
-            obs = info["final_obs"]
+               for k, v in info.items() if k not in ("ended_episode", "_ended_episode")}
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), out
 
     def render(self):

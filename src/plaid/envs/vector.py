@@ -3,7 +3,8 @@
 :class:`BipedVectorEnv` follows Gymnasium's ``VectorEnv`` API with same-step autoreset: when an
 episode ends, ``step`` returns the first observation of the next episode, and the last
 observation of the one that ended is in ``info["final_obs"]`` (rows where
-``info["_final_obs"]`` is true). With ``autoreset=False`` (evaluation) an env whose episode has
+``info["_final_obs"]`` is true), and its return and length in ``info["ended_episode"]`` (rows
+where ``info["_ended_episode"]``). With ``autoreset=False`` (evaluation) an env whose episode has
 ended stays as it ended until :meth:`reset`: it is no longer stepped (its physics costs nothing),
 and it returns its last observation, reward 0 and neither terminated nor truncated.
 
@@ -178,7 +179,17 @@ def _clip_table(gait: GaitConfig, samples: int = 1024) -> np.ndarray:
 
 
 class BipedVectorEnv(VectorEnv):
-    """``num_envs`` bipeds on the terrain(s) of ``config``, stepped in parallel."""
+    """``num_envs`` bipeds on the terrain(s) of ``config``, stepped in parallel.
+
+    - ``config``: the task (terrain, action mode, reward, episode rules; docs/MODEL.md).
+    - ``terrains_per_env``: a terrain kind for each env (a multi-task batch), instead of
+      ``config.terrain`` for all; ``config.terrain_params`` apply to ``config.terrain`` only.
+    - ``num_threads``: the physics' threads (0: every core).
+    - ``seed``, ``seed_keys``: env i draws its terrains and starts from ``SeedSequence(seed)``'s
+      child ``seed_keys[i]`` (default i); :meth:`reset` with a seed seeds them again.
+    - ``autoreset``: Gymnasium's ``SAME_STEP`` autoreset (True, for training) or none
+      (``DISABLED``: an ended env waits, unstepped, for :meth:`reset`; for evaluation).
+    """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
@@ -200,6 +211,8 @@ class BipedVectorEnv(VectorEnv):
         self.autoreset = bool(autoreset)
         """Whether an ended episode is followed by the next at once (training) or the env stays
         as it ended until :meth:`reset` (evaluation)."""
+        if not self.autoreset:  # what Gymnasium's wrappers read
+            self.metadata = {**self.metadata, "autoreset_mode": AutoresetMode.DISABLED}
         self._ended = np.zeros(self.num_envs, dtype=bool)
         self._seed_keys = tuple(range(self.num_envs)) if seed_keys is None else tuple(seed_keys)
         """Env i draws from ``SeedSequence(seed).spawn(...)``'s child ``seed_keys[i]`` (default
@@ -274,19 +287,55 @@ class BipedVectorEnv(VectorEnv):
 
     # --- seeding and resets --------------------------------------------------------------------
 
-    def _seed(self, seed: int | None) -> None:
+    def _seed(self, seed: int | None, ids: Sequence[int] | None = None) -> None:
+        """Env i's generator (each of ``ids``, default all) from ``SeedSequence(seed)``'s child
+        ``seed_keys[i]``."""
         root = np.random.SeedSequence(seed)  # its spawn(n)[k] is the child of spawn key (k,)
-        self._rngs = [np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=(k,)))
-                      for k in self._seed_keys]
+        if not self._rngs:
+            self._rngs = [None] * self.num_envs  # type: ignore[list-item]
+        for i in range(self.num_envs) if ids is None else ids:
+            self._rngs[i] = np.random.default_rng(
+                np.random.SeedSequence(root.entropy, spawn_key=(self._seed_keys[i],)))
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        """New episodes for every env, or for those of ``options["reset_mask"]`` (a boolean
+        ``(num_envs,)``, Gymnasium's partial reset; the others go on as they were). Returns every
+        env's observations and an empty info.
+
+        ``seed`` (an int) seeds the envs reset: env i draws from ``SeedSequence(seed)``'s child
+        ``seed_keys[i]``, so it gets the same terrains and starts whichever others reset with
+        it, and with the curriculum on its level goes back to ``curriculum.start``. Without a
+        seed the generators and levels continue. A full reset also sets :attr:`physics_errors`
+        back to 0."""
+        if self.physics is None:
+            raise RuntimeError("the env is closed; make a new one")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+            raise TypeError(f"seed must be an int or None (one seed for all envs; env i draws "
+                            f"from its child seed_keys[i]), got {seed!r}")
+        unknown = sorted(set(options or {}) - {"reset_mask"})
+        if unknown:
+            raise ValueError(f"reset options {unknown} are not known; the only option is "
+                             f"'reset_mask'")
+        mask = (options or {}).get("reset_mask")
+        if mask is None:
+            ids = np.arange(self.num_envs)
+        else:
+            mask = np.asarray(mask)
+            if mask.dtype != bool or mask.shape != (self.num_envs,):
+                raise ValueError(f"options['reset_mask'] must be a boolean array of shape "
+                                 f"({self.num_envs},), got {mask.dtype} {mask.shape}")
+            ids = np.flatnonzero(mask)
         if seed is not None:
-            self._seed(seed)
-        self.physics_errors = 0
-        self._ended[:] = False
-        self._reset_envs(np.arange(self.num_envs))
+            self._seed(seed, ids)
+            self.levels[ids] = self.config.curriculum.start \
+                if self.config.curriculum.enabled else 1.0
+        if mask is None:
+            self.physics_errors = 0
+        self._ended[ids] = False
+        if len(ids):
+            self._reset_envs(ids)
         return self._obs.astype(np.float32), {}
 
     def _reset_envs(self, ids: np.ndarray) -> None:
@@ -391,6 +440,11 @@ class BipedVectorEnv(VectorEnv):
                        self._ctrl_high)
 
     def step(self, actions: np.ndarray):
+        """One control step of every env (``actions``: ``(num_envs, 11)`` in [-1, 1], clipped
+        to it): observations, rewards, terminated, truncated and info (module docstring; the
+        keys in docs/MODEL.md)."""
+        if self.physics is None:
+            raise RuntimeError("the env is closed; make a new one")
         actions = np.asarray(actions, dtype=np.float64)
         if actions.shape != (self.num_envs, NUM_JOINTS):
             raise ValueError(
@@ -452,30 +506,32 @@ class BipedVectorEnv(VectorEnv):
         info["x"] = x.copy()  # root x at the end of the step, before any reset
         out_obs = obs.astype(np.float32)
         if done.any():
-            info["episode"] = {
+            info["ended_episode"] = {  # not "episode": Gymnasium's RecordEpisodeStatistics' key
                 "r": np.where(done, self._returns, 0.0),
                 "l": np.where(done, self._steps, 0),
                 "_r": done,
+                "_l": done,
             }
+            info["_ended_episode"] = done
+            if self.config.curriculum.enabled:  # the next episode's level
+                ids = np.flatnonzero(done)
+                self.levels[ids] = next_levels(
+                    self.config.curriculum, self.levels[ids], terminated[ids], x[ids],
+                    self._steps[ids] * self.config.control_dt, self.config.reward.target_speed)
             if self.autoreset:
-                self._next_episodes(done, terminated, x, out_obs, info)
+                self._next_episodes(done, out_obs, info)
             else:
                 self._ended |= done
         info["level"] = self.levels.copy()
         return out_obs, reward, terminated, truncated, info
 
-    def _next_episodes(self, done: np.ndarray, terminated: np.ndarray, x: np.ndarray,
-                       out_obs: np.ndarray, info: dict[str, Any]) -> None:
-        """Same-step autoreset: the ended envs' last observations into ``info``, their next
-        curriculum levels, new episodes, and those episodes' first observations into
-        ``out_obs``."""
+    def _next_episodes(self, done: np.ndarray, out_obs: np.ndarray,
+                       info: dict[str, Any]) -> None:
+        """Same-step autoreset: the ended envs' last observations into ``info``, new episodes,
+        and those episodes' first observations into ``out_obs``."""
         ids = np.flatnonzero(done)
         info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
         info["_final_obs"] = done
-        if self.config.curriculum.enabled:
-            self.levels[ids] = next_levels(
-                self.config.curriculum, self.levels[ids], terminated[ids], x[ids],
-                self._steps[ids] * self.config.control_dt, self.config.reward.target_speed)
         self._reset_envs(ids)
         out_obs[ids] = self._obs[ids]
 
@@ -556,10 +612,35 @@ class BipedVectorEnv(VectorEnv):
         return self._obs.astype(np.float32)
 
     def close(self, **kwargs) -> None:
+        """Frees the physics; a closed env can no longer be stepped or reset (closing it again
+        is fine)."""
         self.physics = None  # type: ignore[assignment]
+        self.closed = True
 
     # --- for rendering and tests ---------------------------------------------------------------
 
     def qpos(self) -> np.ndarray:
         """A copy of every env's coordinates ``(n, 14)`` (root x, root z offset, pitch, joints)."""
         return self.physics.qpos.copy()
+
+
+def make_vector_env(num_envs: int, terrain: str = "flat", config: EnvConfig | None = None,
+                    max_episode_steps: int | None = None, *, num_threads: int = 0,
+                    seed: int | None = None, autoreset: bool = True,
+                    **overrides: Any) -> BipedVectorEnv:
+    """``num_envs`` bipeds on ``terrain``: the registered ids' vector entry point, so that
+    ``gym.make_vec("plaid/Biped-gaps-v0", num_envs=64)`` steps them all in one
+    ``mujoco.batch`` (not Gymnasium's ``SyncVectorEnv`` of single envs).
+
+    ``config`` (default :class:`EnvConfig`'s) with ``terrain`` and ``overrides`` of its
+    fields; ``max_episode_steps`` (the spec's, 100 s) sets ``episode_seconds`` from its
+    ``control_hz``; ``num_threads``, ``seed`` and ``autoreset`` are
+    :class:`BipedVectorEnv`'s."""
+    config = dataclasses.replace(config or EnvConfig(), terrain=terrain, **overrides)
+    if max_episode_steps is not None:
+        if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int) \
+                or max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be an int >= 1, got {max_episode_steps!r}")
+        config = dataclasses.replace(config, episode_seconds=max_episode_steps / config.control_hz)
+    return BipedVectorEnv(num_envs, config, num_threads=num_threads, seed=seed,
+                          autoreset=autoreset)

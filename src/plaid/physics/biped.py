@@ -64,7 +64,7 @@ FALL_BODIES: tuple[str, ...] = (
     "left_forearm",
 )
 
-#: End effectors scored by the reward.
+#: End effectors scored by the reward: the bodies' origins, at the ankles and the elbows.
 END_EFFECTORS: tuple[str, ...] = ("right_foot", "left_foot", "right_forearm", "left_forearm")
 
 #: Torque limits (N m) from the paper, section 8.5, per joint in JOINTS order.

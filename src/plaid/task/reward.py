@@ -35,7 +35,8 @@ class RewardWeights:
     velocity: float = 0.2
     """Forward velocity of the centre of mass against the target speed (the paper's velocity term)."""
     end_effector: float = 0.15
-    """Feet and hands relative to the root against the clip's."""
+    """The feet and forearms (their bodies' origins: ankles and elbows) relative to the root
+    against the clip's."""
     root_height: float = 0.1
     """Root height above the ground against the clip's."""
     torque: float = 0.05

@@ -466,11 +466,11 @@ class _EpisodeStats:
             self.hanging = (self.hanging or 0) + int(info["hanging_soles"].sum())
         self.level += float(info["level"].sum())
         self.errors += int(info["physics_error"].sum())
-        if "episode" in info:
-            done = info["episode"]["_r"]
+        if "ended_episode" in info:
+            done, ended = info["_ended_episode"], info["ended_episode"]
             self.episodes += int(done.sum())
-            self.lengths += float(info["episode"]["l"][done].sum())
-            self.returns += float(info["episode"]["r"][done].sum())
+            self.lengths += float(ended["l"][done].sum())
+            self.returns += float(ended["r"][done].sum())
 
     def pop(self) -> dict[str, float]:
         out = {k: v / max(self.n, 1) for k, v in self.sums.items()}
