@@ -499,7 +499,13 @@ def _interrupted(args: argparse.Namespace, err: KeyboardInterrupt) -> str:
         again = f"plaid train --out {args.out} --resume"
     else:  # the experiment commands resume when given the same command again
         again = "the same command again"
-    saved = str(err) if isinstance(err, Interrupted) else "interrupted"
+    if isinstance(err, Interrupted):
+        saved = str(err)
+    elif args.command == "train":
+        saved = "interrupted"
+    else:  # the grid's own handler names the signal; its stages stopped with checkpoints
+        saved = (f"stopped by {err.args[0]}" if err.args else "interrupted") + \
+            "; each stage running saved a checkpoint"
     return f"{saved}; resume with {again}"
 
 

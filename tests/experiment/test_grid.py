@@ -291,3 +291,58 @@ def test_missing_scores_by_task_episodes_and_settings():
 def test_score_at_must_name_stage_or_end():
     with pytest.raises(Exception, match="score_at must be one of stage, end"):
         tiny(evaluation={**TINY["evaluation"], "score_at": "later"})
+
+
+def _children(pid: int) -> set[int]:
+    """The live child processes of ``pid`` (Linux's /proc)."""
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return {int(c) for c in path.read_text().split()} if path.exists() else set()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    return "\nState:\tZ" not in status  # a zombie has ended
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(tmp_path, sig):
+    """The signal goes to the grid's process alone (as ``kill`` sends it): the grid passes it
+    to its workers, each stage stops at the end of its update with a checkpoint, the command
+    says how to resume and exits 130, and no worker is left running."""
+    config = dict(TINY, first={"steps": STEPS * 2000})
+    path = tmp_path / "long.yaml"
+    path.write_text(yaml.safe_dump(config))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "plaid.cli", "experiment", str(path),
+                             "--methods", "parallel", "--seeds", "0", "--workers", "2",
+                             "--no-report", "--no-progress", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 180
+    try:
+        while True:
+            assert proc.poll() is None and time.monotonic() < deadline, "no stage started"
+            logs = list((out / "stages").glob("rl_*/progress.csv")) \
+                if (out / "stages").exists() else []
+            if len(logs) == 2 and all(len(p.read_text().splitlines()) > 2 for p in logs):
+                break
+            time.sleep(0.05)
+        workers = _children(proc.pid)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert err.splitlines()[-1] == (f"plaid experiment: stopped by {signal.Signals(sig).name}; "
+                                    f"each stage running saved a checkpoint; resume with the "
+                                    f"same command again")
+    stages = sorted((out / "stages").glob("rl_*"))
+    assert len(stages) == 2 and all((d / "checkpoints" / "latest.pt").is_file() for d in stages)
+    assert all(read_result(d) is None for d in stages)  # stopped, not finished
+    time.sleep(1.0)
+    assert workers and not [pid for pid in workers if _alive(pid)]

@@ -761,3 +761,13 @@ def test_a_run_with_foothold_shaping_logs_its_hanging_soles(tmp_path, tiny_run):
     rows = read_csv(tmp_path / "shaped" / "progress.csv")
     assert all(0 <= float(r["hanging_soles"]) <= 4 for r in rows)
     assert "hanging_soles" not in read_csv(tiny_run[0] / "progress.csv")[0]  # not charged
+
+
+def test_an_interrupted_stage_crosses_process_boundaries():
+    # a grid's worker sends it back to the grid: it must unpickle as itself
+    import pickle
+
+    err = runner.Interrupted("SIGINT", 1234, Path("runs/x"))
+    back = pickle.loads(pickle.dumps(err))
+    assert type(back) is runner.Interrupted and str(back) == str(err)
+    assert (back.signal_name, back.steps, back.out_dir) == ("SIGINT", 1234, Path("runs/x"))

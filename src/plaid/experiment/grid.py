@@ -17,6 +17,7 @@ stages that need it are skipped, and the others go on.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import multiprocessing
@@ -249,8 +250,9 @@ class Backend:
         that finished, ``(job, None, error text)`` for one that failed."""
         raise NotImplementedError
 
-    def close(self) -> None:
-        pass
+    def close(self, interrupted: bool = False) -> None:
+        """Release the backend; ``interrupted`` (Ctrl-C, SIGTERM) asks the stages still
+        running to stop, each at the end of its update with a checkpoint."""
 
 
 class InProcess(Backend):
@@ -276,6 +278,26 @@ class InProcess(Backend):
         return [(job, result, None)]
 
 
+def _worker_start(parent: int) -> None:
+    """A pool worker's set-up. It ignores SIGINT outside training, so a Ctrl-C reaches the
+    stages through the grid, which passes one SIGINT to each worker on (training installs its
+    own handler: one signal stops a stage at the end of its update). A worker whose grid died
+    stops its stage the same way, and exits a minute later if it is not training."""
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(60.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="plaid-grid-watch").start()
+
+
 class ProcessPool(Backend):
     """``workers`` stages at once, each its own process with an equal share of the cores."""
 
@@ -284,7 +306,8 @@ class ProcessPool(Backend):
         self.cores = os.cpu_count() or 1
         self.cores_per_stage = max(1, self.cores // workers)
         self.pool = ProcessPoolExecutor(max_workers=workers,
-                                        mp_context=multiprocessing.get_context("spawn"))
+                                        mp_context=multiprocessing.get_context("spawn"),
+                                        initializer=_worker_start, initargs=(os.getpid(),))
         self.running: dict[Future, StageJob] = {}
 
     def describe(self) -> str:
@@ -305,8 +328,16 @@ class ProcessPool(Backend):
                 out.append((job, None, traceback.format_exc()))
         return out
 
-    def close(self) -> None:
-        self.pool.shutdown(cancel_futures=True)
+    def close(self, interrupted: bool = False) -> None:
+        processes = list((getattr(self.pool, "_processes", None) or {}).values())
+        self.pool.shutdown(wait=False, cancel_futures=True)  # no new stage starts
+        if interrupted:
+            import signal
+
+            for process in processes:
+                if process.is_alive():
+                    os.kill(process.pid, signal.SIGINT)
+        self.pool.shutdown(wait=True)
 
 
 def local_backend(grid: Grid, workers: int | None = None, progress: bool = True) -> Backend:
@@ -363,26 +394,55 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
         if result is not None and (at_end or not job_missing_scores(job, result, evaluation)):
             pending.pop(job.dir)
             settle(job, result, None, False)
+    interrupted = False
     try:
-        while pending or running:
-            for job in ready():
-                if running >= backend.slots:
+        with _signals_interrupt():
+            while pending or running:
+                for job in ready():
+                    if running >= backend.slots:
+                        break
+                    pending.pop(job.dir)
+                    log(f"running {grid.label(job)} -> {job.dir}")
+                    backend.submit(job)
+                    running += 1
+                if not running:
                     break
-                pending.pop(job.dir)
-                log(f"running {grid.label(job)} -> {job.dir}")
-                backend.submit(job)
-                running += 1
-            if not running:
-                break
-            for job, result, error in backend.wait():
-                running -= 1
-                settle(job, result, error, True)
+                for job, result, error in backend.wait():
+                    running -= 1
+                    settle(job, result, error, True)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        backend.close()
+        backend.close(interrupted)
     if at_end:
         _score_at_end(grid, [j for j in jobs if j.dir in finished], outcome, log)
     outcome.minutes = (time.perf_counter() - start) / 60.0
     return outcome
+
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """SIGINT and SIGTERM raise ``KeyboardInterrupt`` meanwhile (in the main thread), so that
+    the grid stops its stages and says how to resume instead of dying with them running. Both
+    are installed whatever the process inherited (a shell starts background jobs with SIGINT
+    ignored), as training installs its own."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _score_at_end(grid: Grid, jobs: list[StageJob], outcome: Outcome,

@@ -103,7 +103,7 @@ class RayBackend(Backend):
                 out.append((job, None, f"{type(err).__name__}: {err}"))
         return out
 
-    def close(self) -> None:
+    def close(self, interrupted: bool = False) -> None:
         for ref in self.running:
             self.ray.cancel(ref, force=True)
         self.running.clear()

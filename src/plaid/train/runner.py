@@ -403,6 +403,9 @@ class Interrupted(KeyboardInterrupt):
                          f"checkpoint in {out_dir} holds everything to continue from there")
         self.signal_name, self.steps, self.out_dir = signal_name, steps, out_dir
 
+    def __reduce__(self):  # a stage's worker process sends it back to the grid
+        return type(self), (self.signal_name, self.steps, self.out_dir)
+
 
 class _StopSignals:
     """While training, SIGINT and SIGTERM ask for a stop at the next update (``signal`` holds
