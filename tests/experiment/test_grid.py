@@ -1,6 +1,7 @@
 """The grid on the local backend: stages run once, resume after a kill, and fail alone."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -16,6 +17,7 @@ from plaid.experiment.grid import build_grid, run_grid
 from plaid.experiment.manifest import load_grid
 from plaid.experiment.measures import summary
 from plaid.experiment.stage import missing_scores, read_result
+from plaid.train.checkpoint import load_checkpoint
 
 STEPS = 4 * 16  # env steps per update of the tiny config
 
@@ -308,10 +310,13 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(tmp_path, sig):
-    """The signal goes to the grid's process alone (as ``kill`` sends it): the grid passes it
-    to its workers, each stage stops at the end of its update with a checkpoint, the command
+@pytest.mark.parametrize("sig, group", [(signal.SIGINT, False), (signal.SIGTERM, False),
+                                        (signal.SIGINT, True)])
+def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(tmp_path, sig,
+                                                                                group):
+    """The signal goes to the grid's process alone (as ``kill`` sends it) or to its process
+    group (a terminal's Ctrl-C): the grid passes it to its workers, each stage stops at the
+    end of its update with a checkpoint (its log's last update, nothing lost), the command
     says how to resume and exits 130, and no worker is left running."""
     config = dict(TINY, first={"steps": STEPS * 2000})
     path = tmp_path / "long.yaml"
@@ -320,7 +325,8 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(tm
     proc = subprocess.Popen([sys.executable, "-m", "plaid.cli", "experiment", str(path),
                              "--methods", "parallel", "--seeds", "0", "--workers", "2",
                              "--no-report", "--no-progress", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     deadline = time.monotonic() + 180
     try:
         while True:
@@ -331,7 +337,10 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(tm
                 break
             time.sleep(0.05)
         workers = _children(proc.pid)
-        proc.send_signal(sig)
+        if group:
+            os.killpg(proc.pid, sig)
+        else:
+            proc.send_signal(sig)
         _, err = proc.communicate(timeout=90)
     finally:
         if proc.poll() is None:
@@ -344,5 +353,9 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(tm
     stages = sorted((out / "stages").glob("rl_*"))
     assert len(stages) == 2 and all((d / "checkpoints" / "latest.pt").is_file() for d in stages)
     assert all(read_result(d) is None for d in stages)  # stopped, not finished
+    for d in stages:  # the checkpoint is the end of the last update logged
+        logged = int((d / "progress.csv").read_text().splitlines()[-1].split(",")[0])
+        saved = load_checkpoint(d / "checkpoints" / "latest.pt")["trainer"]["steps"]
+        assert saved == logged
     time.sleep(1.0)
     assert workers and not [pid for pid in workers if _alive(pid)]

@@ -279,13 +279,15 @@ class InProcess(Backend):
 
 
 def _worker_start(parent: int) -> None:
-    """A pool worker's set-up. It ignores SIGINT outside training, so a Ctrl-C reaches the
-    stages through the grid, which passes one SIGINT to each worker on (training installs its
-    own handler: one signal stops a stage at the end of its update). A worker whose grid died
-    stops its stage the same way, and exits a minute later if it is not training."""
+    """A pool worker's set-up. It leaves the terminal's process group and ignores SIGINT
+    outside training, so that a Ctrl-C reaches its stage once, through the grid, which passes
+    one SIGINT to each worker (training installs its own handler: one signal stops a stage at
+    the end of its update, a second at once). A worker whose grid died stops its stage the
+    same way, and exits a minute later if it is not training."""
     import signal
     import threading
 
+    os.setpgrp()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:
