@@ -85,14 +85,22 @@ def test_run_learns_the_curriculum_and_ends_with_a_json_summary(tmp_path, capsys
 def test_add_skill_extends_a_finished_plaid_run_with_a_registered_terrain(tmp_path, tiny_yaml,
                                                                           capsys):
     out = tmp_path / "out"
-    assert main(["experiment", str(tiny_yaml), "--out", str(out), "--methods", "plaid",
-                 "--no-progress", "--no-report"]) == 0
+    assert main(["experiment", str(tiny_yaml), "--out", str(out), "--methods", "plaid,tl-only",
+                 "--no-progress"]) == 0
     capsys.readouterr()
     register_terrain("pavement", lambda rng, x, cfg: 0.0 * x, FlatConfig)
     try:
         assert main(["add-skill", str(out), "--task", "pavement", "--no-progress"]) == 0
-        summary = last_json(capsys)
+        captured = capsys.readouterr()
+        summary, err = json.loads(captured.out.strip().splitlines()[-1]), captured.err
         assert summary["task"] == "pavement"
+        # TL-Only's chain leaves the report, and says so; the report it was in is kept
+        assert summary["left_out"] == ["tl-only seed 0"] and "tl-only seed 0" in err
+        assert summary["before"] == {"grid": str(out / "grid-before-pavement.json"),
+                                     "report": str(out / "report-before-pavement")}
+        assert "tl-only" in (out / "report-before-pavement" / "report.md").read_text()
+        assert json.loads((out / "grid-before-pavement.json").read_text())["methods"] == [
+            "plaid", "tl-only"]
         assert set(summary["change_of_old_skills"]["0"]) == {"flat"}
         manifest = json.loads((out / "grid.json").read_text())
         assert manifest["tasks"] == ["flat", "pavement"]

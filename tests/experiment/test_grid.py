@@ -359,3 +359,20 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(tm
         assert saved == logged
     time.sleep(1.0)
     assert workers and not [pid for pid in workers if _alive(pid)]
+
+
+def test_extend_refuses_to_replace_a_chain_with_another_configs(tmp_path):
+    from plaid.config import ConfigError
+    from plaid.experiment.grid import check_directory, write_manifest
+
+    write_manifest(build_grid(tiny(), tmp_path, ["plaid", "tl-only"], [0, 1]))
+    other = tiny(distill={"steps": STEPS * 4})
+    with pytest.raises(ConfigError, match="already holds plaid seed 0 with another config"):
+        check_directory(build_grid(other, tmp_path, ["plaid"], [0, 2]), "extend")
+    assert check_directory(build_grid(other, tmp_path, ["plaid"], [2]), "extend") == []
+    # TL-Only distils nothing: its chains are the same under both configs
+    assert check_directory(build_grid(other, tmp_path, ["tl-only"], [0]), "extend") == []
+    with pytest.raises(ConfigError, match=r"over the tasks \['flat', 'incline'\], not \['flat'\]"):
+        check_directory(build_grid(tiny(tasks=["flat"]), tmp_path, ["plaid"], [0]), "extend")
+    with pytest.raises(ConfigError, match=r"\(distill.steps differs\)"):
+        check_directory(build_grid(other, tmp_path, ["plaid"], [0]), "new")

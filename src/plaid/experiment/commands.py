@@ -268,9 +268,19 @@ def _add_skill(args: argparse.Namespace) -> int:
         grid = build_grid(new, out, ["plaid"], seeds)
     except (ConfigError, ValueError, OSError) as err:
         return _fail("add-skill", str(err))
+    left = [f"{m} seed {s}" for m, chains in manifest["chains"].items() for s in chains
+            if m != "plaid" or int(s) not in seeds]
+    old_report = out / f"report-before-{args.task}"
     if not resuming:  # the grid becomes the PLAiD chains over the longer task list
         shutil.copyfile(out / "grid.json", backup)
         (out / "grid.json").unlink()
+        if (out / "report").is_dir():
+            (out / "report").rename(old_report)
+    if left:
+        print(f"add-skill: the directory becomes PLAiD's over {len(new.tasks)} tasks; "
+              f"{', '.join(left)} (over {len(config.tasks)}) leave its report. Their chains "
+              f"are kept in {backup.name}, the report they were in in {old_report.name}/",
+              file=sys.stderr, flush=True)
     outcome = run_grid(grid, 1, progress=not args.no_progress)
     rc = _outcome_rc(outcome)
     if rc:
@@ -283,5 +293,8 @@ def _add_skill(args: argparse.Namespace) -> int:
                                / max(before[seed][t]["score"], 1e-9), 4) for t in config.tasks}
     report = _write_report(out)
     print(json.dumps({"task": args.task, "scores": scores, "change_of_old_skills": lost,
-                      "report": str(report)}), flush=True)
+                      "report": str(report), "left_out": left,
+                      "before": {"grid": str(backup),
+                                 **({"report": str(old_report)} if old_report.is_dir()
+                                    else {})}}), flush=True)
     return 0

@@ -127,9 +127,34 @@ def check_directory(grid: Grid, mode: str = "new") -> list[str]:
         shown = ", ".join(changes[:8]) + (f" and {len(changes) - 8} more" if len(changes) > 8
                                           else "")
         raise ConfigError(f"{grid.out} holds an experiment with another config ({shown} "
-                          f"differ); --extend adds this one's chains beside its own, --replace "
-                          f"makes this config the experiment's, or use another --out")
+                          f"{'differs' if len(changes) == 1 else 'differ'}); --extend adds "
+                          f"this one's chains beside its own, --replace makes this config the "
+                          f"experiment's, or use another --out")
+    if changes and mode == "extend":
+        _check_extension(grid)
     return orphaned_stages(grid) if mode == "replace" else []
+
+
+def _check_extension(grid: Grid) -> None:
+    """``--extend`` adds chains beside the directory's: over the same tasks, and none of them a
+    (method, seed) the directory already holds with other stages (that would put two configs'
+    results in one row of the report)."""
+    path = grid.out / MANIFEST
+    if not path.is_file():
+        return
+    old = json.loads(path.read_text())
+    if old["tasks"] != list(grid.config.tasks):
+        raise ConfigError(f"{grid.out} holds an experiment over the tasks {old['tasks']}, "
+                          f"not {list(grid.config.tasks)}; use another --out")
+    clash = [f"{method} seed {seed}" for method in grid.methods for seed in grid.seeds
+             if str(seed) in old["chains"].get(method, {})
+             and old["chains"][method][str(seed)] != [j.describe()
+                                                     for j in grid.chains[method][seed]]]
+    if clash:
+        raise ConfigError(f"--extend adds chains beside {grid.out}'s own, and it already holds "
+                          f"{', '.join(clash)} with another config; choose other --methods or "
+                          f"--seeds, --replace to make this config the experiment's, or use "
+                          f"another --out")
 
 
 def write_manifest(grid: Grid, mode: str = "extend") -> Path:
