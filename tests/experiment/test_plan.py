@@ -162,9 +162,24 @@ def test_seeds_parse_ranges_and_lists():
     assert parse_seeds("0-4") == (0, 1, 2, 3, 4)
     assert parse_seeds("0,2, 5") == (0, 2, 5)
     assert parse_seeds("1-2,7") == (1, 2, 7)
-    for bad in ("a", "3-1", "1,1", ""):
+    for bad in ("a", "3-1", "1,1", "", "0-", "-1", "2,-3"):
         with pytest.raises(ValueError, match="--seeds"):
             parse_seeds(bad)
+    with pytest.raises(ValueError, match="the range 3-1 runs backwards; write 1-3"):
+        parse_seeds("0,3-1")
+    with pytest.raises(ValueError, match="a seed must be an integer >= 0, got -1"):
+        parse_seeds("-1")
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("seeds", [0, -1], "seeds: a seed must be an integer >= 0, got -1"),
+    ("evaluation", {"seed": -5}, "seed: a seed must be an integer >= 0, got -5"),
+    ("train", {"seed": -2}, r"seed must be an integer >= 0 \(a NumPy seed\), got -2"),
+    ("train", {"eval_seed": -1}, "eval_seed must be an integer >= 0"),
+])
+def test_negative_seeds_are_refused_before_any_work(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        from_dict(ExperimentConfig, {"tasks": ["flat"], field: value})
 
 
 def test_presets_load_and_an_unknown_one_lists_them():

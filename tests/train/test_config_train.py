@@ -75,3 +75,18 @@ def test_bad_task_weights_name_the_field():
         TrainConfig(tasks=("flat", "gaps"), num_envs=4, task_weights={"gaps": 100})
     with pytest.raises(ValueError, match=r"num_envs \(2\) must be at least the number of tasks"):
         TrainConfig(tasks=FIVE, num_envs=2)
+
+
+def test_the_envs_terrain_is_the_task_and_another_one_is_an_error():
+    import pytest
+
+    from plaid.config import from_dict, to_dict
+    from plaid.train.config import TrainConfig
+
+    config = from_dict(TrainConfig, {"task": "steps", "env": {"terrain": "steps"}})
+    assert config.env.terrain == config.env_config.terrain == "steps"
+    # a config.yaml written from a TrainConfig holds the default terrain or the task
+    assert from_dict(TrainConfig, to_dict(TrainConfig(task="gaps"))).env_config.terrain == "gaps"
+    with pytest.raises(ValueError, match=r"env.terrain 'slopes': a run's terrain is its task "
+                                         r"\('steps'\); set task instead"):
+        from_dict(TrainConfig, {"task": "steps", "env": {"terrain": "slopes"}})

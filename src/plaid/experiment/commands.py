@@ -133,7 +133,7 @@ def _experiment(args: argparse.Namespace) -> int:
     try:
         config = load_experiment(args.config)
         methods = args.methods.split(",") if args.methods else None
-        seeds = parse_seeds(args.seeds) if args.seeds else None
+        seeds = parse_seeds(args.seeds) if args.seeds is not None else None
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers must be >= 1, got {args.workers}")
         grid = build_grid(config, args.out, methods, seeds)
@@ -252,7 +252,7 @@ def _add_skill(args: argparse.Namespace) -> int:
         manifest = json.loads((backup if resuming else out / "grid.json").read_text())
         if "plaid" not in manifest["chains"]:
             raise ValueError(f"{out} has no PLAiD chain to add a skill to")
-        seeds = parse_seeds(args.seeds) if args.seeds else tuple(
+        seeds = parse_seeds(args.seeds) if args.seeds is not None else tuple(
             int(s) for s in manifest["chains"]["plaid"])
         before = {}
         for seed in seeds:

@@ -29,6 +29,12 @@ ZERO_SHOT_TASK = "mixed"
 """Scored after every stage and never trained on."""
 
 
+def check_seed(seed, where: str) -> None:
+    """A seed is an integer >= 0 (what NumPy's ``SeedSequence`` takes)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"{where}: a seed must be an integer >= 0, got {seed!r}")
+
+
 @dataclass(frozen=True)
 class Budget:
     """How long a stage trains: the first of the two limits reached ends it."""
@@ -89,6 +95,7 @@ class StageEval:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
         if not 0.0 <= self.success_fraction <= 1.0:
             raise ValueError(f"success_fraction must be in [0, 1], got {self.success_fraction!r}")
+        check_seed(self.seed, "seed")
         if not self.seconds > 0:
             raise ValueError(f"seconds must be > 0, got {self.seconds!r}")
         if self.checkpoint not in ("best", "latest"):
@@ -167,6 +174,8 @@ class ExperimentConfig:
         check_methods(self.methods, "methods")
         if not self.seeds:
             raise ValueError("seeds must name at least one seed")
+        for seed in self.seeds:
+            check_seed(seed, "seeds")
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
             raise ValueError(f"workers must be an integer >= 1, got {self.workers!r}")
         if self.evaluation.seed == self.train.eval_seed or self.evaluation.seed in self.seeds:
@@ -210,12 +219,17 @@ def parse_seeds(text: str) -> tuple[int, ...]:
                 lo, hi = part.split("-", 1) if not part.startswith("-") else (part, "")
                 lo, hi = int(lo), int(hi)
                 if hi < lo:
-                    raise ValueError
+                    raise ValueError(f"--seeds {text!r}: the range {part} runs backwards; "
+                                     f"write {hi}-{lo}")
                 seeds += range(lo, hi + 1)
             else:
                 seeds.append(int(part))
-    except ValueError:
+    except ValueError as err:
+        if "backwards" in str(err):
+            raise
         raise ValueError(f"--seeds {text!r}: expected seeds like 0-4 or 0,1,3") from None
+    for seed in seeds:
+        check_seed(seed, f"--seeds {text!r}")
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"--seeds {text!r} repeats a seed")
     return tuple(seeds)

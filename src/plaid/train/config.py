@@ -150,6 +150,10 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         terrain_spec(self.task)
+        for name in ("seed", "eval_seed"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name} must be an integer >= 0 (a NumPy seed), got {v!r}")
         if self.algo not in ALGOS:
             raise ValueError(f"algo {self.algo!r} is not one of {', '.join(ALGOS)}")
         if not self.checkpoint_seconds >= 0:
@@ -221,6 +225,10 @@ class TrainConfig:
         against the task's terrain, not the default's."""
         env = data.get("env")
         if isinstance(env, dict) and "task" in data:
+            given = env.get("terrain", data["task"])
+            if given not in (data["task"], EnvConfig.terrain):  # a config.yaml has one of them
+                raise ValueError(f"env.terrain {given!r}: a run's terrain is its task "
+                                 f"({data['task']!r}); set task instead (plaid train --task)")
             data["env"] = dict(env, terrain=data["task"])
         return data
 
