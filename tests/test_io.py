@@ -6,7 +6,8 @@ import stat
 
 import pytest
 
-from plaid.io import atomic_path, atomic_write, atomic_write_bytes, atomic_write_text
+from plaid.io import (atomic_path, atomic_write, atomic_write_bytes, atomic_write_text,
+                      remove_stale_temps)
 
 
 def _usual_mode() -> int:
@@ -66,3 +67,25 @@ def test_a_failed_path_writer_keeps_the_old_file_and_removes_its_temporary(tmp_p
             tmp.write_bytes(b"half a gif")
             raise KeyboardInterrupt  # Ctrl-C in the middle of a write
     assert path.read_bytes() == b"old" and os.listdir(tmp_path) == ["walk.gif"]
+
+
+def test_a_killed_writers_temporaries_are_removed_and_nothing_else(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    # a writer killed mid-write leaves its temporary (SIGKILL runs no cleanup)
+    code = ("import os, time; from plaid.io import atomic_path\n"
+            f"with atomic_path({str(tmp_path / 'latest.pt')!r}) as tmp:\n"
+            "    tmp.write_bytes(b'half'); print(tmp, flush=True); time.sleep(60)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    left = tmp_path / proc.stdout.readline().strip().split("/")[-1]
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    keep = [tmp_path / n for n in ("latest.pt", "best.pt", ".best.x.tmp.pt", "x.tmp.pt")]
+    for path in keep:
+        path.write_bytes(b"keep")
+    assert left.is_file() and left.name.startswith(".latest.") and left.name.endswith(".tmp.pt")
+    assert remove_stale_temps(tmp_path, "latest.pt") == [left]
+    assert not left.exists() and all(p.is_file() for p in keep)
+    assert remove_stale_temps(tmp_path / "nowhere", "latest.pt") == []

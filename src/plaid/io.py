@@ -50,6 +50,17 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         raise
 
 
+def remove_stale_temps(directory: str | os.PathLike, name: str) -> list[Path]:
+    """Remove :func:`atomic_path`'s temporary files for ``directory / name`` that a killed
+    process (SIGKILL, a power cut) left behind; for a writer that owns the directory, before
+    it writes there again. Returns the paths removed."""
+    path = Path(directory) / name
+    stale = sorted(path.parent.glob(f".{path.stem}.*.tmp{path.suffix}"))
+    for tmp in stale:
+        tmp.unlink(missing_ok=True)
+    return stale
+
+
 def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], None]) -> Path:
     """Write ``path`` through ``write(f)``, ``f`` a binary file open for writing; returns the
     path."""

@@ -161,8 +161,11 @@ def test_resume_after_an_interruption_matches_the_uninterrupted_run(tmp_path, mo
     _interrupted_run(tmp_path / "b", monkeypatch)
     assert load_checkpoint(tmp_path / "b/checkpoints/latest.pt")["trainer"]["updates"] == 4
     assert [int(r["updates"]) for r in read_csv(tmp_path / "b/progress.csv")] == [1, 2, 3, 4, 5]
+    stale = tmp_path / "b/checkpoints/.latest.k1ll3d.tmp.pt"  # what a SIGKILL mid-write leaves
+    stale.write_bytes(b"half a checkpoint")
 
     summary = Trainer(TINY, tmp_path / "b", resume=True).run(progress=False)
+    assert not stale.exists()
     assert summary["steps"] == TINY.total_steps and summary["updates"] == 6
     assert_same_weights(weights(tmp_path / "a"), weights(tmp_path / "b"))
     pa, pb = read_csv(tmp_path / "a/progress.csv"), read_csv(tmp_path / "b/progress.csv")

@@ -28,7 +28,7 @@ from plaid.algos.distill import Distill
 from plaid.algos.ppo import PPO
 from plaid.config import differences, dump_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv
-from plaid.io import atomic_write_text
+from plaid.io import atomic_write_text, remove_stale_temps
 from plaid.networks import build_policy, build_value, from_spec, inject_terrain
 from plaid.task.reward import TERMS
 from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
@@ -115,6 +115,8 @@ class Trainer:
         self.env = BipedVectorEnv(config.num_envs, env_cfg,
                                   terrains_per_env=config.env_tasks() if config.tasks else None,
                                   num_threads=config.physics_threads, seed=config.seed)
+        for which in ("latest.pt", "best.pt"):  # a killed run's half-written checkpoints
+            remove_stale_temps(self.ckpt_dir, which)
         latest = self.ckpt_dir / "latest.pt"
         clip_fit = None
         data = load_checkpoint(latest, require=("trainer", "algo", "env", "rng",
