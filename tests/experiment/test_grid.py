@@ -252,10 +252,16 @@ def test_scores_made_with_other_scoring_settings_are_made_again_and_training_is_
                for d in (tmp_path / "stages").iterdir()}
     # what --replace with another episode length leaves: the same stages (keys), new scoring
     shorter = tiny(evaluation={**TINY["evaluation"], "score_at": score_at, "seconds": 0.3})
+    logs = []
     again = run_grid(build_grid(shorter, tmp_path, ["plaid"], [0]), progress=False,
-                     log=lambda _: None)
-    assert again.ok  # scored again (`ran` when each stage is scored as it ends), not trained
-    assert len(again.ran) + len(again.done) == 3
+                     log=logs.append)
+    assert again.ok and again.ran == []  # scored again, not trained
+    if score_at == "stage":  # each stage scores itself again, and says so
+        assert len(again.rescored) == 3 and again.done == []
+        assert sum(line.startswith("rescoring (trained earlier) ") for line in logs) == 3
+        assert sum("(scored again; trained earlier)" in line for line in logs) == 3
+    else:  # done, then the one pass at the end scores them
+        assert len(again.done) == 3 and "scoring 3 stage(s) in one pass" in logs
     assert {d.name: (d / "checkpoints" / "best.pt").stat().st_mtime_ns
             for d in (tmp_path / "stages").iterdir()} == trained
     after = scores(tmp_path)

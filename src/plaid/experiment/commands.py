@@ -152,6 +152,7 @@ def _experiment(args: argparse.Namespace) -> int:
                        mode="replace" if args.merge == "replace" else "extend")
     rc = _outcome_rc(outcome)
     summary = {"out": str(args.out), "stages_run": len(outcome.ran),
+               "stages_rescored": len(outcome.rescored),
                "stages_already_done": len(outcome.done), "failed": sorted(outcome.failed),
                "skipped": outcome.skipped, "minutes": round(outcome.minutes, 2)}
     if not args.no_report:

@@ -187,6 +187,8 @@ def write_manifest(grid: Grid, mode: str = "extend") -> Path:
 class Outcome:
     done: list[str] = field(default_factory=list)
     ran: list[str] = field(default_factory=list)
+    rescored: list[str] = field(default_factory=list)
+    """Stages trained earlier and only scored again (``ran`` has the stages trained)."""
     failed: dict[str, str] = field(default_factory=dict)
     skipped: list[str] = field(default_factory=list)
     minutes: float = 0.0
@@ -222,12 +224,14 @@ class _Progress:
         self.count = 0
         self.failed = 0
 
-    def finish(self, job: StageJob, result: dict, ran: bool, running: int) -> None:
+    def finish(self, job: StageJob, result: dict, ran: bool, running: int,
+               rescored: bool = False) -> None:
         self.count += 1  # stages finished earlier also tell how long a step takes
         self.finished_steps += self.steps.pop(job.dir)
         self.finished_minutes += stage_minutes(result)
         scores = _scores_line(result)
-        how = f"{stage_minutes(result):.1f} min" if ran else "already done"
+        how = "scored again; trained earlier" if rescored else \
+            f"{stage_minutes(result):.1f} min" if ran else "already done"
         self.log(f"[{self.count}/{self.total}] {self.label(job)}: {scores} ({how}); "
                  f"{self.state(running)}; {self.eta()}")
 
@@ -392,11 +396,15 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
     broken: set[Path] = set()
     running = 0
 
+    rescoring: set[Path] = set()  # trained earlier, scored again
+
     def settle(job: StageJob, result: dict | None, error: str | None, ran: bool):
         if error is None:
             finished.add(job.dir)
-            (outcome.ran if ran else outcome.done).append(grid.label(job))
-            tracker.finish(job, result, ran, running)
+            which = outcome.done if not ran else \
+                outcome.rescored if job.dir in rescoring else outcome.ran
+            which.append(grid.label(job))
+            tracker.finish(job, result, ran, running, rescored=ran and job.dir in rescoring)
         else:
             broken.add(job.dir)
             outcome.failed[grid.label(job)] = error
@@ -421,6 +429,8 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
         if result is not None and (at_end or not job_missing_scores(job, result, evaluation)):
             pending.pop(job.dir)
             settle(job, result, None, False)
+        elif result is not None:
+            rescoring.add(job.dir)
     interrupted = False
     try:
         with _signals_interrupt():
@@ -429,7 +439,8 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
                     if running >= backend.slots:
                         break
                     pending.pop(job.dir)
-                    log(f"running {grid.label(job)} -> {job.dir}")
+                    what = "rescoring (trained earlier)" if job.dir in rescoring else "running"
+                    log(f"{what} {grid.label(job)} -> {job.dir}")
                     backend.submit(job)
                     running += 1
                 if not running:
