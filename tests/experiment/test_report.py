@@ -30,11 +30,12 @@ def test_write_report_writes_markdown_and_a_self_contained_html(out: Path, tmp_p
     for name in ("matrix", "figure2_learning", "figure3_distillation", "figure5_tl_only"):
         assert (report_dir / "img" / f"{name}.png").stat().st_size > 1000
         assert f"](img/{name}.png)" in md
-    assert "0.935 ± 0.078 (paper 0.891)" in md          # Table 2, PLAiD on flat
-    assert "0.795 ± 0.120 (paper 0.698)" in md          # and its average
-    assert "+0.100 ± 0.000 (paper +0.054)" in md        # Table 1, PLAiD on flat
-    assert "-0.417 ± 0.118 (paper -0.065)" in md        # TL-Only forgets flat
-    assert "| multitasker (MultiTasker) | 1/2 | 0.850 (paper 0.844) |" in md
+    # two tasks, not the paper's five: its numbers are not beside ours
+    assert "| plaid (PLAiD) | 2/2 | 0.935 ± 0.078 | 0.655 ± 0.163 | 0.795 ± 0.120 |" in md
+    assert "+0.100 ± 0.000 |" in md                     # Table 1, PLAiD on flat
+    assert "-0.417 ± 0.118 |" in md                     # TL-Only forgets flat
+    assert "| multitasker (MultiTasker) | 1/2 | 0.850 |" in md
+    assert "(paper" not in md
     assert f"| parallel | 0/2 | {report.MISSING} | {report.MISSING} |" in md
     assert "| `multi_incline` | multitask | 1/2 | 0.850 | 0.500 | 0.300 |" in md
     assert "7 of 10 stages finished (1 started, 2 pending)" in md
@@ -63,9 +64,41 @@ def test_a_report_of_nothing_finished_is_all_missing(out: Path, tmp_path: Path) 
         evals.unlink()
     md = write_report(out, report_dir=tmp_path / "elsewhere").read_text()
     assert "0 of 10 stages finished" in md
-    assert f"| plaid (PLAiD) | 0/2 | {report.MISSING} (paper 0.891) |" in md
+    assert f"| plaid (PLAiD) | 0/2 | {report.MISSING} | {report.MISSING} |" in md
     assert "distillation after it): no evaluations yet of a stage that learns a task" in md
     assert "Not rendered yet" in md
+
+
+def test_the_papers_numbers_stand_beside_a_curriculum_of_its_five_tasks(out: Path) -> None:
+    from plaid.experiment.paper import PAPER_CURRICULUM
+
+    manifest = json.loads((out / "grid.json").read_text())
+    (out / "grid.json").write_text(json.dumps(dict(manifest, tasks=list(PAPER_CURRICULUM))))
+    md = write_report(out).read_text()
+    assert "0.935 ± 0.078 (paper 0.891)" in md          # Table 2, PLAiD on flat
+    assert "+0.100 ± 0.000 (paper +0.054)" in md        # Table 1, PLAiD on flat
+    assert "-0.417 ± 0.118 (paper -0.065)" in md        # TL-Only forgets flat
+    assert "| multitasker (MultiTasker) | 1/2 | 0.850 (paper 0.844) |" in md
+    assert f"{report.MISSING} (paper 0.698)" in md     # the average needs all five
+
+
+def test_the_status_score_is_the_stages_own_and_the_texts_follow_the_settings(out: Path
+                                                                                ) -> None:
+    for path in out.glob("stages/*/result.json"):
+        result = json.loads(path.read_text())
+        result.setdefault("summary", {})["score"] = 0.123  # the last training evaluation's
+        for score in result["scores"].values():
+            score["scoring"] = {"seconds": 20.0, "seed": 2000, "success_fraction": 0.5,
+                                "checkpoint": "best"}
+        path.write_text(json.dumps(result))
+    md = write_report(out).read_text()
+    # distill_incline seed 0 scored 0.99 on flat and 0.77 on incline: its own score, 0.880
+    assert "| `distill_incline` | 0 | plaid | finished |" in md
+    row = next(line for line in md.splitlines() if line.startswith("| `distill_incline` | 0 "))
+    assert "| 0.880 |" in row and "0.123" not in md
+    assert "covered 50 % of the target distance without falling" in md
+    assert "(episodes of 20 s; the target distance is the target speed times that)" in md
+    assert "80 %" not in md.split("## Success")[1] and "100 m" not in md
 
 
 def test_extra_images_must_exist_and_be_embeddable(out: Path) -> None:

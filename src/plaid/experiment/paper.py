@@ -18,6 +18,10 @@ from __future__ import annotations
 
 from typing import Final
 
+PAPER_CURRICULUM: Final[tuple[str, ...]] = ("flat", "incline", "steps", "slopes", "gaps")
+"""The tasks of the paper's tables, in the order it learns them: its numbers are comparable
+only with a curriculum over the same tasks in the same order."""
+
 PAPER_LABELS: Final[dict[str, str]] = {
     "plaid": "PLAiD",
     "tl-only": "TL-Only",

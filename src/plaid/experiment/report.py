@@ -70,7 +70,7 @@ from plaid.experiment.manifest import GridView, StageEntry, load_grid
 from plaid.experiment.measures import (AVERAGE, MISSING, final_by_seed, final_scores,
                                        forgetting, forgetting_by_seed, matrix, matrix_values,
                                        method_label, summary, task_columns)
-from plaid.experiment.paper import TABLE1_RELATIVE_CHANGE, TABLE2_FINAL_SCORE
+from plaid.experiment.paper import PAPER_CURRICULUM, TABLE1_RELATIVE_CHANGE, TABLE2_FINAL_SCORE
 from plaid.io import atomic_write_text
 from plaid.viz.plots import read_csv
 
@@ -115,6 +115,13 @@ def _seeds_cell(grid: GridView, finished: int) -> str:
     return f"{finished}/{len(grid.seeds)}"
 
 
+def _paper_row(grid: GridView, table: dict[str, dict[str, float]], method: str) -> dict:
+    """The paper's numbers for ``method``'s row, where the curriculum is the paper's (the
+    same tasks in the same order); none for another, whose final policy learned other
+    skills."""
+    return table.get(method, {}) if tuple(grid.tasks) == PAPER_CURRICULUM else {}
+
+
 def _table2(grid: GridView) -> list[str]:
     """Table 2, with a column per zero-shot eval task after the average."""
     zero_shot = [t for t in grid.eval_tasks if t not in grid.tasks]
@@ -123,7 +130,7 @@ def _table2(grid: GridView) -> list[str]:
     for method in grid.methods:
         finals = final_by_seed(grid, method)
         columns = task_columns(finals, grid.tasks)
-        paper = TABLE2_FINAL_SCORE.get(method, {})
+        paper = _paper_row(grid, TABLE2_FINAL_SCORE, method)
         cells = [_cell(columns[t], paper.get(t), len(finals)) for t in [*grid.tasks, AVERAGE]]
         cells += [_cell([v[t] for v in finals.values() if t in v], None, len(finals))
                   for t in zero_shot]
@@ -138,7 +145,7 @@ def _table1(grid: GridView) -> list[str]:
         by_seed = forgetting_by_seed(grid, method)
         columns = task_columns(by_seed, grid.tasks)
         seeds = max((len(v) for v in columns.values()), default=0)
-        paper = TABLE1_RELATIVE_CHANGE.get(method, {})
+        paper = _paper_row(grid, TABLE1_RELATIVE_CHANGE, method)
         cells = [_cell(columns[t], paper.get(t), seeds, signed=True)
                  for t in [*grid.tasks, AVERAGE]]
         rows.append([method_label(method), _seeds_cell(grid, seeds), *cells])
@@ -230,8 +237,10 @@ def _status_row(grid: GridView, stage: StageEntry, seed: int, methods: list[str]
     result = grid.result(stage)
     if result is not None:
         info = result.get("summary", {})
+        scored = [result.get("scores", {}).get(t, {}).get("score") for t in stage.tasks]
+        own = None if None in scored else sum(scored) / len(scored)
         state, steps, minutes, score = ("finished", info.get("steps"), info.get("minutes"),
-                                        info.get("score"))
+                                        own)
     elif run.is_dir():
         progress = run / "progress.csv"
         state, steps, minutes, score = ("started", _last(progress, "steps"),
@@ -250,7 +259,8 @@ def _status(grid: GridView) -> list[str]:
     lines = [f"{finished} of {len(rows)} stages finished "
              f"({sum(row[3] == 'started' for row in rows)} started, "
              f"{sum(row[3] == 'pending' for row in rows)} pending). The score is the "
-             "stage's own (the mean over its tasks); a started stage shows its last evaluation.",
+             f"stage's own (the mean of its scores on its tasks; {MISSING} for a stage not "
+             "scored on them); a started stage shows its last training evaluation.",
              ""]
     return lines + _table(["stage", "seed", "used by", "state", "env steps", "training minutes",
                            "score", "dir"], rows)
@@ -290,6 +300,30 @@ def _scoring(grid: GridView) -> list[str]:
     return lines + [""] if lines else []
 
 
+def _settings(grid: GridView) -> dict | None:
+    """The scoring settings every recorded score shares; None where they differ or none is
+    recorded."""
+    found = {tuple(sorted(score["scoring"].items()))
+             for result in grid.results.values() for score in result.get("scores", {}).values()
+             if isinstance(score.get("scoring"), dict)}
+    return dict(found.pop()) if len(found) == 1 else None
+
+
+def _success_bar(grid: GridView) -> str:
+    """What an episode must cover to succeed, in this experiment's settings."""
+    c = _settings(grid)
+    if c is None or "success_fraction" not in c:
+        return "the success fraction of the target distance (the Scored line above)"
+    return f"{100 * c['success_fraction']:g} % of the target distance"
+
+
+def _episode_length(grid: GridView) -> str:
+    c = _settings(grid)
+    if c is None or "seconds" not in c:
+        return "episodes as the Scored line above says"
+    return f"episodes of {c['seconds']:g} s; the target distance is the target speed times that"
+
+
 def _image(caption: str, path: Path | None, report_dir: Path, absent: str = "") -> list[str]:
     """An image's Markdown line (its path relative to the report), or ``absent`` without one."""
     if path is None:
@@ -311,7 +345,7 @@ def _markdown(grid: GridView, report_dir: Path, figures: dict[str, Path | None],
         "",
         "## Status", "", *_status(grid), "",
         "## Success: does the final policy cross each terrain?", "",
-        "The fraction of evaluation episodes that covered 80 % of the target distance without "
+        f"The fraction of evaluation episodes that covered {_success_bar(grid)} without "
         "falling, then the change against each task's expert (final - expert, both on the "
         "expert's scoring terrains).", "",
         *_success_table(grid), "",
@@ -319,8 +353,8 @@ def _markdown(grid: GridView, report_dir: Path, figures: dict[str, Path | None],
         "## Table 1: relative change of each task's score, final vs expert (forgetting)", "",
         *_table1(grid), "",
         "## What the final policy does", "",
-        "Falls and distance walked per evaluation episode (the target speed, 1 m/s, covers "
-        "about 100 m in an episode), mean over seeds.", "",
+        f"Falls and distance walked per evaluation episode ({_episode_length(grid)}), mean "
+        "over seeds.", "",
         *_behaviour_table(grid), "",
         "## The task x stage matrix", "",
         "Each stage's policy on every evaluation task, mean over the seeds where it "
