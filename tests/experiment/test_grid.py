@@ -382,3 +382,32 @@ def test_extend_refuses_to_replace_a_chain_with_another_configs(tmp_path):
         check_directory(build_grid(tiny(tasks=["flat"]), tmp_path, ["plaid"], [0]), "extend")
     with pytest.raises(ConfigError, match=r"\(distill.steps differs\)"):
         check_directory(build_grid(other, tmp_path, ["plaid"], [0]), "new")
+
+
+@pytest.mark.parametrize("own, share, expected", [
+    ((2, 0), (2, 2), (2, 2)),    # the defaults on 2 cores: the main job's
+    ((1, 0), (2, 2), (1, 2)),    # one torch thread asked for: kept (bit-exact resumes)
+    ((2, 0), (1, 1), (1, 1)),    # two workers on 2 cores: capped at the share
+    ((4, 3), (8, 8), (4, 3)),    # a bigger machine: the config's counts
+    ((2, 0), (None, None), (2, 0)),  # no share: as configured
+])
+def test_a_stage_runs_on_its_configs_threads_capped_at_its_share(own, share, expected):
+    from plaid.experiment.stage import stage_threads
+    from plaid.train.runner import TrainConfig
+
+    config = TrainConfig(torch_threads=own[0], physics_threads=own[1])
+    got = stage_threads(config, *share)
+    assert (got.torch_threads, got.physics_threads) == expected
+
+
+def test_thread_counts_and_when_scores_are_made_leave_it_the_same_experiment(tmp_path):
+    from plaid.experiment.grid import check_directory, config_changes, write_manifest
+
+    write_manifest(build_grid(tiny(), tmp_path, ["plaid"], [0]))
+    same = tiny(train={**TINY["train"], "torch_threads": 2, "physics_threads": 2,
+                       "checkpoint_seconds": 5.0},
+                evaluation={**TINY["evaluation"], "score_at": "end"})
+    assert config_changes(build_grid(same, tmp_path, ["plaid"], [0])) == []
+    assert check_directory(build_grid(same, tmp_path, ["plaid"], [0]), "new") == []
+    other = tiny(train={**TINY["train"], "num_envs": 8})
+    assert config_changes(build_grid(other, tmp_path, ["plaid"], [0])) == ["train.num_envs"]

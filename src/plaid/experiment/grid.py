@@ -34,6 +34,7 @@ from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
 from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
 from plaid.experiment.stage import job_missing_scores, read_result, run_stage, score_stages
 from plaid.io import atomic_write_text
+from plaid.train.config import RUNTIME_FIELDS
 
 MANIFEST = "grid.json"
 
@@ -45,6 +46,11 @@ only the new ones (the stage directories no chain uses any more are listed, neve
 SAME_EXPERIMENT_FIELDS = ("methods", "seeds", "workers", "cluster")
 """Config fields that choose what runs, or how, not what a stage computes: an experiment may be
 run again with others and stays the same experiment."""
+
+SAME_RESULT_FIELDS = ("evaluation.score_at",)
+"""Fields that choose when the same numbers are made (each stage as it ends, or all at the
+end); with the training's ``RUNTIME_FIELDS`` (threads, checkpoint timing) anywhere in the
+config, they leave it the same experiment."""
 
 
 @dataclass
@@ -104,7 +110,8 @@ def config_changes(grid: Grid) -> list[str]:
         return []
     old = to_dict(load_experiment(path))
     return [k for k in differences(old, to_dict(grid.config))
-            if k.split(".")[0] not in SAME_EXPERIMENT_FIELDS]
+            if k.split(".")[0] not in SAME_EXPERIMENT_FIELDS
+            and k.split(".")[-1] not in RUNTIME_FIELDS and k not in SAME_RESULT_FIELDS]
 
 
 def orphaned_stages(grid: Grid) -> list[str]:

@@ -26,7 +26,7 @@ from plaid.experiment.config import StageEval
 from plaid.experiment.plan import StageJob
 from plaid.io import atomic_write_text
 from plaid.train.evaluate import Evaluator
-from plaid.train.runner import Trainer, load_policy
+from plaid.train.runner import TrainConfig, Trainer, load_policy
 
 RESULT = "result.json"
 SCORE_KEYS = ("success", "fall_rate", "distance", "speed", "score", "score_std", "seconds")
@@ -144,6 +144,22 @@ def _kept(result: dict) -> dict[str, Any]:
     return kept
 
 
+def stage_threads(config: TrainConfig, torch_threads: int | None,
+                  physics_threads: int | None) -> TrainConfig:
+    """``config`` on a backend's share of the cores: the config's own thread counts, capped at
+    the share (``physics_threads`` 0, all cores, becomes the share). The config's
+    ``torch_threads`` is kept below the cap because PyTorch's products round by their thread
+    count: an experiment computes the same numbers on any machine that gives a stage that
+    many cores. None leaves a count as it is."""
+    threads = {}
+    if torch_threads is not None:
+        threads["torch_threads"] = min(config.torch_threads, torch_threads)
+    if physics_threads is not None:
+        threads["physics_threads"] = physics_threads if config.physics_threads == 0 \
+            else min(config.physics_threads, physics_threads)
+    return dataclasses.replace(config, **threads) if threads else config
+
+
 def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
               torch_threads: int | None = None, physics_threads: int | None = None) -> dict:
     """Train ``job`` (or resume it), score it on ``job.eval_tasks`` and write its result. With
@@ -161,11 +177,7 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     if missing_inputs:
         raise RuntimeError(f"{job.label} needs the finished stage(s) {', '.join(missing_inputs)}")
     start = time.perf_counter()
-    config = job.config
-    threads = {k: v for k, v in (("torch_threads", torch_threads),
-                                 ("physics_threads", physics_threads)) if v is not None}
-    if threads:
-        config = dataclasses.replace(config, **threads)
+    config = stage_threads(job.config, torch_threads, physics_threads)
     resume = (job.dir / "checkpoints" / "latest.pt").is_file()
     if not resume and job.dir.exists():
         shutil.rmtree(job.dir)
