@@ -160,7 +160,8 @@ def test_replace_lists_the_stages_no_chain_uses_any_more(tmp_path):
         check_directory(new)
     # rl_flat changed, so every stage after it changed too: all the old ones are orphaned
     assert check_directory(new, "replace") == sorted(j.dir.name for j in old.jobs)
-    assert check_directory(new, "extend") == []
+    with pytest.raises(ValueError, match="already holds plaid seed 0 with another config"):
+        check_directory(new, "extend")  # it would replace the chain: --replace says so
     write_manifest(new, "replace")
     manifest = json.loads((out / "grid.json").read_text())
     assert [s["dir"] for s in manifest["chains"]["plaid"]["0"]] == [
