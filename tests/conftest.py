@@ -34,3 +34,31 @@ def unwritable_dir(tmp_path):
         os.unlink(tmp)
         yield Path("/proc")
     path.chmod(0o700)
+
+
+@pytest.fixture
+def signal_when():
+    """``signal_when(proc, ready, send, wait=60, ready_within=120)``: poll ``ready()`` while
+    ``proc`` runs (``ready_within`` seconds at most), then call ``send()`` and return
+    ``proc``'s stderr once it exits (within ``wait`` seconds); ``proc`` is killed if the test
+    fails on the way."""
+    import subprocess
+    import time
+
+    def run(proc: subprocess.Popen, ready, send, wait: float = 60,
+            ready_within: float = 120) -> str:
+        deadline = time.monotonic() + ready_within
+        try:
+            while not ready():
+                assert proc.poll() is None, "the process ended before it could be stopped"
+                assert time.monotonic() < deadline, "not ready in time"
+                time.sleep(0.005)
+            send()
+            _, err = proc.communicate(timeout=wait)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        return err.decode() if isinstance(err, bytes) else err
+
+    return run

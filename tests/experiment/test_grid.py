@@ -318,8 +318,8 @@ def _alive(pid: int) -> bool:
 @pytest.mark.slow
 @pytest.mark.parametrize("sig, group", [(signal.SIGINT, False), (signal.SIGTERM, False),
                                         (signal.SIGINT, True)])
-def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(tmp_path, sig,
-                                                                                group):
+def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(
+        tmp_path, signal_when, sig, group):
     """The signal goes to the grid's process alone (as ``kill`` sends it) or to its process
     group (a terminal's Ctrl-C): the grid passes it to its workers, each stage stops at the
     end of its update with a checkpoint (its log's last update, nothing lost), the command
@@ -333,25 +333,20 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(tm
                              "--no-report", "--no-progress", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
-    deadline = time.monotonic() + 180
-    try:
-        while True:
-            assert proc.poll() is None and time.monotonic() < deadline, "no stage started"
-            logs = list((out / "stages").glob("rl_*/progress.csv")) \
-                if (out / "stages").exists() else []
-            if len(logs) == 2 and all(len(p.read_text().splitlines()) > 2 for p in logs):
-                break
-            time.sleep(0.05)
-        workers = _children(proc.pid)
+    workers: set[int] = set()
+
+    def ready() -> bool:  # both stages have logged an update
+        logs = list((out / "stages").glob("rl_*/progress.csv"))
+        return len(logs) == 2 and all(len(p.read_text().splitlines()) > 2 for p in logs)
+
+    def send() -> None:
+        workers.update(_children(proc.pid))
         if group:
             os.killpg(proc.pid, sig)
         else:
             proc.send_signal(sig)
-        _, err = proc.communicate(timeout=90)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+
+    err = signal_when(proc, ready, send, wait=90, ready_within=180)
     assert proc.returncode == 130, err
     assert err.splitlines()[-1] == (f"plaid experiment: stopped by {signal.Signals(sig).name}; "
                                     f"each stage running saved a checkpoint; resume with the "

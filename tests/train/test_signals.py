@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -29,26 +28,16 @@ def uninterrupted(tmp_path_factory):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_saves_the_run_and_a_resume_matches_the_uninterrupted_run(
-        uninterrupted, tmp_path, capsys, sig):
+        uninterrupted, tmp_path, capsys, signal_when, sig):
     out = tmp_path / "b"
     env = dict(os.environ, OMP_NUM_THREADS="1")
     proc = subprocess.Popen([sys.executable, "-m", "plaid", "train", "--out", str(out),
                              *CLI_ARGS], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     progress = out / "progress.csv"
-    deadline = time.monotonic() + 120
-    try:
-        while len(_logged_updates(progress)) < 3:
-            assert proc.poll() is None, "the run ended before it could be stopped"
-            assert time.monotonic() < deadline, "no progress in time"
-            time.sleep(0.005)
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    err = signal_when(proc, lambda: len(_logged_updates(progress)) >= 3,
+                      lambda: proc.send_signal(sig))
     assert proc.returncode == 130
-    lines = [line for line in err.decode().splitlines() if line.strip()]
+    lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1, lines
     assert lines[0].startswith("plaid train: stopped by " + signal.Signals(sig).name)
     assert f"resume with plaid train --out {out} --resume" in lines[0]
@@ -73,7 +62,7 @@ WIDE_ARGS = ["--steps", "8192", "--set", "num_envs=64", "--set", "ppo.num_steps=
              "--set", "checkpoint_every=2048", "--set", "torch_threads=2", "--no-progress"]
 
 
-def test_with_two_threads_a_resume_is_exact_under_mkl_cbwr_compatible(tmp_path):
+def test_with_two_threads_a_resume_is_exact_under_mkl_cbwr_compatible(tmp_path, signal_when):
     env = dict(os.environ, MKL_CBWR="COMPATIBLE")
     plaid = [sys.executable, "-m", "plaid", "train"]
     a, b = tmp_path / "a", tmp_path / "b"
@@ -81,18 +70,8 @@ def test_with_two_threads_a_resume_is_exact_under_mkl_cbwr_compatible(tmp_path):
                    capture_output=True)
     proc = subprocess.Popen(plaid + ["--out", str(b), *WIDE_ARGS], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 120
-    try:
-        while len(_logged_updates(b / "progress.csv")) < 2:
-            assert proc.poll() is None, "the run ended before it could be stopped"
-            assert time.monotonic() < deadline, "no progress in time"
-            time.sleep(0.005)
-        proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    signal_when(proc, lambda: len(_logged_updates(b / "progress.csv")) >= 2,
+                lambda: proc.send_signal(signal.SIGINT))
     assert proc.returncode == 130
     subprocess.run(plaid + ["--out", str(b), "--resume", "--no-progress"], env=env, check=True,
                    capture_output=True)
