@@ -110,3 +110,15 @@ def test_importing_plaid_leaves_torch_until_a_policy_is_asked_for():
     assert "Policy" in plaid.__all__ and isinstance(plaid.Policy, type)
     with pytest.raises(AttributeError, match="no attribute 'policy_x'"):
         plaid.policy_x
+
+
+def test_its_envs_on_another_terrain_leave_the_tasks_terrain_params(run):
+    from plaid.config import apply_overrides
+
+    trained = plaid.Policy.load(run, "latest")
+    config = apply_overrides(trained.config, ["env.terrain_params={step_height: [0.2, 0.2]}"])
+    policy = plaid.Policy(trained._act, config, run)
+    assert policy.make_env().unwrapped.config.terrain_params == {"step_height": [0.2, 0.2]}
+    gaps = policy.make_env("gaps").unwrapped.config
+    assert gaps.terrain == "gaps" and gaps.terrain_params == {}
+    assert policy.make_vector_env(2, "slopes").config.terrain_params == {}

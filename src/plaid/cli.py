@@ -268,6 +268,8 @@ def _train_config(args: argparse.Namespace):
     flags = {"task": args.task, "algo": args.algo, "seed": args.seed,
              "total_steps": args.steps, "minutes": args.minutes, "init": args.init}
     flags = {k: v for k, v in flags.items() if v is not None}
+    if any(o.partition("=")[0].strip() == "env.terrain" for o in args.overrides):
+        raise ConfigError("--set env.terrain: a run's terrain is its task; use --task")
     if not args.resume:
         base = load(args.config, "--config") if args.config is not None else TrainConfig()
         return apply_overrides(base, args.overrides, flags)
@@ -505,7 +507,7 @@ def _interrupted(args: argparse.Namespace, err: KeyboardInterrupt) -> str:
         saved = "interrupted"
     else:  # the grid's own handler names the signal; its stages stopped with checkpoints
         saved = (f"stopped by {err.args[0]}" if err.args else "interrupted") + \
-            "; each stage running saved a checkpoint"
+            "; finished stages are kept, and a stopped one continues from its checkpoint"
     return f"{saved}; resume with {again}"
 
 

@@ -255,6 +255,12 @@ def differences(a: dict, b: dict, prefix: str = "") -> list[str]:
     return out
 
 
+def check_seed(seed, where: str) -> None:
+    """A seed is an integer >= 0 (what NumPy's ``SeedSequence`` takes)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"{where}: a seed must be an integer >= 0, got {seed!r}")
+
+
 def apply_overrides(config: T, overrides: list[str], fields: dict | None = None) -> T:
     """``config`` with top-level ``fields`` replaced and ``a.b.c=value`` overrides applied
     (values parsed as YAML 1.2), validated once, after all of them."""

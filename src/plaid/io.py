@@ -26,6 +26,11 @@ from pathlib import Path
 from typing import BinaryIO
 
 
+def _temp_affixes(path: Path) -> tuple[str, str]:
+    """The prefix and suffix of :func:`atomic_path`'s temporary files for ``path``."""
+    return f".{path.stem}.", f".tmp{path.suffix}"
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """A temporary path beside ``path`` to write to, moved into place when the block ends
@@ -33,8 +38,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     that tell the format from it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
-                                dir=path.parent)
+    prefix, suffix = _temp_affixes(path)
+    fd, name = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=path.parent)
     os.close(fd)
     tmp = Path(name)
     try:
@@ -55,7 +60,8 @@ def remove_stale_temps(directory: str | os.PathLike, name: str) -> list[Path]:
     process (SIGKILL, a power cut) left behind; for a writer that owns the directory, before
     it writes there again. Returns the paths removed."""
     path = Path(directory) / name
-    stale = sorted(path.parent.glob(f".{path.stem}.*.tmp{path.suffix}"))
+    prefix, suffix = _temp_affixes(path)
+    stale = sorted(path.parent.glob(f"{prefix}*{suffix}"))
     for tmp in stale:
         tmp.unlink(missing_ok=True)
     return stale

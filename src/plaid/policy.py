@@ -76,7 +76,8 @@ class Policy:
 
     def _env_config(self, terrain: str | None, evaluation: bool) -> tuple[str, EnvConfig]:
         config = self.env_config.for_evaluation() if evaluation else self.env_config
-        return terrain or self.task, config
+        terrain = terrain or self.task
+        return terrain, config.on_terrain(terrain)
 
     def make_env(self, terrain: str | None = None, evaluation: bool = True,
                  **kwargs: Any):

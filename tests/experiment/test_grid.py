@@ -315,6 +315,57 @@ def _alive(pid: int) -> bool:
     return "\nState:\tZ" not in status  # a zombie has ended
 
 
+def _long_grid(tmp_path: Path, out: Path) -> subprocess.Popen:
+    """``plaid experiment`` of two long stages on two workers, in a session of its own."""
+    path = tmp_path / "long.yaml"
+    path.write_text(yaml.safe_dump(dict(TINY, first={"steps": STEPS * 2000})))
+    return subprocess.Popen([sys.executable, "-m", "plaid.cli", "experiment", str(path),
+                             "--methods", "parallel", "--seeds", "0", "--workers", "2",
+                             "--no-report", "--no-progress", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+
+def test_a_pool_workers_sigint_stops_its_stage_and_is_ignored_while_idle():
+    # what a worker does with the grid's SIGINT outside training (loading, scoring): stop
+    code = """
+import os, signal, time
+from plaid.experiment import grid
+grid._worker_start(os.getppid())
+os.kill(os.getpid(), signal.SIGINT); time.sleep(0.2)   # idle: ignored
+print("idle: went on", flush=True)
+grid._JOB_RUNNING = True
+try:
+    os.kill(os.getpid(), signal.SIGINT); time.sleep(5)
+    print("running: went on")
+except KeyboardInterrupt as err:
+    print("running: stopped by", err)
+print("group leader:", os.getpgrp() == os.getpid())
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.splitlines()
+    assert out == ["idle: went on", "running: stopped by SIGINT", "group leader: True"]
+
+
+@pytest.mark.slow
+def test_a_signal_before_the_workers_start_their_stages_stops_the_grid(tmp_path, signal_when):
+    out = tmp_path / "out"
+    proc = _long_grid(tmp_path, out)
+    workers: set[int] = set()
+
+    def ready() -> bool:  # two workers, before their stages train
+        workers.update(_children(proc.pid))
+        return len(workers) >= 3  # and the resource tracker
+
+    start = time.monotonic()
+    err = signal_when(proc, ready, lambda: proc.send_signal(signal.SIGINT), wait=60)
+    assert proc.returncode == 130, err
+    assert time.monotonic() - start < 60  # not the stages' whole budgets
+    time.sleep(1.0)
+    assert not [pid for pid in workers if _alive(pid)]
+    assert not list(out.glob("stages/*/result.json"))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sig, group", [(signal.SIGINT, False), (signal.SIGTERM, False),
                                         (signal.SIGINT, True)])
@@ -324,15 +375,8 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(
     group (a terminal's Ctrl-C): the grid passes it to its workers, each stage stops at the
     end of its update with a checkpoint (its log's last update, nothing lost), the command
     says how to resume and exits 130, and no worker is left running."""
-    config = dict(TINY, first={"steps": STEPS * 2000})
-    path = tmp_path / "long.yaml"
-    path.write_text(yaml.safe_dump(config))
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "plaid.cli", "experiment", str(path),
-                             "--methods", "parallel", "--seeds", "0", "--workers", "2",
-                             "--no-report", "--no-progress", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = _long_grid(tmp_path, out)
     workers: set[int] = set()
 
     def ready() -> bool:  # both stages have logged an update
@@ -349,8 +393,8 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(
     err = signal_when(proc, ready, send, wait=90, ready_within=180)
     assert proc.returncode == 130, err
     assert err.splitlines()[-1] == (f"plaid experiment: stopped by {signal.Signals(sig).name}; "
-                                    f"each stage running saved a checkpoint; resume with the "
-                                    f"same command again")
+                                    f"finished stages are kept, and a stopped one continues "
+                                    f"from its checkpoint; resume with the same command again")
     stages = sorted((out / "stages").glob("rl_*"))
     assert len(stages) == 2 and all((d / "checkpoints" / "latest.pt").is_file() for d in stages)
     assert all(read_result(d) is None for d in stages)  # stopped, not finished

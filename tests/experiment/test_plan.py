@@ -174,8 +174,8 @@ def test_seeds_parse_ranges_and_lists():
 @pytest.mark.parametrize("field, value, match", [
     ("seeds", [0, -1], "seeds: a seed must be an integer >= 0, got -1"),
     ("evaluation", {"seed": -5}, "seed: a seed must be an integer >= 0, got -5"),
-    ("train", {"seed": -2}, r"seed must be an integer >= 0 \(a NumPy seed\), got -2"),
-    ("train", {"eval_seed": -1}, "eval_seed must be an integer >= 0"),
+    ("train", {"seed": -2}, "seed: a seed must be an integer >= 0, got -2"),
+    ("train", {"eval_seed": -1}, "eval_seed: a seed must be an integer >= 0, got -1"),
 ])
 def test_negative_seeds_are_refused_before_any_work(field, value, match):
     with pytest.raises(ValueError, match=match):

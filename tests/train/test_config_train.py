@@ -77,16 +77,17 @@ def test_bad_task_weights_name_the_field():
         TrainConfig(tasks=FIVE, num_envs=2)
 
 
-def test_the_envs_terrain_is_the_task_and_another_one_is_an_error():
-    import pytest
-
-    from plaid.config import from_dict, to_dict
+def test_the_envs_terrain_is_the_task_and_a_set_of_it_is_an_error(tmp_path, capsys):
+    from plaid.cli import main
+    from plaid.config import apply_overrides, to_dict
     from plaid.train.config import TrainConfig
 
-    config = from_dict(TrainConfig, {"task": "steps", "env": {"terrain": "steps"}})
-    assert config.env.terrain == config.env_config.terrain == "steps"
-    # a config.yaml written from a TrainConfig holds the default terrain or the task
-    assert from_dict(TrainConfig, to_dict(TrainConfig(task="gaps"))).env_config.terrain == "gaps"
-    with pytest.raises(ValueError, match=r"env.terrain 'slopes': a run's terrain is its task "
-                                         r"\('steps'\); set task instead"):
-        from_dict(TrainConfig, {"task": "steps", "env": {"terrain": "slopes"}})
+    # a config.yaml holds the task's terrain; another --task takes the run to that task
+    saved = apply_overrides(TrainConfig(), [], {"task": "steps"})
+    assert to_dict(saved)["env"]["terrain"] == "steps"
+    again = apply_overrides(saved, [], {"task": "gaps"})
+    assert again.env.terrain == again.env_config.terrain == "gaps"
+    out = tmp_path / "run"
+    assert main(["train", "--out", str(out), "--set", "env.terrain=slopes"]) == 2
+    assert "--set env.terrain: a run's terrain is its task; use --task" in capsys.readouterr().err
+    assert not out.exists()

@@ -67,9 +67,10 @@ class BipedEnv(gym.Env):
 
     @property
     def level(self) -> float:
-        """The terrain's difficulty in [0, 1] for this and the next episode (1 without the
-        curriculum; with it, set when an episode ends and back to its start at a seeded
-        reset)."""
+        """The terrain's difficulty in [0, 1] (1 without the curriculum). With it, the level
+        for the next episode is set when an episode ends in the env (a fall, a stall, the end
+        of the terrain; not a cut by ``TimeLimit``, which the env does not see), and goes back
+        to its start at a seeded reset."""
         return float(self._vec.levels[0])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

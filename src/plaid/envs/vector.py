@@ -157,6 +157,13 @@ class EnvConfig:
         params.update(self.train_terrains.get(kind, {}))
         return terrains.make_config(kind, params)
 
+    def on_terrain(self, kind: str) -> "EnvConfig":
+        """This config with ``kind`` as its terrain: ``terrain_params`` belong to its own
+        terrain, so another kind starts from that kind's defaults."""
+        if kind == self.terrain:
+            return self
+        return dataclasses.replace(self, terrain=kind, terrain_params={})
+
     def for_evaluation(self) -> "EnvConfig":
         """This task as it is measured: no stall or sink termination, no curriculum (full
         ranges), no training-only terrains, and the reward without its speed gate, training

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from plaid.config import ConfigError, from_dict, load_yaml
+from plaid.config import ConfigError, check_seed, from_dict, load_yaml
 from plaid.physics.terrain import terrain_spec
 from plaid.train.config import TrainConfig
 
@@ -27,12 +27,6 @@ METHOD_LABELS = {"plaid": "PLAiD", "multitasker": "MultiTasker", "parallel": "Pa
 
 ZERO_SHOT_TASK = "mixed"
 """Scored after every stage and never trained on."""
-
-
-def check_seed(seed, where: str) -> None:
-    """A seed is an integer >= 0 (what NumPy's ``SeedSequence`` takes)."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"{where}: a seed must be an integer >= 0, got {seed!r}")
 
 
 @dataclass(frozen=True)

@@ -314,26 +314,47 @@ class InProcess(Backend):
         return [(job, result, None)]
 
 
+_JOB_RUNNING = False
+"""In a pool worker: whether it is running a stage (:func:`_pool_job`)."""
+
+
 def _worker_start(parent: int) -> None:
-    """A pool worker's set-up. It leaves the terminal's process group and ignores SIGINT
-    outside training, so that a Ctrl-C reaches its stage once, through the grid, which passes
-    one SIGINT to each worker (training installs its own handler: one signal stops a stage at
-    the end of its update, a second at once). A worker whose grid died stops its stage the
-    same way, and exits a minute later if it is not training."""
+    """A pool worker's set-up. It leaves the terminal's process group, so that a Ctrl-C reaches
+    its stage once, through the grid, which passes one SIGINT to each worker (a second would
+    stop a training at once, not at the end of its update). SIGINT stops the stage: training
+    installs its own handler (at the end of the update, with a checkpoint), and before or
+    after training (loading, scoring) it raises ``KeyboardInterrupt``; an idle worker ignores
+    it. A worker whose grid died stops its stage the same way and exits once it has."""
     import signal
     import threading
 
     os.setpgrp()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def interrupt(signum, frame):
+        if _JOB_RUNNING:
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    signal.signal(signal.SIGINT, interrupt)
 
     def watch() -> None:
         while os.getppid() == parent:
             time.sleep(1.0)
         os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(60.0)
+        while _JOB_RUNNING:
+            time.sleep(1.0)
         os._exit(1)
 
     threading.Thread(target=watch, daemon=True, name="plaid-grid-watch").start()
+
+
+def _pool_job(job: StageJob, evaluation: StageEval, threads: int) -> dict:
+    """:func:`_run_job` in a pool worker, marked as running for the worker's SIGINT."""
+    global _JOB_RUNNING
+    _JOB_RUNNING = True
+    try:
+        return _run_job(job, evaluation, threads, False)
+    finally:
+        _JOB_RUNNING = False
 
 
 class ProcessPool(Backend):
@@ -352,7 +373,7 @@ class ProcessPool(Backend):
         return f"{self.slots} stages at a time on {self.cores} cores"
 
     def submit(self, job: StageJob) -> None:
-        future = self.pool.submit(_run_job, job, self.evaluation, self.cores_per_stage, False)
+        future = self.pool.submit(_pool_job, job, self.evaluation, self.cores_per_stage)
         self.running[future] = job
 
     def wait(self):
@@ -375,6 +396,8 @@ class ProcessPool(Backend):
             for process in processes:
                 if process.is_alive():
                     os.kill(process.pid, signal.SIGINT)
+        for process in processes:  # each stage stopped, its checkpoint written
+            process.join()
         self.pool.shutdown(wait=True)
 
 
@@ -461,7 +484,8 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
     finally:
         backend.close(interrupted)
     if at_end:
-        _score_at_end(grid, [j for j in jobs if j.dir in finished], outcome, log)
+        with _signals_interrupt():
+            _score_at_end(grid, [j for j in jobs if j.dir in finished], outcome, log)
     outcome.minutes = (time.perf_counter() - start) / 60.0
     return outcome
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from plaid.algos.config import DistillConfig, PPOConfig, PTDConfig
+from plaid.config import check_seed
 from plaid.envs.vector import EnvConfig
 from plaid.networks.config import NetConfig
 from plaid.physics.terrain import terrain_spec
@@ -151,9 +152,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         terrain_spec(self.task)
         for name in ("seed", "eval_seed"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"{name} must be an integer >= 0 (a NumPy seed), got {v!r}")
+            check_seed(getattr(self, name), name)
         if self.algo not in ALGOS:
             raise ValueError(f"algo {self.algo!r} is not one of {', '.join(ALGOS)}")
         if not self.checkpoint_seconds >= 0:
@@ -225,10 +224,6 @@ class TrainConfig:
         against the task's terrain, not the default's."""
         env = data.get("env")
         if isinstance(env, dict) and "task" in data:
-            given = env.get("terrain", data["task"])
-            if given not in (data["task"], EnvConfig.terrain):  # a config.yaml has one of them
-                raise ValueError(f"env.terrain {given!r}: a run's terrain is its task "
-                                 f"({data['task']!r}); set task instead (plaid train --task)")
             data["env"] = dict(env, terrain=data["task"])
         return data
 

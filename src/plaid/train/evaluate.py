@@ -112,7 +112,7 @@ class Evaluator:
         # terrain_params belong to the env's own terrain; every other task gets its defaults
         config = dataclasses.replace(env_config.for_evaluation(), episode_seconds=seconds)
         if env_config.terrain not in self.tasks:
-            config = dataclasses.replace(config, terrain=self.tasks[0], terrain_params={})
+            config = config.on_terrain(self.tasks[0])
         self.success_fraction = success_fraction
         self.counts = tuple(int(c) for c in counts)
         """Episodes of each block (each entry of ``tasks``)."""
