@@ -273,14 +273,18 @@ class BipedVectorEnv(VectorEnv):
         self._phase0 = np.zeros(self.num_envs)
         self._returns = np.zeros(self.num_envs)
         self._stall_x = np.zeros(self.num_envs)
-        self.levels = np.full(self.num_envs, config.curriculum.start)
+        self.levels = np.full(self.num_envs, self._start_level)
         """Each env's terrain difficulty in [0, 1] (1 when the curriculum is off)."""
-        if not config.curriculum.enabled:
-            self.levels[:] = 1.0
         self._obs = np.zeros((self.num_envs, obs_layout.OBS_SIZE), dtype=np.float64)
         self.physics_errors = 0
         self._rngs: list[np.random.Generator] = []
         self._seed(seed)
+
+    @property
+    def _start_level(self) -> float:
+        """A new env's level: the curriculum's start, or 1 (full ranges) without it."""
+        curriculum = self.config.curriculum
+        return curriculum.start if curriculum.enabled else 1.0
 
     @property
     def batch(self) -> mujoco.batch.Batch:
@@ -336,8 +340,7 @@ class BipedVectorEnv(VectorEnv):
             ids = np.flatnonzero(mask)
         if seed is not None:
             self._seed(seed, ids)
-            self.levels[ids] = self.config.curriculum.start \
-                if self.config.curriculum.enabled else 1.0
+            self.levels[ids] = self._start_level
         if mask is None:
             self.physics_errors = 0
         self._ended[ids] = False
