@@ -210,33 +210,42 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
     assert sorted(before.count(t) for t in ("flat", "incline", "steps", "slopes")) == [16] * 4
 
 
-def test_the_main_jobs_keys_are_fixed(tmp_path):
-    # `make run` computes run 18 (docs/RESULTS.md): run 17's stages, but for the last
-    # distillation's critic, which it no longer distils (`distill.value_coef: 0`; the same
-    # policy). A change to what the preset computes must change this test, and the docs must
-    # say what it measured
+MAIN_JOB_KEYS = {
+    "float32": {"rl_flat": "fd85a95586", "tl_incline": "691092fb11",
+                "distill_incline": "326ab5dbe2", "tl_steps": "f1f799b49d",
+                "distill_steps": "a3e772c399", "tl_slopes": "5de2ebebb8",
+                "distill_slopes": "3409fc191d", "tl_gaps": "8d7afc317a",
+                "distill_gaps": "9116f32021"},
+    "bfloat16": {"rl_flat": "46a29bab88", "tl_incline": "81be54e93c",
+                 "distill_incline": "0bd580425d", "tl_steps": "9e5592e6f0",
+                 "distill_steps": "e7db2c7dce", "tl_slopes": "3b4f526be1",
+                 "distill_slopes": "31da3fef70", "tl_gaps": "111ba86e81",
+                 "distill_gaps": "c1c9754983"},
+}
+
+
+@pytest.mark.parametrize("dtype", ["float32", "bfloat16"])
+def test_the_main_jobs_keys_are_fixed(dtype, monkeypatch, tmp_path):
+    # `make run` computes run 18 (docs/RESULTS.md), under the effective-config keys of
+    # plaid 0.2 (CHANGELOG.md): one set on a CPU that updates in float32, another where
+    # `update_dtype: auto` means bfloat16. A change to what the preset computes must change
+    # this test, and the docs must say what it measured
+    from plaid.algos import base
+
+    monkeypatch.setattr(base, "native_bfloat16", lambda: dtype == "bfloat16")
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, load_experiment("plaid"),
                                                      tmp_path)}
-    assert keys == {"rl_flat": "84acba4097", "tl_incline": "d79c5ff755",
-                    "distill_incline": "e60d52e8e0", "tl_steps": "461582a78a",
-                    "distill_steps": "ed4eb5bf1b", "tl_slopes": "dffbe44db3",
-                    "distill_slopes": "227f618538", "tl_gaps": "60db08157b",
-                    "distill_gaps": "ba7585a176"}
+    assert keys == MAIN_JOB_KEYS[dtype]
 
 
 RUN_6 = Path(__file__).with_name("run6.yaml")
 
 
-def test_run_6s_keys_hold_and_a_ground_of_boxes_is_another_computation(tmp_path):
-    # run 6's stage directories (docs/RESULTS.md), from its preset: fields added since, at
-    # their defaults, must not change what a key says was computed
+def test_a_ground_of_boxes_or_another_stop_rule_is_another_computation(tmp_path):
+    # run 6's preset (docs/RESULTS.md) at the neutral values of fields added since: a value
+    # off neutral changes every key
     config = load_experiment(RUN_6)
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, config, tmp_path)}
-    assert keys == {"rl_flat": "22cc17b408", "tl_incline": "dc13114acb",
-                    "distill_incline": "6e969252c3", "tl_steps": "23f25dd473",
-                    "distill_steps": "b76b1143c7", "tl_slopes": "0ff4dee3cd",
-                    "distill_slopes": "09e1bdd6c2", "tl_gaps": "56459e2613",
-                    "distill_gaps": "8d6062b4fe"}
     boxes = from_dict(ExperimentConfig, {**to_dict(config),
                                          "train": {**to_dict(config.train),
                                                    "env": {**to_dict(config.train.env),
@@ -248,3 +257,52 @@ def test_run_6s_keys_hold_and_a_ground_of_boxes_is_another_computation(tmp_path)
                                                     "stop_rule": "pooled"}})
     other = {j.stage.name: j.key for j in chain_jobs("plaid", 0, pooled, tmp_path)}
     assert not set(other.values()) & set(keys.values())
+
+
+def _keys(config, method="plaid", seed=0, out=Path("/x")):
+    return {j.stage.name: j.key for j in chain_jobs(method, seed, config, out)}
+
+
+def test_a_distillation_setting_changes_only_the_distillations_and_what_they_start():
+    # a PPO stage's key no longer hashes the distillation's settings: rl_flat and tl_incline,
+    # which no distillation precedes, keep their keys, and so does every PPO stage's own
+    # config; a transfer stage that starts from a distilled policy changes with it
+    from plaid.train.effective import effective_config
+
+    config = load_experiment("plaid")
+    data = to_dict(config)
+    data["train"]["distill"]["anneal_updates"] += 1
+    other = from_dict(ExperimentConfig, data)
+    before, after = _keys(config), _keys(other)
+    changed = [n for n in before if before[n] != after[n]]
+    assert changed == [n for n in before if n not in ("rl_flat", "tl_incline")]
+    jobs = [chain_jobs("plaid", 0, c, Path("/x")) for c in (config, other)]
+    def own(job):  # the stage's own settings: its start and experts are upstream keys
+        return {k: v for k, v in effective_config(job.config).items()
+                if k not in ("init", "experts")}
+
+    for a, b in zip(*jobs):
+        same = own(a) == own(b)
+        assert same == (not a.stage.name.startswith("distill_")), a.stage.name
+
+
+def test_cacla_and_ptd_are_one_computation():
+    keys = [_keys(from_dict(ExperimentConfig, {"train": {"algo": algo}})) for algo in
+            ("cacla", "ptd")]
+    assert keys[0] == keys[1]
+
+
+@pytest.mark.parametrize("native", [True, False])
+def test_auto_is_planned_as_this_cpus_dtype_and_keyed_by_it(native, monkeypatch):
+    from plaid.algos import base
+
+    config = load_experiment("plaid")  # ppo and distill update_dtype: auto
+    monkeypatch.setattr(base, "native_bfloat16", lambda: native)
+    jobs = chain_jobs("plaid", 0, config, Path("/x"))
+    want = "bfloat16" if native else "float32"
+    # the job carries the dtype, so a resume or a retry on another CPU computes the same
+    assert {j.config.ppo.update_dtype for j in jobs} == {want}
+    assert {j.config.distill.update_dtype for j in jobs} == {want}
+    monkeypatch.setattr(base, "native_bfloat16", lambda: not native)
+    other = chain_jobs("plaid", 0, config, Path("/x"))
+    assert not {j.key for j in jobs} & {j.key for j in other}

@@ -13,8 +13,10 @@ A method is a chain of stages over the tasks ``t0, t1, ...`` (stage names in bra
 * **TL-Only**: [rl_t0], then sequential transfer learning [tl_t], no distillation.
 * **TL-Only (with Distill)**: TL-Only, then one distillation of all its experts [distill_all].
 
-A stage is identified by what it computes: its key hashes its training config, with the stages
-it starts from and learns from replaced by their own keys. Identical stages of different methods
+A stage is identified by what it computes: its key hashes its effective training config
+(:mod:`plaid.train.effective`: the learner section it reads, ``auto`` as this CPU's dtype, no
+field at its neutral value), with the stages it starts from and learns from replaced by their
+own keys. Identical stages of different methods
 (every method's ``rl_t0``; PLAiD's and TL-Only's ``tl_t1``) are therefore one stage, run once,
 and its directory name ``<name>-s<seed>-<key>`` does not depend on where the experiment lives.
 """
@@ -27,9 +29,10 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from plaid.config import ConfigError, apply_overrides, is_leaf, to_dict
+from plaid.config import ConfigError, apply_overrides, is_leaf
 from plaid.experiment.config import ExperimentConfig, check_methods
-from plaid.train.config import RUNTIME_FIELDS, TrainConfig
+from plaid.train.config import TrainConfig
+from plaid.train.effective import effective_config, resolved
 
 @dataclass(frozen=True)
 class Stage:
@@ -147,20 +150,10 @@ def _dotted(mapping: dict, prefix: str = "") -> list[str]:
 
 
 def stage_key(config: TrainConfig, stage: Stage, upstream: dict[str, str]) -> str:
-    """A hash of what ``stage`` computes; ``upstream`` maps the stages it uses to their keys."""
-    data = to_dict(config)
-    for name in RUNTIME_FIELDS:
-        data.pop(name, None)
-    # fields that came after the first keys, which they must not change: at the value that
-    # computes what was computed before them, a key is as it was without them
-    if data["env"]["ground"] == "heightfield":  # where ground_boxes means nothing
-        del data["env"]["ground"], data["env"]["ground_boxes"]
-    if data["stop_rule"] == "streak":
-        del data["stop_rule"]
-    if data["ppo"]["policy_average"] == 0:
-        del data["ppo"]["policy_average"]
-    if data["env"]["reward"]["foothold"] == 0:
-        del data["env"]["reward"]["foothold"]
+    """A hash of what ``stage`` computes: its effective config
+    (:func:`plaid.train.effective.effective_config`), with the stages it starts from and learns
+    from as their keys (``upstream`` maps their names to them)."""
+    data = effective_config(config)
     data["init"] = upstream.get(stage.init, "")
     data["experts"] = {t: upstream[s] for t, s in stage.experts}
     blob = json.dumps({"stage": [stage.name, stage.kind, list(stage.tasks)], "train": data},
@@ -187,9 +180,11 @@ def chain_jobs(method: str, seed: int, config: ExperimentConfig, out: Path) -> l
         def source(name: str) -> str:
             return str(jobs[name].dir / "checkpoints" / f"{checkpoint}.pt")
 
-        train = stage_config(stage, seed, config,
-                             init=source(stage.init) if stage.init else "",
-                             experts={t: source(s) for t, s in stage.experts})
+        # "auto" resolved here, where the key is made: a stage resumed or retried on another
+        # kind of CPU computes what its key says
+        train = resolved(stage_config(stage, seed, config,
+                                      init=source(stage.init) if stage.init else "",
+                                      experts={t: source(s) for t, s in stage.experts}))
         key = stage_key(train, stage, keys)
         keys[stage.name] = key
         used = ([stage.init] if stage.init else []) + [s for _, s in stage.experts]
