@@ -306,3 +306,22 @@ def test_auto_is_planned_as_this_cpus_dtype_and_keyed_by_it(native, monkeypatch)
     monkeypatch.setattr(base, "native_bfloat16", lambda: not native)
     other = chain_jobs("plaid", 0, config, Path("/x"))
     assert not {j.key for j in jobs} & {j.key for j in other}
+
+
+def test_an_experiment_resolves_auto_in_its_training_and_its_stage_overrides(monkeypatch):
+    from plaid.algos import base
+    from plaid.experiment.plan import resolved_experiment
+
+    monkeypatch.setattr(base, "native_bfloat16", lambda: True)
+    config = from_dict(ExperimentConfig, {
+        "train": {"ppo": {"update_dtype": "auto"}},
+        "stages": {"tl_incline": {"ppo.update_dtype": "auto"},
+                   "distill_steps": {"distill": {"update_dtype": "auto", "epochs": 2}}}})
+    out = resolved_experiment(config)
+    assert out.train.ppo.update_dtype == "bfloat16"
+    assert out.train.distill.update_dtype == "float32"  # not auto: as it was
+    assert out.stages == {"tl_incline": {"ppo.update_dtype": "bfloat16"},
+                          "distill_steps": {"distill": {"update_dtype": "bfloat16",
+                                                        "epochs": 2}}}
+    explicit = from_dict(ExperimentConfig, {"train": {"ppo": {"update_dtype": "float32"}}})
+    assert resolved_experiment(explicit) is explicit

@@ -138,6 +138,32 @@ def stage_config(stage: Stage, seed: int, config: ExperimentConfig, init: str = 
         raise ConfigError(f"stages.{stage.name}: {err}") from None
 
 
+def resolved_experiment(config: ExperimentConfig) -> ExperimentConfig:
+    """``config`` with every ``update_dtype: auto`` (``train``'s and the ``stages``
+    overrides') as the dtype it means on this CPU (:func:`plaid.train.effective.resolved`).
+
+    An experiment directory records the resolved config: the same command on a CPU where
+    ``auto`` means another dtype then differs from it in ``update_dtype``, and is refused before
+    any work, where it would otherwise start other stages beside the directory's own."""
+    def resolve(mapping: dict) -> dict:
+        out = {}
+        for k, v in mapping.items():
+            if not is_leaf(k, v):
+                out[k] = resolve(v)
+            elif k.rsplit(".", 1)[-1] == "update_dtype" and v == "auto":
+                from plaid.algos.base import resolve_update_dtype
+
+                out[k] = resolve_update_dtype(v)
+            else:
+                out[k] = v
+        return out
+
+    stages = {name: resolve(overrides) for name, overrides in config.stages.items()}
+    if stages == config.stages and resolved(config.train) is config.train:
+        return config
+    return dataclasses.replace(config, train=resolved(config.train), stages=stages)
+
+
 def _dotted(mapping: dict, prefix: str = "") -> list[str]:
     """``{a: {b: 1}, c.d: 2}`` -> ``["a.b=1", "c.d=2"]`` (values as YAML flow text)."""
     out = []

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from plaid.algos.config import DistillConfig, PPOConfig, PTDConfig
+from plaid.compat import TRAIN_WRITTEN_BEFORE as WRITTEN_BEFORE  # noqa: F401 (callers)
+from plaid.compat import upgrade_train_config as as_written  # noqa: F401 (callers)
 from plaid.config import check_seed
 from plaid.envs.vector import EnvConfig
 from plaid.networks.config import NetConfig
@@ -32,18 +34,6 @@ def evaluation_seed(seed: int, index: int) -> int:
     if index == 0:
         return int(seed)
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
-
-
-WRITTEN_BEFORE: dict[str, object] = {"eval_terrains": "fixed"}
-"""Fields added since runs were first written, with the value that does what a run written
-before the field did: a run's saved config that lacks one is read with it (:func:`as_written`),
-so that it resumes as it started."""
-
-
-def as_written(data: dict) -> dict:
-    """A saved run's config dict (``config.yaml``, a checkpoint's) with the fields it predates
-    filled in with :data:`WRITTEN_BEFORE`'s values."""
-    return {**WRITTEN_BEFORE, **data}
 
 
 RUNTIME_FIELDS = ("torch_threads", "physics_threads", "checkpoint_seconds")
