@@ -10,18 +10,18 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 _SOURCES = {
-    "ACTIVATIONS": "models",
+    "ACTIVATIONS": "nets",
     "NET_KINDS": "config",
-    "BlindNet": "models",
+    "BlindNet": "nets",
     "GaussianPolicy": "models",
     "NetConfig": "config",
     "RunningNorm": "normalizer",
-    "SightedNet": "models",
+    "SightedNet": "nets",
     "ValueFunction": "models",
-    "build_net": "models",
+    "build_net": "nets",
     "build_policy": "models",
     "build_value": "models",
-    "from_spec": "models",
+    "from_spec": "spec",
     "inject_terrain": "injection",
     "num_parameters": "models",
     "obs_dim_of": "models",
@@ -32,10 +32,11 @@ __all__ = list(_SOURCES)
 if TYPE_CHECKING:
     from plaid.networks.config import NET_KINDS, NetConfig
     from plaid.networks.injection import inject_terrain
-    from plaid.networks.models import (ACTIVATIONS, BlindNet, GaussianPolicy, SightedNet,
-                                       ValueFunction, build_net, build_policy, build_value,
-                                       from_spec, num_parameters, obs_dim_of)
+    from plaid.networks.models import (GaussianPolicy, ValueFunction, build_policy, build_value,
+                                       num_parameters, obs_dim_of)
+    from plaid.networks.nets import ACTIVATIONS, BlindNet, SightedNet, build_net
     from plaid.networks.normalizer import RunningNorm
+    from plaid.networks.spec import from_spec
 
 
 def __getattr__(name: str) -> Any:

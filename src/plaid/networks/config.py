@@ -16,7 +16,7 @@ from plaid.task.observations import TERRAIN_SAMPLES
 
 NET_KINDS = ("blind", "sighted")
 ACTIVATION_NAMES = ("relu", "tanh", "elu")
-"""The activations a net may use (``plaid.networks.models.ACTIVATIONS`` maps them to modules)."""
+"""The activations a net may use (``plaid.networks.nets.ACTIVATIONS`` maps them to modules)."""
 
 
 def hidden_sizes(hidden: Sequence[int]) -> tuple[int, ...]:

@@ -14,12 +14,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from plaid.networks.models import (
-    BlindNet,
-    GaussianPolicy,
-    SightedNet,
-    ValueFunction,
-)
+from plaid.networks.models import GaussianPolicy, ValueFunction
+from plaid.networks.nets import BlindNet, SightedNet
 from plaid.networks.normalizer import RunningNorm
 from plaid.task.observations import TERRAIN_SAMPLES
 
