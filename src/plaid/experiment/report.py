@@ -10,11 +10,12 @@ evaluation tasks, the methods, the seeds and each (method, seed)'s chain of stag
 has finished (a stage dir may be shared by several methods' chains). A partly finished grid gives
 a partial report: what is missing is shown as "—" and left out of every mean.
 
-This module writes the tables and the pages; :mod:`~plaid.experiment.manifest` reads the
-directory (:func:`load_grid`), :mod:`~plaid.experiment.measures` computes the numbers
-(:func:`final_scores`, :func:`forgetting`, :func:`matrix`, :func:`summary`, importable from here
-too), :mod:`~plaid.experiment.figures` draws the figures and :mod:`~plaid.experiment.html_page`
-turns the Markdown into the self-contained HTML page.
+This module assembles the pages; :mod:`~plaid.experiment.manifest` reads the directory
+(:func:`load_grid`), :mod:`~plaid.experiment.measures` computes the numbers (:func:`final_scores`,
+:func:`forgetting`, :func:`matrix`, :func:`summary`, importable from here too),
+:mod:`~plaid.experiment.tables` writes the tables, :mod:`~plaid.experiment.figures` draws the
+figures and :mod:`~plaid.experiment.html_page` turns the Markdown into the self-contained HTML
+page.
 
 Definitions:
 
@@ -60,19 +61,15 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import Sequence
-
-import numpy as np
 
 from plaid.experiment.figures import draw_figures
 from plaid.experiment.html_page import MIME, image_line, markdown_to_html
 from plaid.experiment.manifest import GridView, StageEntry, load_grid
-from plaid.experiment.measures import (AVERAGE, MISSING, final_by_seed, final_scores,
-                                       forgetting, forgetting_by_seed, matrix, matrix_values,
-                                       method_label, summary, task_columns)
-from plaid.experiment.paper import PAPER_CURRICULUM, TABLE1_RELATIVE_CHANGE, TABLE2_FINAL_SCORE
+from plaid.experiment.measures import (AVERAGE, MISSING, final_scores, forgetting, matrix,
+                                       method_label, summary)
+from plaid.experiment.tables import (behaviour_table, matrix_table, status_table, success_table,
+                                     table1, table2)
 from plaid.io import atomic_write_text
-from plaid.viz.plots import read_csv
 
 __all__ = ["AVERAGE", "FIGURE7", "MISSING", "GridView", "StageEntry", "final_scores", "forgetting",
            "load_grid", "matrix", "summary", "write_report"]
@@ -82,191 +79,6 @@ FIGURE7 = {"final_mixed.gif": "Figure 7: the final policy on mixed terrain (neve
 """The renders of the final policy on mixed terrain (in the report directory) that the report
 embeds when present, and their captions."""
 
-
-# --- tables ------------------------------------------------------------------------------------
-
-def _mean_std(values: Sequence[float]) -> tuple[float, float]:
-    """The mean and the sample standard deviation (NaN for fewer than two values)."""
-    a = np.asarray(values, dtype=float)
-    return float(a.mean()), (float(a.std(ddof=1)) if a.size > 1 else math.nan)
-
-
-def _cell(values: Sequence[float], paper: float | None = None, seeds: int | None = None,
-          signed: bool = False) -> str:
-    """"0.712 ± 0.010 (paper 0.698)": the mean ± std over seeds ("—" without any), the paper's
-    value, and "[n=1]" where fewer seeds than the row's ``seeds`` count."""
-    fmt = "{:+.3f}" if signed else "{:.3f}"
-    if len(values) == 0:
-        text = MISSING
-    else:
-        mean, std = _mean_std(values)
-        text = fmt.format(mean) + ("" if math.isnan(std) else f" ± {std:.3f}")
-        if seeds is not None and len(values) < seeds:
-            text += f" [n={len(values)}]"
-    return text if paper is None else f"{text} (paper {fmt.format(paper)})"
-
-
-def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return lines + ["| " + " | ".join(row) + " |" for row in rows]
-
-
-def _seeds_cell(grid: GridView, finished: int) -> str:
-    return f"{finished}/{len(grid.seeds)}"
-
-
-def _paper_row(grid: GridView, table: dict[str, dict[str, float]], method: str) -> dict:
-    """The paper's numbers for ``method``'s row, where the curriculum is the paper's (the
-    same tasks in the same order); none for another, whose final policy learned other
-    skills."""
-    return table.get(method, {}) if tuple(grid.tasks) == PAPER_CURRICULUM else {}
-
-
-def _table2(grid: GridView) -> list[str]:
-    """Table 2, with a column per zero-shot eval task after the average."""
-    zero_shot = [t for t in grid.eval_tasks if t not in grid.tasks]
-    header = ["method", "seeds", *grid.tasks, AVERAGE, *(f"{t} (zero-shot)" for t in zero_shot)]
-    rows = []
-    for method in grid.methods:
-        finals = final_by_seed(grid, method)
-        columns = task_columns(finals, grid.tasks)
-        paper = _paper_row(grid, TABLE2_FINAL_SCORE, method)
-        cells = [_cell(columns[t], paper.get(t), len(finals)) for t in [*grid.tasks, AVERAGE]]
-        cells += [_cell([v[t] for v in finals.values() if t in v], None, len(finals))
-                  for t in zero_shot]
-        rows.append([method_label(method), _seeds_cell(grid, len(finals)), *cells])
-    return _table(header, rows)
-
-
-def _table1(grid: GridView) -> list[str]:
-    """Table 1; a row's seeds are those of its best-covered cell."""
-    rows = []
-    for method in grid.methods:
-        by_seed = forgetting_by_seed(grid, method)
-        columns = task_columns(by_seed, grid.tasks)
-        seeds = max((len(v) for v in columns.values()), default=0)
-        paper = _paper_row(grid, TABLE1_RELATIVE_CHANGE, method)
-        cells = [_cell(columns[t], paper.get(t), seeds, signed=True)
-                 for t in [*grid.tasks, AVERAGE]]
-        rows.append([method_label(method), _seeds_cell(grid, seeds), *cells])
-    return _table(["method", "seeds", *grid.tasks, AVERAGE], rows)
-
-
-def _success_table(grid: GridView) -> list[str]:
-    """Each method's final success per eval task and its average over the curriculum's tasks,
-    then, per task, the change against the task's expert (final - expert)."""
-    rows = []
-    for method in grid.methods:
-        finals = final_by_seed(grid, method, "success")
-        columns = task_columns(finals, grid.tasks)
-        cells = [_cell(columns[t], None, len(finals)) for t in [*grid.tasks, AVERAGE]]
-        cells += [_cell([v[t] for v in finals.values() if t in v], None, len(finals))
-                  for t in grid.eval_tasks if t not in grid.tasks]
-        changes = task_columns(forgetting_by_seed(grid, method, "success"), grid.tasks)
-        cells += [_cell(changes[t], None, len(finals), signed=True) for t in grid.tasks]
-        rows.append([method_label(method), _seeds_cell(grid, len(finals)), *cells])
-    zero_shot = [t for t in grid.eval_tasks if t not in grid.tasks]
-    header = ["method", "seeds", *grid.tasks, AVERAGE, *(f"{t} (zero-shot)" for t in zero_shot),
-              *(f"change, {t}" for t in grid.tasks)]
-    return _table(header, rows)
-
-
-def _behaviour_table(grid: GridView) -> list[str]:
-    """What each method's final policy does on each eval task: falls and distance walked in
-    the evaluation episodes, mean over finished seeds. A score earned standing still (a high
-    pose term, no progress) shows here as a short distance."""
-    rows = []
-    for method in grid.methods:
-        results = [r for seed in grid.seeds
-                   if (r := grid.result(grid.chain(method, seed)[-1])) is not None]
-        cells = []
-        for task in grid.eval_tasks:
-            found = [r["scores"][task] for r in results if task in r.get("scores", {})]
-            if not found:
-                cells.append(MISSING)
-                continue
-            falls = float(np.mean([f.get("fall_rate", math.nan) for f in found]))
-            metres = float(np.mean([f.get("distance", math.nan) for f in found]))
-            text = f"{100 * falls:.0f}% falls, {metres:.1f} m"
-            if len(found) == 1 and "success_ci" in found[0]:  # one seed: its 95 % intervals
-                (s0, s1), (f0, f1) = found[0]["success_ci"], found[0]["fall_rate_ci"]
-                text += (f", success {found[0]['success']:.2f} [{s0:.2f}, {s1:.2f}], falls "
-                         f"[{100 * f0:.0f}, {100 * f1:.0f}]% ({found[0]['episodes']} episodes)")
-            cells.append(text)
-        rows.append([method_label(method), *cells])
-    return _table(["method", *grid.eval_tasks], rows)
-
-
-def _matrix_table(grid: GridView, method: str, measure: str = "score") -> list[str]:
-    """A method's matrix of ``measure`` as a table, with the seeds each stage has finished."""
-    stages, values = matrix_values(grid, method, measure)
-    rows = []
-    for i, stage in enumerate(stages):
-        finished = int(np.any(~np.isnan(values[:, i, :]), axis=1).sum())
-        cells = [_cell([v for v in values[:, i, j] if not np.isnan(v)], None, finished)
-                 for j in range(len(grid.eval_tasks))]
-        rows.append([f"`{stage.name}`", stage.kind, _seeds_cell(grid, finished), *cells])
-    return _table(["stage", "kind", "seeds", *grid.eval_tasks], rows)
-
-
-def _stage_uses(grid: GridView) -> dict[str, tuple[StageEntry, int, list[str]]]:
-    """stage dir -> (the stage, its seed, the methods whose chains use it), in chain order."""
-    uses: dict[str, tuple[StageEntry, int, list[str]]] = {}
-    for method in grid.methods:
-        for seed in grid.seeds:
-            for stage in grid.chain(method, seed):
-                uses.setdefault(stage.dir, (stage, seed, []))[2].append(method)
-    return uses
-
-
-def _last(path: Path, column: str) -> float | None:
-    """The last number in a CSV column, or None."""
-    if not path.is_file():
-        return None
-    values = [v for v in read_csv(path).get(column, []) if not math.isnan(v)]
-    return values[-1] if values else None
-
-
-def _number(value: float | None, fmt: str) -> str:
-    return MISSING if value is None else fmt.format(value)
-
-
-def _status_row(grid: GridView, stage: StageEntry, seed: int, methods: list[str]) -> list[str]:
-    """A stage's row: finished (its result), started (its last logs) or pending."""
-    run = grid.out / stage.dir
-    result = grid.result(stage)
-    if result is not None:
-        info = result.get("summary", {})
-        scored = [result.get("scores", {}).get(t, {}).get("score") for t in stage.tasks]
-        own = None if None in scored else sum(scored) / len(scored)
-        state, steps, minutes, score = ("finished", info.get("steps"), info.get("minutes"),
-                                        own)
-    elif run.is_dir():
-        progress = run / "progress.csv"
-        state, steps, minutes, score = ("started", _last(progress, "steps"),
-                                        _last(progress, "minutes"),
-                                        _last(run / "eval.csv", "score"))
-    else:
-        state, steps, minutes, score = "pending", None, None, None
-    return [f"`{stage.name}`", str(seed), ", ".join(methods), state, _number(steps, "{:,.0f}"),
-            _number(minutes, "{:.1f}"), _number(score, "{:.3f}"), f"`{stage.dir}`"]
-
-
-def _status(grid: GridView) -> list[str]:
-    uses = _stage_uses(grid)
-    rows = [_status_row(grid, stage, seed, methods) for stage, seed, methods in uses.values()]
-    finished = sum(row[3] == "finished" for row in rows)
-    lines = [f"{finished} of {len(rows)} stages finished "
-             f"({sum(row[3] == 'started' for row in rows)} started, "
-             f"{sum(row[3] == 'pending' for row in rows)} pending). The score is the "
-             f"stage's own (the mean of its scores on its tasks; {MISSING} for a stage not "
-             "scored on them); a started stage shows its last training evaluation.",
-             ""]
-    return lines + _table(["stage", "seed", "used by", "state", "env steps", "training minutes",
-                           "score", "dir"], rows)
-
-
-# --- the report --------------------------------------------------------------------------------
 
 def _definitions() -> list[str]:
     """The definitions of this module's docstring as Markdown bullets (one source for both)."""
@@ -343,27 +155,27 @@ def _markdown(grid: GridView, report_dir: Path, figures: dict[str, Path | None],
         "Cells are mean ± std over seeds (no ± with one seed), `[n=k]` where a cell has fewer "
         f"seeds than its row, and the paper's value in parentheses; {MISSING} is not finished.",
         "",
-        "## Status", "", *_status(grid), "",
+        "## Status", "", *status_table(grid), "",
         "## Success: does the final policy cross each terrain?", "",
         f"The fraction of evaluation episodes that covered {_success_bar(grid)} without "
         "falling, then the change against each task's expert (final - expert, both on the "
         "expert's scoring terrains).", "",
-        *_success_table(grid), "",
-        "## Table 2: the final policy's score (the paper's measure)", "", *_table2(grid), "",
+        *success_table(grid), "",
+        "## Table 2: the final policy's score (the paper's measure)", "", *table2(grid), "",
         "## Table 1: relative change of each task's score, final vs expert (forgetting)", "",
-        *_table1(grid), "",
+        *table1(grid), "",
         "## What the final policy does", "",
         f"Falls and distance walked per evaluation episode ({_episode_length(grid)}), mean "
         "over seeds.", "",
-        *_behaviour_table(grid), "",
+        *behaviour_table(grid), "",
         "## The task x stage matrix", "",
         "Each stage's policy on every evaluation task, mean over the seeds where it "
         "finished: success, then the paper's score.", "",
     ]
     for method in grid.methods:
         lines += [f"### {method_label(method)}: success", "",
-                  *_matrix_table(grid, method, "success"), "",
-                  f"### {method_label(method)}: score", "", *_matrix_table(grid, method), ""]
+                  *matrix_table(grid, method, "success"), "",
+                  f"### {method_label(method)}: score", "", *matrix_table(grid, method), ""]
     lines += _image("The task x stage matrix", figures["matrix"], report_dir)
     lines += ["## Figure 2: learning each new task", ""]
     lines += _image("Figure 2: score on the new task vs env steps, mean ± std over seeds "
