@@ -33,15 +33,19 @@ def _learners() -> dict[str, Algorithm]:
     }
 
 
-# the keys each learner wrote before its plumbing moved into algos/base.py
+# the keys each learner wrote before its plumbing moved into algos/base.py, less those it never
+# read back (NOT_READ)
 KEYS = {
     "ppo": {"policy", "value", "optimizer", "lr", "updates"},
     "ptd": {"policy", "value", "actor_optimizer", "critic_optimizer", "updates", "grad_steps",
-            "env_steps", "steps_since_update", "new_since_update", "epsilon", "rng", "replay"},
+            "env_steps", "steps_since_update", "new_since_update", "rng", "replay"},
     "distill": {"policy", "value", "optimizer", "tasks", "env_tasks", "updates", "grad_steps",
-                "env_steps", "steps_since_update", "new_since_update", "expert_actions", "beta",
-                "noise", "rng", "dataset"},
+                "env_steps", "steps_since_update", "new_since_update", "expert_actions", "rng",
+                "dataset"},
 }
+NOT_READ = {"ppo": {}, "ptd": {"epsilon": 0.25}, "distill": {"beta": 0.5, "noise": 0.1}}
+"""What a learner's state held until issue 41 and no load read: PTD's exploration rate and
+distillation's anneal, functions of the saved counters."""
 
 
 @pytest.mark.parametrize("name", sorted(KEYS))
@@ -51,6 +55,21 @@ def test_every_learner_writes_the_state_keys_it_always_wrote(name):
     assert set(state) == KEYS[name]
     for counter in algo.counters:
         assert state[counter] == 0 and isinstance(state[counter], int)
+
+
+@pytest.mark.parametrize("name", sorted(KEYS))
+def test_an_old_state_with_the_fields_never_read_still_loads(name):
+    algo, other = _learners()[name], _learners()[name]
+    with torch.no_grad():
+        for p in algo.policy.parameters():
+            p.add_(1.0)
+    algo.updates = 3
+    old = {**algo.state_dict(), **NOT_READ[name]}
+    other.load_state_dict(old)
+    assert other.updates == 3
+    for p, q in zip(algo.policy.state_dict().values(), other.policy.state_dict().values()):
+        assert torch.equal(p, q)
+    assert set(other.state_dict()) == KEYS[name]
 
 
 @pytest.mark.parametrize("name", sorted(KEYS))

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_positions
+from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_kinematics
 from plaid.physics.biped import BODIES, JOINTS, MIRROR, build_model, joint_index
 from plaid.physics.terrain import TerrainGrid
 
@@ -204,8 +204,9 @@ def test_double_support_at_each_end_of_stance(gait, model):
 
 
 def test_clip_body_positions_are_relative_to_root(gait, model):
-    rel = clip_body_positions(model, gait, samples=60)
-    assert rel.shape == (60, len(BODIES), 2)
+    table = clip_body_kinematics(model, gait, samples=60)
+    assert table.shape == (60, len(BODIES), 4)
+    rel = table[..., :2]
     np.testing.assert_allclose(rel[:, 0], 0.0, atol=1e-12)  # the torso is the root
     # the head is 0.54 m above the root when upright (lean 0, neck 0)
     np.testing.assert_allclose(rel[:, BODIES.index("head")], [[0.0, 0.54]] * 60, atol=1e-9)

@@ -271,10 +271,9 @@ def test_log_prob_and_entropy_hand_computed():
     assert lp.shape == (3,)
     np.testing.assert_allclose(lp.detach().numpy(), expect, rtol=0, atol=1e-5)
     np.testing.assert_allclose(expect[0], -1.8378771, atol=1e-6)
-    # entropy = sum(1/2 + log(2 pi)/2 + log std); log .5 + log 2 = 0
-    assert pol.entropy().item() == pytest.approx(1.0 + LOG_2PI, abs=1e-6)
-    assert pol.entropy().item() == pytest.approx(
-        pol.distribution(obs).entropy().sum(-1)[0].item(), abs=1e-6)
+    # entropy (PPO's bonus) = sum(1/2 + log(2 pi)/2 + log std); log .5 + log 2 = 0
+    np.testing.assert_allclose(pol.distribution(obs).entropy().sum(-1).detach().numpy(),
+                               [1.0 + LOG_2PI] * 3, rtol=0, atol=1e-6)
     d = pol.distribution(obs)
     torch.testing.assert_close(d.stddev, torch.tensor([[0.5, 2.0]]).expand(3, 2))
 
@@ -301,7 +300,8 @@ def test_learn_std_false_keeps_log_std_fixed():
         pol = build_policy(NetConfig(learn_std=learn, hidden=(16,)), action_dim=3)
         assert pol.log_std.requires_grad is learn
         opt = torch.optim.Adam(pol.parameters(), lr=0.1)
-        loss = -pol.log_prob(_obs(8), torch.randn(8, 3)).mean() - pol.entropy()
+        dist = pol.distribution(_obs(8))  # PPO's loss: log-likelihood and entropy bonus
+        loss = -dist.log_prob(torch.randn(8, 3)).sum(-1).mean() - dist.entropy().sum(-1).mean()
         opt.zero_grad()
         loss.backward()
         opt.step()

@@ -10,8 +10,8 @@ and updates when it has enough:
     if algo.ready():
         stats = algo.update()                     # dict of floats for the logs
 
-``act_deterministic`` is the policy's mean (for evaluation). ``state_dict`` holds only tensors,
-numbers, strings, lists and dicts, so checkpoints load with ``torch.load(weights_only=True)``.
+``state_dict`` holds only tensors, numbers, strings, lists and dicts, so checkpoints load with
+``torch.load(weights_only=True)``.
 
 What :class:`Algorithm` does for every learner:
 
@@ -69,11 +69,6 @@ class Algorithm(ABC):
     @abstractmethod
     def update(self) -> dict[str, float]:
         """Learn from what was gathered; return diagnostics."""
-
-    @torch.no_grad()
-    def act_deterministic(self, obs: np.ndarray) -> np.ndarray:
-        mean = self.policy(torch.as_tensor(obs, dtype=torch.float32))
-        return mean.numpy()
 
     # --- shared plumbing -----------------------------------------------------------------------
 

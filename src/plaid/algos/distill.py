@@ -308,8 +308,8 @@ class Distill(BufferedAlgorithm):
         return {"optimizer": self.optimizer}
 
     def extra_state(self) -> dict[str, Any]:
-        return {"tasks": list(self.tasks), "env_tasks": list(self.env_tasks), "beta": self.beta,
-                "noise": self.noise, **super().extra_state()}
+        return {"tasks": list(self.tasks), "env_tasks": list(self.env_tasks),
+                **super().extra_state()}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         if list(state["tasks"]) != list(self.tasks) or list(state["env_tasks"]) != list(

@@ -244,7 +244,7 @@ class PTD(BufferedAlgorithm):
         return {"actor_optimizer": self.actor_optimizer, "critic_optimizer": self.critic_optimizer}
 
     def extra_state(self) -> dict[str, Any]:
-        state = {"epsilon": self.epsilon, **super().extra_state()}
+        state = super().extra_state()
         if self.actor is not self.policy:
             state["actor"] = self.actor.state_dict()
         return state

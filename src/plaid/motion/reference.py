@@ -233,15 +233,6 @@ class ReferenceGait:
         return np.concatenate([root, self.joint_velocities(phase)], axis=-1)
 
 
-def clip_body_positions(model, gait: ReferenceGait, samples: int = 240) -> np.ndarray:
-    """Positions of the 12 bodies relative to the root over one cycle, ``(samples, 12, 2)``.
-
-    Forward kinematics of the clip in ``model`` (a compiled biped), at phases ``k / samples``;
-    used by the end-effector reward. Interpolate linearly between samples.
-    """
-    return clip_body_kinematics(model, gait, samples)[..., :2]
-
-
 def clip_body_kinematics(model, gait: ReferenceGait, samples: int = 240) -> np.ndarray:
     """The clip's bodies over one cycle, ``(samples, 12, 4)``: (x, z) relative to the root and
     the world (vx, vz) of each body's origin, at phases ``k / samples``, with the clip's own

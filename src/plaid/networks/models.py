@@ -12,7 +12,6 @@ from their ``spec()``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -121,15 +120,6 @@ class GaussianPolicy(NormalizedModule):
     def log_prob(self, obs: Tensor | np.ndarray, actions: Tensor) -> Tensor:
         """``log pi(actions | obs)`` summed over the action dimensions: ``(n,)``."""
         return self.distribution(obs).log_prob(actions).sum(-1)
-
-    def entropy(self) -> Tensor:
-        """Entropy of the (state-independent) action distribution, a scalar."""
-        return (0.5 + 0.5 * math.log(2.0 * math.pi) + self.log_std).sum()
-
-    def sample(self, obs: Tensor | np.ndarray) -> Tensor:
-        """An action drawn from the policy (torch's global RNG)."""
-        mean = self(obs)
-        return mean + self.std * torch.randn_like(mean)
 
     def spec(self) -> dict:
         return self._spec("gaussian_policy", action_dim=self.action_dim,
