@@ -7,7 +7,7 @@ the tasks at once. Reports both wall clocks, their ratio, and whether every numb
 With ``--threads-too`` the one pass runs again with PyTorch on 2 threads (the trainer's, which
 scoring used before issue 10): both wall clocks and their ratio. With ``--module-too`` it runs
 again with the policy called as a module (``policy(obs)``, how evaluations called it before the
-frozen copy, ``GaussianPolicy.frozen``): both wall clocks, their ratio, and whether the numbers
+frozen copy, ``GaussianPolicy.as_numpy``): both wall clocks, their ratio, and whether the numbers
 agree. With ``--parts`` it runs the one pass once more with its parts timed: the physics
 (``BatchPhysics.step``: ``mujoco.batch``'s steps and their failure checks), the env's Python
 around them, the policy's calls, and the evaluator's own loop. ``--tasks`` scores other tasks

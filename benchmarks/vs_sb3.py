@@ -129,7 +129,7 @@ def main() -> None:
     ours = trainer.run(progress=False)
     evaluator = Evaluator(config.env_config, config.task, args.eval_episodes, 100.0,
                           config.eval_seed)
-    ours_eval = evaluator(trainer.algo.policy.frozen())
+    ours_eval = evaluator(trainer.algo.policy.as_numpy())
 
     result = {"steps_per_s_ours": ours["steps_per_s"], "score_ours": ours_eval["score"],
               "fall_rate_ours": ours_eval["fall_rate"], "env_steps": args.steps,

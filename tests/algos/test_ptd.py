@@ -165,7 +165,7 @@ def test_averaged_actor_is_a_polyak_average_of_the_trained_one():
     # what acts and is evaluated is the average, not the trained actor
     x = torch.from_numpy(obs)
     with torch.no_grad():
-        np.testing.assert_array_equal(averaged.policy.frozen()(obs), averaged.policy(x).numpy())
+        np.testing.assert_array_equal(averaged.policy.as_numpy()(obs), averaged.policy(x).numpy())
         assert not torch.allclose(averaged.policy(x), averaged.actor(x))
     # a state without the trained actor cannot resume an averaged learner
     with pytest.raises(KeyError, match="actor_average"):

@@ -573,18 +573,18 @@ def test_cached_normalisation_and_convolution_follow_every_change_of_their_tenso
 
 @pytest.mark.parametrize("kind, activation", [("blind", "relu"), ("sighted", "relu"),
                                               ("sighted", "tanh"), ("blind", "elu")])
-def test_a_frozen_policy_gives_the_policys_numbers_and_keeps_its_weights(kind, activation):
+def test_the_policy_as_numpy_gives_its_numbers_on_a_copy_of_its_weights(kind, activation):
     torch.manual_seed(3)
     policy = build_policy(NetConfig(kind=kind, hidden=(16, 8), activation=activation))
     policy.update_normalizer(torch.randn(50, 104) * 2.0 + 1.0)
     obs = np.random.default_rng(0).normal(size=(7, 104)).astype(np.float32) * 3.0
-    act = policy.frozen()
+    act = policy.as_numpy()
     with torch.no_grad():
         expected = policy(torch.as_tensor(obs)).numpy()
     assert act(obs).dtype == np.float32
     np.testing.assert_array_equal(act(obs), expected)
     np.testing.assert_array_equal(act(obs.astype(np.float64)), expected)
-    with torch.no_grad():  # later changes do not reach the frozen copy
+    with torch.no_grad():  # later changes do not reach the copy
         for p in policy.parameters():
             p.add_(1.0)
         policy.update_normalizer(torch.randn(50, 104))

@@ -93,7 +93,7 @@ class GaussianPolicy(NormalizedModule):
         """The mean action ``(..., action_dim)``."""
         return self.net(self.normalize(obs))
 
-    def frozen(self) -> Callable[[np.ndarray], np.ndarray]:
+    def as_numpy(self) -> Callable[[np.ndarray], np.ndarray]:
         """The mean action as a plain function of a batch of observations, numpy ``(n, >=
         obs_dim)`` -> float32 ``(n, action_dim)``, on a copy of the weights and normaliser as
         they are now (later updates do not reach it): for evaluation. The same products as
@@ -101,7 +101,7 @@ class GaussianPolicy(NormalizedModule):
         and checks, which were half the time of a small batch's call (docs/DECISIONS.md)."""
         with torch.no_grad():
             mean, scale = (t.clone() for t in self.normalizer._affine(torch.float32))
-        clip, dim, net = self.normalizer.clip, self.obs_dim, self.net.frozen()
+        clip, dim, net = self.normalizer.clip, self.obs_dim, self.net.as_function()
 
         @torch.no_grad()
         def act(obs: np.ndarray) -> np.ndarray:

@@ -57,7 +57,7 @@ def _init_layer(layer: nn.Module, gain: float, orthogonal: bool = True) -> None:
     nn.init.zeros_(layer.bias)
 
 
-def _frozen(layer: nn.Linear) -> tuple[Tensor, Tensor]:
+def _linear_copy(layer: nn.Linear) -> tuple[Tensor, Tensor]:
     """A copy of a linear layer's (bias, weight transposed): ``torch.addmm(b, x, wt)`` is
     ``layer(x)`` for a batch ``x`` ``(n, in)``, the product ``F.linear`` itself computes."""
     return layer.bias.detach().clone(), layer.weight.detach().clone().t()
@@ -106,11 +106,12 @@ class BlindNet(nn.Module):
             h = self.act(layer(h))
         return self.out(h)
 
-    def frozen(self) -> Callable[[Tensor], Tensor]:
-        """:meth:`forward` on a batch ``(n, >= obs_dim)``, without autograd, on a copy of the
-        weights as they are now (see :meth:`GaussianPolicy.frozen`)."""
-        act, layers, (ob, ow) = FUNCTIONS[self.activation], [_frozen(l) for l in self.layers], \
-            _frozen(self.out)
+    def as_function(self) -> Callable[[Tensor], Tensor]:
+        """:meth:`forward` as a plain function of a batch ``(n, >= obs_dim)``, without autograd,
+        on a copy of the weights as they are now (see
+        :meth:`plaid.networks.models.GaussianPolicy.as_numpy`)."""
+        act, layers, (ob, ow) = FUNCTIONS[self.activation], \
+            [_linear_copy(l) for l in self.layers], _linear_copy(self.out)
         dim = self.obs_dim
 
         def forward(x: Tensor) -> Tensor:
@@ -221,14 +222,15 @@ class SightedNet(nn.Module):
             h = self.act(layer(torch.cat([h, f], dim=-1)))
         return self.out(h)
 
-    def frozen(self) -> Callable[[Tensor], Tensor]:
-        """:meth:`forward` on a batch ``(n, >= input_dim)``, without autograd, on a copy of the
-        weights as they are now (see :meth:`GaussianPolicy.frozen`)."""
+    def as_function(self) -> Callable[[Tensor], Tensor]:
+        """:meth:`forward` as a plain function of a batch ``(n, >= input_dim)``, without
+        autograd, on a copy of the weights as they are now (see
+        :meth:`plaid.networks.models.GaussianPolicy.as_numpy`)."""
         act = FUNCTIONS[self.activation]
         with torch.no_grad():
             conv_b, conv_m = (t.clone() for t in self._conv_affine())
-        fc_b, fc_w = _frozen(self.terrain_fc)
-        layers, (ob, ow) = [_frozen(l) for l in self.layers], _frozen(self.out)
+        fc_b, fc_w = _linear_copy(self.terrain_fc)
+        layers, (ob, ow) = [_linear_copy(l) for l in self.layers], _linear_copy(self.out)
         char, end = self.char_dim, self.input_dim
 
         def forward(x: Tensor) -> Tensor:

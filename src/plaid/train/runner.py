@@ -91,7 +91,7 @@ def load_policy(source: str | Path, which: str = "best"):
     """The deterministic policy (numpy observations -> mean actions) of a run or checkpoint,
     and the config it was trained with."""
     policy, config = load_policy_module(source, which)
-    return policy.frozen(), config
+    return policy.as_numpy(), config
 
 
 def resolved_precision(config: TrainConfig) -> TrainConfig:
@@ -289,7 +289,7 @@ class Trainer:
 
     def _evaluate(self) -> dict:
         c = self.config
-        policy = self.algo.policy.frozen()
+        policy = self.algo.policy.as_numpy()
         result = self._evaluate_policy(policy)
         if c.stop_rule != "confirm":
             self.recent_success = (self.recent_success + [float(result["success"])])[
