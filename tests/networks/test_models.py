@@ -271,10 +271,9 @@ def test_log_prob_and_entropy_hand_computed():
     assert lp.shape == (3,)
     np.testing.assert_allclose(lp.detach().numpy(), expect, rtol=0, atol=1e-5)
     np.testing.assert_allclose(expect[0], -1.8378771, atol=1e-6)
-    # entropy = sum(1/2 + log(2 pi)/2 + log std); log .5 + log 2 = 0
-    assert pol.entropy().item() == pytest.approx(1.0 + LOG_2PI, abs=1e-6)
-    assert pol.entropy().item() == pytest.approx(
-        pol.distribution(obs).entropy().sum(-1)[0].item(), abs=1e-6)
+    # entropy (PPO's bonus) = sum(1/2 + log(2 pi)/2 + log std); log .5 + log 2 = 0
+    np.testing.assert_allclose(pol.distribution(obs).entropy().sum(-1).detach().numpy(),
+                               [1.0 + LOG_2PI] * 3, rtol=0, atol=1e-6)
     d = pol.distribution(obs)
     torch.testing.assert_close(d.stddev, torch.tensor([[0.5, 2.0]]).expand(3, 2))
 
@@ -301,7 +300,8 @@ def test_learn_std_false_keeps_log_std_fixed():
         pol = build_policy(NetConfig(learn_std=learn, hidden=(16,)), action_dim=3)
         assert pol.log_std.requires_grad is learn
         opt = torch.optim.Adam(pol.parameters(), lr=0.1)
-        loss = -pol.log_prob(_obs(8), torch.randn(8, 3)).mean() - pol.entropy()
+        dist = pol.distribution(_obs(8))  # PPO's loss: log-likelihood and entropy bonus
+        loss = -dist.log_prob(torch.randn(8, 3)).sum(-1).mean() - dist.entropy().sum(-1).mean()
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -573,18 +573,18 @@ def test_cached_normalisation_and_convolution_follow_every_change_of_their_tenso
 
 @pytest.mark.parametrize("kind, activation", [("blind", "relu"), ("sighted", "relu"),
                                               ("sighted", "tanh"), ("blind", "elu")])
-def test_a_frozen_policy_gives_the_policys_numbers_and_keeps_its_weights(kind, activation):
+def test_the_policy_as_numpy_gives_its_numbers_on_a_copy_of_its_weights(kind, activation):
     torch.manual_seed(3)
     policy = build_policy(NetConfig(kind=kind, hidden=(16, 8), activation=activation))
     policy.update_normalizer(torch.randn(50, 104) * 2.0 + 1.0)
     obs = np.random.default_rng(0).normal(size=(7, 104)).astype(np.float32) * 3.0
-    act = policy.frozen()
+    act = policy.as_numpy()
     with torch.no_grad():
         expected = policy(torch.as_tensor(obs)).numpy()
     assert act(obs).dtype == np.float32
     np.testing.assert_array_equal(act(obs), expected)
     np.testing.assert_array_equal(act(obs.astype(np.float64)), expected)
-    with torch.no_grad():  # later changes do not reach the frozen copy
+    with torch.no_grad():  # later changes do not reach the copy
         for p in policy.parameters():
             p.add_(1.0)
         policy.update_normalizer(torch.randn(50, 104))
