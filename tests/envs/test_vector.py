@@ -506,7 +506,7 @@ def test_a_closed_env_says_so():
 
 
 def test_a_seeded_reset_repeats_the_terrains_with_the_curriculum_on():
-    from plaid.task.curriculum import CurriculumConfig
+    from plaid.task.levels import CurriculumConfig
 
     config = EnvConfig(terrain="steps", episode_seconds=1.0,
                        curriculum=CurriculumConfig(enabled=True, start=0.3))

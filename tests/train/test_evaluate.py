@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from plaid.envs.vector import EnvConfig
-from plaid.task.curriculum import CurriculumConfig
+from plaid.task.levels import CurriculumConfig
 from plaid.train.evaluate import Evaluator, better, locomotion_measures, wilson_interval
 
 EVAL_ENV = EnvConfig(episode_seconds=15.0, action_mode="residual")

@@ -37,7 +37,7 @@ from plaid.physics.biped import BODIES, NUM_JOINTS, build_model, write_terrain
 from plaid.physics.ground import GROUNDS, BoxGrounds
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
 from plaid.task import observations as obs_layout
-from plaid.task.curriculum import CurriculumConfig, next_levels, stalled, sunk
+from plaid.task.levels import CurriculumConfig, next_levels, stalled, sunk
 from plaid.task.reward import RewardConfig, hanging_soles, imitation_terms, total_reward
 
 ACTION_MODES = ("absolute", "residual")
@@ -93,7 +93,7 @@ class EnvConfig:
     episode as a fall at once, not when the body reaches the bottom of the gap; 0: off.
     Evaluation never uses it."""
     curriculum: CurriculumConfig = CurriculumConfig()
-    """The terrain difficulty curriculum (``plaid.task.curriculum``); evaluation never uses it."""
+    """The terrain difficulty curriculum (``plaid.task.levels``); evaluation never uses it."""
 
     def __post_init__(self) -> None:
         terrains.terrain_spec(self.terrain)  # raises on an unknown terrain, naming the known ones

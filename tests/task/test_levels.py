@@ -10,7 +10,7 @@ import pytest
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
 from plaid.physics.biped import BODIES, NUM_JOINTS
 from plaid.task import observations as obs_layout
-from plaid.task.curriculum import CurriculumConfig, next_levels, stalled, sunk
+from plaid.task.levels import CurriculumConfig, next_levels, stalled, sunk
 
 CURRICULUM = CurriculumConfig(enabled=True, start=0.5, step=0.1, up_fraction=0.8,
                               down_fraction=0.4)
