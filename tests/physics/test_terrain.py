@@ -22,6 +22,8 @@ from plaid.physics.terrain import (
     make_config,
     register_terrain,
 )
+from plaid.physics.terrain.builtin import _incline
+from plaid.physics.terrain.profile import _sliding
 
 GRID = TerrainGrid()
 DX = GRID.dx
@@ -135,7 +137,7 @@ def test_ramps_alternate_inclines_and_plateaus_by_hand():
     cfg = make_config("incline", {"angle_deg": [20.0, 20.0], "ramp_length": [1.0, 1.0],
                                   "plateau_length": [0.5, 0.5]})
     x = np.arange(0.0, 4.0 + DX / 2, DX)
-    z = T._incline(np.random.default_rng(0), x, cfg)
+    z = _incline(np.random.default_rng(0), x, cfg)
     rise = math.tan(math.radians(20.0))
     # corners at 1.0 (top), 1.5 (foot), 2.5 (top), 3.0 (foot)
     by_hand = np.interp(x, [0.0, 1.0, 1.5, 2.5, 3.0, 4.0],
@@ -170,7 +172,7 @@ def test_an_endless_incline_draws_as_before():
     x = np.arange(0.0, 10.0, DX)
     rng = np.random.default_rng(4)
     angle = math.radians(rng.uniform(20.0, 25.0))
-    z = T._incline(np.random.default_rng(4), x, make_config("incline"))
+    z = _incline(np.random.default_rng(4), x, make_config("incline"))
     np.testing.assert_allclose(z, math.tan(angle) * x)
 
 
@@ -636,9 +638,9 @@ def test_surface_equals_the_closing_of_each_window_computed_sample_by_sample():
     z = rng.normal(size=(2, 90))
     for k in (1, 2, 3, 4, 5, 8, 9, 21, 33):
         direct = np.array([[row[i:i + k].max() for i in range(90 - k + 1)] for row in z])
-        np.testing.assert_array_equal(T._sliding(z, k, np.maximum), direct)
+        np.testing.assert_array_equal(_sliding(z, k, np.maximum), direct)
         direct = np.array([[row[i:i + k].min() for i in range(90 - k + 1)] for row in z])
-        np.testing.assert_array_equal(T._sliding(z, k, np.minimum), direct)
+        np.testing.assert_array_equal(_sliding(z, k, np.minimum), direct)
     # the closing itself, by hand (dx 1, window 3): a hole 1 sample wide fills, one 3 wide stays
     h = np.array([0.0, -1.0, 0.0, 0.0, -2.0, -2.0, -2.0, 0.0, 0.0])
     np.testing.assert_array_equal(T.surface(h, 1.0, 3.0), [0, 0, 0, 0, -2, -2, -2, 0, 0])
