@@ -20,7 +20,8 @@ import time
 import numpy as np
 import torch
 
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.ground import GROUNDS
 from plaid.physics.terrain import PAPER_TERRAINS
 from plaid.train.runner import load_policy

@@ -34,7 +34,7 @@ import mujoco.batch
 import numpy as np
 import torch
 
-from plaid.envs.vector import EnvConfig
+from plaid.envs.config import EnvConfig
 from plaid.physics.biped import build_model, load_spec
 from plaid.physics.terrain import PAPER_TERRAINS
 from plaid.train.evaluate import Evaluator

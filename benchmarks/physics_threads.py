@@ -28,7 +28,8 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 
 from _report import emit
 

@@ -21,7 +21,8 @@ import time
 import mujoco
 import numpy as np
 
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.biped import BipedIndex, build_model
 from plaid.physics.terrain import TerrainGrid
 

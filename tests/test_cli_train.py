@@ -394,7 +394,7 @@ def test_terrain_params_are_checked_against_the_task_given(tmp_path, capsys):
 
 def test_eval_terrain_overrides_reach_the_terrain_and_the_report(run, capsys):
     from plaid.cli import eval_env_config
-    from plaid.envs.vector import EnvConfig
+    from plaid.envs.config import EnvConfig
     from plaid.train.evaluate import Evaluator
 
     # a 0-degree incline is level ground in every episode; the paper's is not

@@ -6,7 +6,7 @@ import pytest
 
 from plaid.config import (ConfigError, apply_overrides, differences, dump_yaml, from_dict,
                           load_yaml, parse_yaml, to_dict)
-from plaid.envs.vector import EnvConfig
+from plaid.envs.config import EnvConfig
 
 
 def test_round_trip_and_nested_values(tmp_path):

@@ -8,7 +8,8 @@ import torch
 
 import plaid
 from plaid.algos.ppo import PPOConfig
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.networks import NetConfig
 from plaid.train.checkpoint import CheckpointError
 from plaid.train.evaluate import Evaluator

@@ -24,7 +24,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from plaid.envs.vector import BipedVectorEnv, EnvConfig, make_vector_env
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv, make_vector_env
 from plaid.train.runner import TrainConfig, load_policy
 
 

@@ -10,7 +10,8 @@ import pytest
 import torch
 
 from plaid.algos.distill import Distill, DistillConfig, gaussian_kl
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.networks import NetConfig, build_policy, build_value
 from plaid.task.observations import OBS_SIZE
 

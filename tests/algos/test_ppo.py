@@ -13,7 +13,8 @@ import torch
 
 from plaid.algos import losses
 from plaid.algos.ppo import PPO, PPOConfig
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.networks import NetConfig, build_policy, build_value
 
 NUM_ENVS = 4

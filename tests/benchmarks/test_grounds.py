@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from plaid.envs.vector import EnvConfig
+from plaid.envs.config import EnvConfig
 
 
 def test_both_grounds_are_timed_over_the_same_steps(benchmark_script):

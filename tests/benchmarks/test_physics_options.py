@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from plaid.envs.vector import EnvConfig
+from plaid.envs.config import EnvConfig
 from plaid.physics.biped import build_model
 
 

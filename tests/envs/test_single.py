@@ -96,8 +96,8 @@ def test_an_ended_episode_stays_as_it_ended_until_reset():
 
 
 def test_the_single_env_reports_its_level_errors_and_frame_rate():
+    from plaid.envs.config import EnvConfig
     from plaid.envs.single import BipedEnv
-    from plaid.envs.vector import EnvConfig
 
     env = BipedEnv("flat", EnvConfig(control_hz=60))
     assert env.metadata["render_fps"] == 60 and BipedEnv.metadata["render_fps"] == 30

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.biped import BODIES, NUM_JOINTS
 from plaid.physics.terrain import make_config
 from plaid.task import observations as O

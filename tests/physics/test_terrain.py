@@ -582,7 +582,7 @@ def test_a_registered_terrain_can_declare_its_levels():
 
 
 def test_an_incline_that_cannot_fit_the_height_field_is_an_error_when_the_config_is_made():
-    from plaid.envs.vector import EnvConfig
+    from plaid.envs.config import EnvConfig
 
     # 25 degrees down over 158 m reaches -73.7 m, below the default z_min of -40 m
     with pytest.raises(ValueError, match=r"\[-73.68, 0.00\].*z_min=-40.0"):

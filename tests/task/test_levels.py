@@ -7,7 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.biped import BODIES, NUM_JOINTS
 from plaid.task import observations as obs_layout
 from plaid.task.levels import CurriculumConfig, next_levels, stalled, sunk

@@ -11,7 +11,8 @@ import pytest
 import torch
 
 from plaid.algos.ppo import PPOConfig
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.networks import NetConfig, build_policy, build_value
 from plaid.train.clip_init import fit_to_clip, gather
 from plaid.train.runner import CLIP_FIT, TrainConfig, Trainer

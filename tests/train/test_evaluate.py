@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from plaid.envs.vector import EnvConfig
+from plaid.envs.config import EnvConfig
 from plaid.task.levels import CurriculumConfig
 from plaid.train.evaluate import Evaluator, better, locomotion_measures, wilson_interval
 

@@ -22,7 +22,8 @@ import yaml
 from plaid.algos.ppo import PPOConfig
 from plaid.cli import main
 from plaid.config import load_yaml, parse_yaml, to_dict
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.networks import NetConfig
 from plaid.task.reward import TERMS
 from plaid.train import runner

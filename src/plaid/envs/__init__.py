@@ -1,7 +1,8 @@
 """Environments: the vectorised biped env and single envs registered with Gymnasium."""
 
+from plaid.envs.config import EnvConfig
 from plaid.envs.single import BipedEnv
-from plaid.envs.vector import BipedVectorEnv, EnvConfig, make_vector_env
+from plaid.envs.vector import BipedVectorEnv, make_vector_env
 
 __all__ = ["BipedEnv", "BipedVectorEnv", "EnvConfig", "make_vector_env", "register_envs"]
 

@@ -19,7 +19,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 
 MAX_EPISODE_STEPS = EnvConfig().max_episode_steps
 """The registered time limit: the paper's 100 s episodes, in control steps."""

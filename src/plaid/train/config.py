@@ -12,7 +12,7 @@ import numpy as np
 
 from plaid.algos.config import DistillConfig, PPOConfig, PTDConfig
 from plaid.config import check_seed
-from plaid.envs.vector import EnvConfig
+from plaid.envs.config import EnvConfig
 from plaid.networks.config import NetConfig
 from plaid.physics.terrain import terrain_spec
 
