@@ -15,6 +15,15 @@ from plaid.task.reward import RewardConfig
 
 ACTION_MODES = ("absolute", "residual")
 
+TRAINING_ONLY: tuple[str, ...] = (
+    "stall_seconds", "sink_depth", "curriculum", "train_terrains",
+    "reward.speed_gate", "reward.train_weights", "reward.foothold",
+)
+"""The fields of :class:`EnvConfig` that shape training only (a dotted name is a field of a
+section): the stall and sink terminations, the terrain curriculum, the training-only terrain
+overrides, and the reward's speed gate, training weights and foothold shaping. Each one's
+default is "off"; :meth:`EnvConfig.for_evaluation` sets them all back to it."""
+
 
 @dataclass(frozen=True)
 class EnvConfig:
@@ -138,12 +147,29 @@ class EnvConfig:
         return dataclasses.replace(self, terrain=kind, terrain_params={})
 
     def for_evaluation(self) -> "EnvConfig":
-        """This task as it is measured: no stall or sink termination, no curriculum (full
-        ranges), no training-only terrains, and the reward without its speed gate, training
-        weights or foothold shaping, so that the score is the imitation reward alone whatever
-        shaping trained the policy."""
-        reward = dataclasses.replace(self.reward, speed_gate=0.0, train_weights=None,
-                                     foothold=0.0)
-        return dataclasses.replace(self, stall_seconds=0.0, sink_depth=0.0,
-                                   curriculum=CurriculumConfig(), train_terrains={},
-                                   reward=reward)
+        """This task as it is measured: every field of :data:`TRAINING_ONLY` at its default (no
+        stall or sink termination, no curriculum (full ranges), no training-only terrains, and
+        the reward without its speed gate, training weights or foothold shaping), so that the
+        score is the imitation reward alone whatever shaping trained the policy."""
+        return at_defaults(self, TRAINING_ONLY)
+
+
+def at_defaults(config: object, names: tuple[str, ...]) -> object:
+    """The dataclass ``config`` with each field of ``names`` at its declared default; a dotted
+    name (``reward.foothold``) is a field of one of its sections."""
+    changes: dict[str, object] = {}
+    sections: dict[str, list[str]] = {}
+    for name in names:
+        head, _, rest = name.partition(".")
+        if rest:
+            sections.setdefault(head, []).append(rest)
+        else:
+            changes[head] = _default(type(config), head)
+    for head, inner in sections.items():
+        changes[head] = at_defaults(getattr(config, head), tuple(inner))
+    return dataclasses.replace(config, **changes)
+
+
+def _default(cls: type, name: str) -> object:
+    (spec,) = [f for f in dataclasses.fields(cls) if f.name == name]
+    return spec.default_factory() if spec.default is dataclasses.MISSING else spec.default
