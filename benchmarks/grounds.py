@@ -36,7 +36,7 @@ class Timed:
         self.env = BipedVectorEnv(envs, config, num_threads=threads, seed=seed)
         self.obs, _ = self.env.reset(seed=seed)
         self.seconds, self.steps, self.laid = 0.0, 0, 0
-        boxes = self.env._boxes
+        boxes = self.env.bank.boxes
         if boxes is not None:  # count each laying
             lay = boxes.lay
 

@@ -397,7 +397,7 @@ def test_the_boxes_follow_the_biped_and_go_back_to_the_start_at_a_reset():
     env = BipedVectorEnv(2, EnvConfig(terrain="gaps", ground="boxes", action_mode="residual"),
                          num_threads=1, seed=1)
     env.reset(seed=1)
-    boxes = env._boxes
+    boxes = env.bank.boxes
     np.testing.assert_array_equal(boxes.centres, 0.0)
     # env 0 carried forward onto level ground 8 m on: its boxes are laid there at its next step
     profile = env.profiles[0]
@@ -446,19 +446,19 @@ def test_foothold_charges_a_toe_over_a_gap_in_training_and_never_in_evaluation()
 def test_a_reset_mask_resets_those_envs_alone_as_a_full_seeded_reset_would():
     env = BipedVectorEnv(3, EnvConfig(terrain="steps"), seed=0)
     env.reset(seed=3)
-    heights = env._heights.copy()
+    heights = env.bank.heights.copy()
     for _ in range(5):
         env.step(tracking_actions(env))
     state = env.physics.state.copy()
     obs, info = env.reset(seed=5, options={"reset_mask": np.array([False, True, False])})
     assert info == {} and env._steps.tolist() == [5, 0, 5]
     np.testing.assert_array_equal(env.physics.state[[0, 2]], state[[0, 2]])  # untouched
-    np.testing.assert_array_equal(env._heights[[0, 2]], heights[[0, 2]])
+    np.testing.assert_array_equal(env.bank.heights[[0, 2]], heights[[0, 2]])
     full = BipedVectorEnv(3, EnvConfig(terrain="steps"), seed=0)
     full_obs, _ = full.reset(seed=5)
-    np.testing.assert_array_equal(env._heights[1], full._heights[1])  # env 1's child of seed 5
+    np.testing.assert_array_equal(env.bank.heights[1], full.bank.heights[1])  # env 1's child of seed 5
     np.testing.assert_array_equal(obs[1], full_obs[1])
-    assert not np.array_equal(env._heights[1], heights[1])
+    assert not np.array_equal(env.bank.heights[1], heights[1])
 
 
 @pytest.mark.parametrize("call, error, match", [
@@ -513,13 +513,13 @@ def test_a_seeded_reset_repeats_the_terrains_with_the_curriculum_on():
                        curriculum=CurriculumConfig(enabled=True, start=0.3))
     env = BipedVectorEnv(2, config, seed=0)
     env.reset(seed=0)
-    heights = env._heights.copy()
+    heights = env.bank.heights.copy()
     for _ in range(90):  # three 1 s episodes: the levels move
         env.step(tracking_actions(env))
     assert not np.allclose(env.levels, 0.3)
     env.reset(seed=0)
     np.testing.assert_allclose(env.levels, 0.3)
-    np.testing.assert_array_equal(env._heights, heights)
+    np.testing.assert_array_equal(env.bank.heights, heights)
 
 
 def test_make_vec_builds_one_batch_of_the_registered_terrain():

@@ -30,14 +30,13 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from plaid.envs.config import EnvConfig
+from plaid.envs.terrain_bank import TerrainBank
 from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_kinematics
-from plaid.physics import terrain as terrains
 from plaid.physics.batch import BatchPhysics
-from plaid.physics.biped import BODIES, NUM_JOINTS, build_model, write_terrain
-from plaid.physics.ground import BoxGrounds
+from plaid.physics.biped import BODIES, NUM_JOINTS, build_model
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
 from plaid.task import observations as obs_layout
-from plaid.task.levels import next_levels, stalled, sunk
+from plaid.task.levels import stalled, sunk
 from plaid.task.reward import hanging_soles, imitation_terms, total_reward
 
 
@@ -86,9 +85,6 @@ class BipedVectorEnv(VectorEnv):
         if not self.autoreset:  # what Gymnasium's wrappers read
             self.metadata = {**self.metadata, "autoreset_mode": AutoresetMode.DISABLED}
         self._ended = np.zeros(self.num_envs, dtype=bool)
-        self._seed_keys = tuple(range(self.num_envs)) if seed_keys is None else tuple(seed_keys)
-        """Env i draws from ``SeedSequence(seed).spawn(...)``'s child ``seed_keys[i]`` (default
-        i): envs with the same key and seed get the same terrains and starts in any batch."""
         self.config = config
         kinds = list(terrains_per_env) if terrains_per_env is not None else [config.terrain]
         if terrains_per_env is not None and len(kinds) != num_envs:
@@ -96,7 +92,6 @@ class BipedVectorEnv(VectorEnv):
         if terrains_per_env is None:
             kinds = kinds * num_envs
         self.terrains = tuple(kinds)
-        self._terrain_configs = {k: config.terrain_config(k) for k in set(kinds)}
 
         self.single_observation_space = gym.spaces.Box(
             -np.inf, np.inf, (obs_layout.OBS_SIZE,), np.float32
@@ -112,23 +107,15 @@ class BipedVectorEnv(VectorEnv):
                                config.ground_boxes)
         self.physics = BatchPhysics(template, self.num_envs, num_threads,
                                     config.max_joint_speed)
-        self._boxes = BoxGrounds(self.physics.models, park_z=grid.z_min - 10.0) \
-            if config.ground == "boxes" else None
-        """The ground boxes, laid along each env's terrain near its biped (``ground: boxes``)."""
+        self.bank = TerrainBank(config, self.terrains, self.physics,
+                                tuple(range(self.num_envs)) if seed_keys is None else seed_keys)
+        """Each env's terrain, level and generator (``plaid.envs.terrain_bank``)."""
         self.index = self.physics.index
         self.gait = ReferenceGait(config.gait)
         self._gait_table = GaitTable(self.gait)
         # the clip's body positions (end-effector reward) and velocities (first observations)
         self._clip_bodies = _clip_table(config.gait)
-        self._heights = np.zeros((self.num_envs, grid.num_points))
-        self._surface = np.zeros((self.num_envs, grid.num_points))  # the sink rule's, foothold's
-        self._uses_surface = bool(config.sink_depth or config.reward.foothold)
         self._feet = np.array([BODIES.index("right_foot"), BODIES.index("left_foot")])
-        self.profiles: list[TerrainProfile] = [TerrainProfile.flat(grid)] * self.num_envs
-        if self._boxes is not None:
-            for i in range(self.num_envs):
-                self._boxes.set_profile(i, grid.x, self._heights[i], 0.0)
-            self.physics.update_models()
 
         low, high = self.index.joint_range[:, 0], self.index.joint_range[:, 1]
         self._ctrl_mid, self._ctrl_half = 0.5 * (low + high), 0.5 * (high - low)
@@ -138,18 +125,19 @@ class BipedVectorEnv(VectorEnv):
         self._phase0 = np.zeros(self.num_envs)
         self._returns = np.zeros(self.num_envs)
         self._stall_x = np.zeros(self.num_envs)
-        self.levels = np.full(self.num_envs, self._start_level)
-        """Each env's terrain difficulty in [0, 1] (1 when the curriculum is off)."""
         self._obs = np.zeros((self.num_envs, obs_layout.OBS_SIZE), dtype=np.float64)
         self.physics_errors = 0
-        self._rngs: list[np.random.Generator] = []
-        self._seed(seed)
+        self.bank.seed(seed)
 
     @property
-    def _start_level(self) -> float:
-        """A new env's level: the curriculum's start, or 1 (full ranges) without it."""
-        curriculum = self.config.curriculum
-        return curriculum.start if curriculum.enabled else 1.0
+    def levels(self) -> np.ndarray:
+        """Each env's terrain difficulty in [0, 1] (1 when the curriculum is off)."""
+        return self.bank.levels
+
+    @property
+    def profiles(self) -> list[TerrainProfile]:
+        """Each env's terrain."""
+        return self.bank.profiles
 
     @property
     def batch(self) -> mujoco.batch.Batch:
@@ -162,16 +150,6 @@ class BipedVectorEnv(VectorEnv):
         return self.physics.models
 
     # --- seeding and resets --------------------------------------------------------------------
-
-    def _seed(self, seed: int | None, ids: Sequence[int] | None = None) -> None:
-        """Env i's generator (each of ``ids``, default all) from ``SeedSequence(seed)``'s child
-        ``seed_keys[i]``."""
-        root = np.random.SeedSequence(seed)  # its spawn(n)[k] is the child of spawn key (k,)
-        if not self._rngs:
-            self._rngs = [None] * self.num_envs  # type: ignore[list-item]
-        for i in range(self.num_envs) if ids is None else ids:
-            self._rngs[i] = np.random.default_rng(
-                np.random.SeedSequence(root.entropy, spawn_key=(self._seed_keys[i],)))
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -204,8 +182,7 @@ class BipedVectorEnv(VectorEnv):
                                  f"({self.num_envs},), got {mask.dtype} {mask.shape}")
             ids = np.flatnonzero(mask)
         if seed is not None:
-            self._seed(seed, ids)
-            self.levels[ids] = self._start_level
+            self.bank.restart(seed, ids)
         if mask is None:
             self.physics_errors = 0
         self._ended[ids] = False
@@ -214,29 +191,11 @@ class BipedVectorEnv(VectorEnv):
         return self._obs.astype(np.float32), {}
 
     def _reset_envs(self, ids: np.ndarray) -> None:
-        grid = self.config.grid
         physics = self.physics
-        changed = False
-        for i in ids:
-            kind = self.terrains[i]
-            if kind != "flat" or self.profiles[i].kind != "flat":
-                cfg = terrains.config_at_level(kind, self._terrain_configs[kind],
-                                               float(self.levels[i]))
-                profile = terrains.generate(kind, self._rngs[i], grid, cfg)
-                self._write_terrain(i, profile)
-                self.profiles[i] = profile
-                self._heights[i] = profile.heights
-                if self._uses_surface:
-                    self._surface[i] = terrains.surface(profile.heights, grid.dx)
-                changed = True
-            elif self._boxes is not None:  # the same flat ground, under the start again
-                self._boxes.lay(int(i), 0.0)
-                changed = True
-        if changed:
-            physics.update_models()
+        self.bank.draw(ids)
         rng_phase = np.array(
             [r.uniform() if self.config.random_start_phase else 0.0 for r in
-             (self._rngs[i] for i in ids)]
+             (self.bank.rngs[i] for i in ids)]
         )
         self._phase0[ids] = rng_phase
         self._steps[ids] = 0
@@ -245,7 +204,7 @@ class BipedVectorEnv(VectorEnv):
         # reference state initialisation: the clip's pose and velocity at the start phase
         physics.reset(ids)
         angles, velocities, height = self._gait_table.lookup(rng_phase)
-        ground = self._ground(ids, np.zeros(len(ids)))
+        ground = self.bank.ground(ids, np.zeros(len(ids)))
         qpos, qvel = physics.qpos, physics.qvel
         qpos[ids, 0] = 0.0
         qpos[ids, 1] = height + ground - physics.rest_height
@@ -264,20 +223,7 @@ class BipedVectorEnv(VectorEnv):
         root = np.stack([np.zeros(len(ids)), qpos[ids, 1] + physics.rest_height], axis=-1)
         self._observe(ids, root[:, None, :] + clip[..., :2], clip[..., 2:])
 
-    def _write_terrain(self, i: int, profile: TerrainProfile, x: float = 0.0) -> None:
-        """Env ``i``'s ground becomes ``profile`` (its boxes laid around ``x``); the caller
-        hands the batch its models again."""
-        if self._boxes is None:
-            write_terrain(self.physics.models[i], profile)
-        else:
-            self._boxes.set_profile(i, profile.grid.x, profile.heights, x)
-
     # --- state -------------------------------------------------------------------------------
-
-    def _ground(self, ids: np.ndarray, x: np.ndarray) -> np.ndarray:
-        grid = self.config.grid
-        return obs_layout.sample_heights(self._heights, ids, grid.x_min, grid.dx,
-                                         np.asarray(x)[:, None])[:, 0]
 
     def phase(self, ids: np.ndarray | slice = slice(None)) -> np.ndarray:
         """Clip phase of each env, in cycles (unwrapped)."""
@@ -287,7 +233,7 @@ class BipedVectorEnv(VectorEnv):
         grid = self.config.grid
         root = pos[:, 0]
         samples = obs_layout.sample_heights(
-            self._heights, ids, grid.x_min, grid.dx,
+            self.bank.heights, ids, grid.x_min, grid.dx,
             np.concatenate([root[:, :1], root[:, :1] + obs_layout.TERRAIN_OFFSETS], axis=1),
         )
         out = self._obs if isinstance(ids, slice) else np.empty((len(root), obs_layout.OBS_SIZE))
@@ -345,22 +291,21 @@ class BipedVectorEnv(VectorEnv):
                                 self._clip_lookup(frac_phase), pos, com_forward,
                                 root_height=obs[:, 0])
         x = physics.root_x()
-        if self._boxes is not None and self._boxes.follow(x):
-            physics.update_models()
+        self.bank.follow(x)
         stall = stalled(x, self._stall_x, self._steps, self.config.stall_steps,
                         self.config.stall_distance) & ~fallen & ~failed
         if self.config.stall_steps:
             window_end = self._steps % self.config.stall_steps == 0
             self._stall_x[window_end] = x[window_end]
         grid = self.config.grid
-        sink = sunk(pos[:, self._feet], self._surface, grid.x_min, grid.dx,
+        sink = sunk(pos[:, self._feet], self.bank.surface, grid.x_min, grid.dx,
                     self.config.sink_depth) \
             & ~fallen & ~failed & ~stall
         terminated = (fallen | failed | stall | sink) & active
         hanging = None
         if self.config.reward.foothold:
-            hanging = hanging_soles(physics.sole_points(), self.index.sole_radius, self._heights,
-                                    self._surface, grid.x_min, grid.dx)
+            hanging = hanging_soles(physics.sole_points(), self.index.sole_radius,
+                                    self.bank.heights, self.bank.surface, grid.x_min, grid.dx)
         reward = np.where(terminated | ~active, 0.0,
                           total_reward(self.config.reward, terms, com_forward, hanging))
         self._returns += reward
@@ -388,11 +333,7 @@ class BipedVectorEnv(VectorEnv):
                 "_l": done,
             }
             info["_ended_episode"] = done
-            if self.config.curriculum.enabled:  # the next episode's level
-                ids = np.flatnonzero(done)
-                self.levels[ids] = next_levels(
-                    self.config.curriculum, self.levels[ids], terminated[ids], x[ids],
-                    self._steps[ids] * self.config.control_dt, self.config.reward.target_speed)
+            self.bank.next_levels(done, terminated, x, self._steps * self.config.control_dt)
             if self.autoreset:
                 self._next_episodes(done, out_obs, info)
             else:
@@ -435,14 +376,14 @@ class BipedVectorEnv(VectorEnv):
             "returns": torch.from_numpy(self._returns.copy()),
             "stall_x": torch.from_numpy(self._stall_x.copy()),
             "levels": torch.from_numpy(self.levels.copy()),
-            "heights": torch.from_numpy(self._heights.copy()),
+            "heights": torch.from_numpy(self.bank.heights.copy()),
             "obs": torch.from_numpy(self._obs.copy()),
             "kinds": [p.kind for p in self.profiles],
-            "rngs": [r.bit_generator.state for r in self._rngs],
+            "rngs": [r.bit_generator.state for r in self.bank.rngs],
             "physics_errors": self.physics_errors,
             "ended": torch.from_numpy(self._ended.copy()),
-            **({"ground_centres": torch.from_numpy(self._boxes.centres.copy())}
-               if self._boxes is not None else {}),
+            **({"ground_centres": torch.from_numpy(self.bank.boxes.centres.copy())}
+               if self.bank.boxes is not None else {}),
         }
 
     def set_state(self, state: dict[str, Any]) -> np.ndarray:
@@ -452,30 +393,17 @@ class BipedVectorEnv(VectorEnv):
                 f"env state is for {state['num_envs']} envs on {sorted(set(state['terrains']))}, "
                 f"this env has {self.num_envs} on {sorted(set(self.terrains))}"
             )
-        grid = self.config.grid
-        heights = state["heights"].numpy()
-        if heights.shape != self._heights.shape:
-            raise ValueError(f"env state has terrains of {heights.shape[1]} points, this env's "
-                             f"grid has {self._heights.shape[1]}")
-        self._heights[:] = heights
-        if self._uses_surface:
-            self._surface[:] = terrains.surface(heights, grid.dx)
+        self.bank.check_state(state)
         self.physics.state[:] = state["physics"].numpy()
         # boxes around where they were laid (a state without them: around each root)
         centres = state["ground_centres"].numpy() if "ground_centres" in state \
             else self.physics.root_x().copy()
-        for i, kind in enumerate(state["kinds"]):
-            self.profiles[i] = TerrainProfile(grid, self._heights[i].copy(), kind)
-            self._write_terrain(i, self.profiles[i], float(centres[i]))
-        self.physics.update_models()
+        self.bank.set_state(state, centres)
         self.physics.state[:] = state["physics"].numpy()
         self._phase0[:] = state["phase0"].numpy()
         self._steps[:] = state["steps"].numpy()
         self._returns[:] = state["returns"].numpy()
         self._stall_x[:] = state["stall_x"].numpy()
-        self.levels[:] = state["levels"].numpy()
-        for rng, rng_state in zip(self._rngs, state["rngs"]):
-            rng.bit_generator.state = rng_state
         self.physics_errors = int(state["physics_errors"])
         self._ended[:] = state["ended"].numpy() if "ended" in state else False
         self.physics.forward()
