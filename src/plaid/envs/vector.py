@@ -20,7 +20,6 @@ untouched.
 from __future__ import annotations
 
 import dataclasses
-import functools
 from typing import Any, Sequence
 
 import gymnasium as gym
@@ -30,23 +29,15 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from plaid.envs.config import EnvConfig
+from plaid.envs.reset import ReferenceStart, reset_ids, start_phases
 from plaid.envs.terrain_bank import TerrainBank
-from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_kinematics
+from plaid.motion.reference import GaitTable, ReferenceGait
 from plaid.physics.batch import BatchPhysics
 from plaid.physics.biped import BODIES, NUM_JOINTS, build_model
-from plaid.physics.terrain import TerrainGrid, TerrainProfile
+from plaid.physics.terrain import TerrainProfile
 from plaid.task import observations as obs_layout
 from plaid.task.levels import stalled, sunk
 from plaid.task.reward import hanging_soles, imitation_terms, total_reward
-
-
-@functools.lru_cache(maxsize=8)
-def _clip_table(gait: GaitConfig, samples: int = 1024) -> np.ndarray:
-    """The clip's body kinematics (``clip_body_kinematics``), computed once per gait."""
-    model = build_model(TerrainGrid(length=10.0, flat_start=1.0), substeps=1)  # any terrain
-    table = clip_body_kinematics(model, ReferenceGait(gait), samples)
-    table.flags.writeable = False
-    return table
 
 
 class BipedVectorEnv(VectorEnv):
@@ -113,13 +104,13 @@ class BipedVectorEnv(VectorEnv):
         self.index = self.physics.index
         self.gait = ReferenceGait(config.gait)
         self._gait_table = GaitTable(self.gait)
-        # the clip's body positions (end-effector reward) and velocities (first observations)
-        self._clip_bodies = _clip_table(config.gait)
         self._feet = np.array([BODIES.index("right_foot"), BODIES.index("left_foot")])
 
         low, high = self.index.joint_range[:, 0], self.index.joint_range[:, 1]
         self._ctrl_mid, self._ctrl_half = 0.5 * (low + high), 0.5 * (high - low)
         self._ctrl_low, self._ctrl_high = low, high
+        self._start = ReferenceStart(self.gait, self._gait_table, low, high)
+        """Reference state initialisation and the clip's bodies (``plaid.envs.reset``)."""
 
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._phase0 = np.zeros(self.num_envs)
@@ -165,25 +156,10 @@ class BipedVectorEnv(VectorEnv):
         back to 0."""
         if self.physics is None:
             raise RuntimeError("the env is closed; make a new one")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
-            raise TypeError(f"seed must be an int or None (one seed for all envs; env i draws "
-                            f"from its child seed_keys[i]), got {seed!r}")
-        unknown = sorted(set(options or {}) - {"reset_mask"})
-        if unknown:
-            raise ValueError(f"reset options {unknown} are not known; the only option is "
-                             f"'reset_mask'")
-        mask = (options or {}).get("reset_mask")
-        if mask is None:
-            ids = np.arange(self.num_envs)
-        else:
-            mask = np.asarray(mask)
-            if mask.dtype != bool or mask.shape != (self.num_envs,):
-                raise ValueError(f"options['reset_mask'] must be a boolean array of shape "
-                                 f"({self.num_envs},), got {mask.dtype} {mask.shape}")
-            ids = np.flatnonzero(mask)
+        ids, full = reset_ids(self.num_envs, seed, options)
         if seed is not None:
             self.bank.restart(seed, ids)
-        if mask is None:
+        if full:
             self.physics_errors = 0
         self._ended[ids] = False
         if len(ids):
@@ -191,37 +167,14 @@ class BipedVectorEnv(VectorEnv):
         return self._obs.astype(np.float32), {}
 
     def _reset_envs(self, ids: np.ndarray) -> None:
-        physics = self.physics
         self.bank.draw(ids)
-        rng_phase = np.array(
-            [r.uniform() if self.config.random_start_phase else 0.0 for r in
-             (self.bank.rngs[i] for i in ids)]
-        )
-        self._phase0[ids] = rng_phase
+        phase = start_phases(self.bank.rngs, ids, self.config.random_start_phase)
+        self._phase0[ids] = phase
         self._steps[ids] = 0
         self._returns[ids] = 0.0
         self._stall_x[ids] = 0.0
-        # reference state initialisation: the clip's pose and velocity at the start phase
-        physics.reset(ids)
-        angles, velocities, height = self._gait_table.lookup(rng_phase)
         ground = self.bank.ground(ids, np.zeros(len(ids)))
-        qpos, qvel = physics.qpos, physics.qvel
-        qpos[ids, 0] = 0.0
-        qpos[ids, 1] = height + ground - physics.rest_height
-        qpos[ids, 2] = self.gait.config.lean
-        qpos[ids, 3:] = angles
-        qvel[ids, 0] = self.gait.config.speed
-        qvel[ids, 1] = self.gait.root_vertical_velocity(rng_phase)
-        qvel[ids, 2] = 0.0
-        qvel[ids, 3:] = velocities
-        physics.ctrl[ids] = np.clip(angles, self._ctrl_low, self._ctrl_high)
-        # The batch computes this state's kinematics at the next step (a reset leaves nothing to
-        # continue from), so the first observation is the clip's, from its table: the same
-        # numbers up to the table's interpolation, without a Batch.forward per reset.
-        physics.start_warning_counts(ids)
-        clip = self._clip_lookup(rng_phase)
-        root = np.stack([np.zeros(len(ids)), qpos[ids, 1] + physics.rest_height], axis=-1)
-        self._observe(ids, root[:, None, :] + clip[..., :2], clip[..., 2:])
+        self._observe(ids, *self._start.apply(self.physics, ids, phase, ground))
 
     # --- state -------------------------------------------------------------------------------
 
@@ -288,7 +241,7 @@ class BipedVectorEnv(VectorEnv):
         frac_phase = np.mod(self.phase(), 1.0)
         com_forward = physics.com_forward_velocity(com_vel)
         terms = imitation_terms(self.config.reward, physics, self._gait_table.lookup(frac_phase),
-                                self._clip_lookup(frac_phase), pos, com_forward,
+                                self._start.bodies(frac_phase), pos, com_forward,
                                 root_height=obs[:, 0])
         x = physics.root_x()
         self.bank.follow(x)
@@ -350,15 +303,6 @@ class BipedVectorEnv(VectorEnv):
         info["_final_obs"] = done
         self._reset_envs(ids)
         out_obs[ids] = self._obs[ids]
-
-    def _clip_lookup(self, phase: np.ndarray) -> np.ndarray:
-        """The clip's bodies at ``phase``, ``(n, 12, 4)``: (x, z) relative to the root, (vx, vz)."""
-        table = self._clip_bodies
-        pos = phase * len(table)
-        i0 = pos.astype(np.intp) % len(table)
-        i1 = (i0 + 1) % len(table)
-        w = (pos - np.floor(pos))[:, None, None]
-        return table[i0] * (1 - w) + table[i1] * w
 
     def get_state(self) -> dict[str, Any]:
         """Everything needed to continue exactly: physics, episodes, terrains, generators.
