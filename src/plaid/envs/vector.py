@@ -31,12 +31,12 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from plaid.envs.config import EnvConfig
 from plaid.envs.reset import ReferenceStart, reset_ids, start_phases
 from plaid.envs.terrain_bank import TerrainBank
+from plaid.envs.termination import Termination
 from plaid.motion.reference import GaitTable, ReferenceGait
 from plaid.physics.batch import BatchPhysics
-from plaid.physics.biped import BODIES, NUM_JOINTS, build_model
+from plaid.physics.biped import NUM_JOINTS, build_model
 from plaid.physics.terrain import TerrainProfile
 from plaid.task import observations as obs_layout
-from plaid.task.levels import stalled, sunk
 from plaid.task.reward import hanging_soles, imitation_terms, total_reward
 
 
@@ -104,7 +104,8 @@ class BipedVectorEnv(VectorEnv):
         self.index = self.physics.index
         self.gait = ReferenceGait(config.gait)
         self._gait_table = GaitTable(self.gait)
-        self._feet = np.array([BODIES.index("right_foot"), BODIES.index("left_foot")])
+        self._ends = Termination(config, self.num_envs)
+        """The episode ends and the stall windows (``plaid.envs.termination``)."""
 
         low, high = self.index.joint_range[:, 0], self.index.joint_range[:, 1]
         self._ctrl_mid, self._ctrl_half = 0.5 * (low + high), 0.5 * (high - low)
@@ -115,7 +116,6 @@ class BipedVectorEnv(VectorEnv):
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._phase0 = np.zeros(self.num_envs)
         self._returns = np.zeros(self.num_envs)
-        self._stall_x = np.zeros(self.num_envs)
         self._obs = np.zeros((self.num_envs, obs_layout.OBS_SIZE), dtype=np.float64)
         self.physics_errors = 0
         self.bank.seed(seed)
@@ -172,7 +172,7 @@ class BipedVectorEnv(VectorEnv):
         self._phase0[ids] = phase
         self._steps[ids] = 0
         self._returns[ids] = 0.0
-        self._stall_x[ids] = 0.0
+        self._ends.start(ids)
         ground = self.bank.ground(ids, np.zeros(len(ids)))
         self._observe(ids, *self._start.apply(self.physics, ids, phase, ground))
 
@@ -245,16 +245,9 @@ class BipedVectorEnv(VectorEnv):
                                 root_height=obs[:, 0])
         x = physics.root_x()
         self.bank.follow(x)
-        stall = stalled(x, self._stall_x, self._steps, self.config.stall_steps,
-                        self.config.stall_distance) & ~fallen & ~failed
-        if self.config.stall_steps:
-            window_end = self._steps % self.config.stall_steps == 0
-            self._stall_x[window_end] = x[window_end]
+        ends = self._ends.decide(x, pos, self._steps, self.bank.surface, fallen, failed, active)
+        terminated, truncated = ends.terminated, ends.truncated
         grid = self.config.grid
-        sink = sunk(pos[:, self._feet], self.bank.surface, grid.x_min, grid.dx,
-                    self.config.sink_depth) \
-            & ~fallen & ~failed & ~stall
-        terminated = (fallen | failed | stall | sink) & active
         hanging = None
         if self.config.reward.foothold:
             hanging = hanging_soles(physics.sole_points(), self.index.sole_radius,
@@ -262,17 +255,13 @@ class BipedVectorEnv(VectorEnv):
         reward = np.where(terminated | ~active, 0.0,
                           total_reward(self.config.reward, terms, com_forward, hanging))
         self._returns += reward
-        end_of_terrain = x > grid.length - obs_layout.TERRAIN_AHEAD - 1.0
-        truncated = ~terminated & active & (
-            (self._steps >= self.config.max_episode_steps) | end_of_terrain
-        )
         done = terminated | truncated
         self.physics_errors += int(failed.sum())
         info: dict[str, Any] = {name: value for name, value in terms.items()}
         info["fallen"] = fallen & ~failed
         info["physics_error"] = failed
-        info["stalled"] = stall
-        info["sunk"] = sink
+        info["stalled"] = ends.stalled
+        info["sunk"] = ends.sunk
         if hanging is not None:
             info["hanging_soles"] = hanging
         info["physics_errors"] = self.physics_errors
@@ -318,7 +307,7 @@ class BipedVectorEnv(VectorEnv):
             "phase0": torch.from_numpy(self._phase0.copy()),
             "steps": torch.from_numpy(self._steps.copy()),
             "returns": torch.from_numpy(self._returns.copy()),
-            "stall_x": torch.from_numpy(self._stall_x.copy()),
+            "stall_x": torch.from_numpy(self._ends.stall_x.copy()),
             "levels": torch.from_numpy(self.levels.copy()),
             "heights": torch.from_numpy(self.bank.heights.copy()),
             "obs": torch.from_numpy(self._obs.copy()),
@@ -347,7 +336,7 @@ class BipedVectorEnv(VectorEnv):
         self._phase0[:] = state["phase0"].numpy()
         self._steps[:] = state["steps"].numpy()
         self._returns[:] = state["returns"].numpy()
-        self._stall_x[:] = state["stall_x"].numpy()
+        self._ends.stall_x[:] = state["stall_x"].numpy()
         self.physics_errors = int(state["physics_errors"])
         self._ended[:] = state["ended"].numpy() if "ended" in state else False
         self.physics.forward()
