@@ -136,11 +136,14 @@ class TerrainBank:
             raise ValueError(f"env state has terrains of {heights.shape[1]} points, this env's "
                              f"grid has {self.heights.shape[1]}")
 
-    def set_state(self, state: dict[str, Any], centres: np.ndarray) -> None:
+    def set_state(self, state: dict[str, Any]) -> None:
         """Restore the terrains, levels and generators of an env state (tensors of
-        ``BipedVectorEnv.get_state``), each env's boxes laid around ``centres``, and hand the
-        batch its models again."""
+        ``BipedVectorEnv.get_state``, its physics already restored), and hand the batch its
+        models again."""
         grid = self.config.grid
+        # boxes around where they were laid (a state without them: around each root)
+        centres = state["ground_centres"].numpy() if "ground_centres" in state \
+            else self.physics.root_x().copy()
         heights = state["heights"].numpy()
         self.heights[:] = heights
         if self.uses_surface:

@@ -31,7 +31,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from plaid.envs.config import EnvConfig
 from plaid.envs.reset import ReferenceStart, reset_ids, start_phases
 from plaid.envs.terrain_bank import TerrainBank
-from plaid.envs.termination import Termination
+from plaid.envs.termination import Ends, Termination
 from plaid.motion.reference import GaitTable, ReferenceGait
 from plaid.physics.batch import BatchPhysics
 from plaid.physics.biped import NUM_JOINTS, build_model
@@ -80,21 +80,16 @@ class BipedVectorEnv(VectorEnv):
         kinds = list(terrains_per_env) if terrains_per_env is not None else [config.terrain]
         if terrains_per_env is not None and len(kinds) != num_envs:
             raise ValueError(f"terrains_per_env has {len(kinds)} entries for {num_envs} envs")
-        if terrains_per_env is None:
-            kinds = kinds * num_envs
-        self.terrains = tuple(kinds)
+        self.terrains = tuple(kinds) if terrains_per_env is not None else tuple(kinds) * num_envs
 
-        self.single_observation_space = gym.spaces.Box(
-            -np.inf, np.inf, (obs_layout.OBS_SIZE,), np.float32
-        )
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_layout.OBS_SIZE,),
+                                                       np.float32)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), np.float32)
-        self.observation_space = gym.vector.utils.batch_space(
-            self.single_observation_space, self.num_envs
-        )
-        self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
+        batch_space = gym.vector.utils.batch_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
 
-        grid = config.grid
-        template = build_model(grid, config.substeps, config.control_hz, config.ground,
+        template = build_model(config.grid, config.substeps, config.control_hz, config.ground,
                                config.ground_boxes)
         self.physics = BatchPhysics(template, self.num_envs, num_threads,
                                     config.max_joint_speed)
@@ -140,7 +135,7 @@ class BipedVectorEnv(VectorEnv):
         """Each env's own ``MjModel`` (``physics.models``)."""
         return self.physics.models
 
-    # --- seeding and resets --------------------------------------------------------------------
+    # --- resets --------------------------------------------------------------------------------
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -217,16 +212,7 @@ class BipedVectorEnv(VectorEnv):
         """One control step of every env (``actions``: ``(num_envs, 11)`` in [-1, 1], clipped
         to it): observations, rewards, terminated, truncated and info (module docstring; the
         keys in docs/MODEL.md)."""
-        if self.physics is None:
-            raise RuntimeError("the env is closed; make a new one")
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != (self.num_envs, NUM_JOINTS):
-            raise ValueError(
-                f"actions must have shape (num_envs, {NUM_JOINTS}) = "
-                f"({self.num_envs}, {NUM_JOINTS}), got {actions.shape}"
-            )
-        if not np.isfinite(actions).all():
-            raise ValueError("actions must be finite; got NaN or inf")
+        actions = self._checked(actions)
         physics = self.physics
         physics.ctrl[:] = self._targets(np.clip(actions, -1.0, 1.0))
         active = ~self._ended  # all True with autoreset
@@ -234,59 +220,91 @@ class BipedVectorEnv(VectorEnv):
         failed = physics.step(self.config.substeps, stepped) & active
         self._steps += active
         fallen = physics.fallen() & active
-
         pos, body_vel, com_vel = physics.body_kinematics()
         self._observe(slice(None), pos, body_vel)
-        obs = self._obs
-        frac_phase = np.mod(self.phase(), 1.0)
-        com_forward = physics.com_forward_velocity(com_vel)
-        terms = imitation_terms(self.config.reward, physics, self._gait_table.lookup(frac_phase),
-                                self._start.bodies(frac_phase), pos, com_forward,
-                                root_height=obs[:, 0])
+        terms, com_forward = self._imitation(pos, com_vel)
         x = physics.root_x()
         self.bank.follow(x)
         ends = self._ends.decide(x, pos, self._steps, self.bank.surface, fallen, failed, active)
-        terminated, truncated = ends.terminated, ends.truncated
-        grid = self.config.grid
+        reward, hanging = self._reward(terms, com_forward, ends.terminated, active)
+        self._returns += reward
+        self.physics_errors += int(failed.sum())
+        info = self._info(terms, ends, hanging, x)
+        out_obs = self._obs.astype(np.float32)
+        done = ends.terminated | ends.truncated
+        if done.any():
+            self._end_episodes(done, ends.terminated, x, out_obs, info)
+        info["level"] = self.levels.copy()
+        return out_obs, reward, ends.terminated, ends.truncated, info
+
+    def _checked(self, actions: np.ndarray) -> np.ndarray:
+        """``actions`` as float64, or an error for a closed env or actions of another shape or
+        not finite."""
+        if self.physics is None:
+            raise RuntimeError("the env is closed; make a new one")
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, NUM_JOINTS):
+            raise ValueError(f"actions must have shape (num_envs, {NUM_JOINTS}) = "
+                             f"({self.num_envs}, {NUM_JOINTS}), got {actions.shape}")
+        if not np.isfinite(actions).all():
+            raise ValueError("actions must be finite; got NaN or inf")
+        return actions
+
+    def _imitation(self, pos: np.ndarray, com_vel: np.ndarray
+                   ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """The imitation terms of every env's step (after :meth:`_observe`) and its forward
+        centre-of-mass velocity."""
+        frac_phase = np.mod(self.phase(), 1.0)
+        com_forward = self.physics.com_forward_velocity(com_vel)
+        terms = imitation_terms(self.config.reward, self.physics,
+                                self._gait_table.lookup(frac_phase),
+                                self._start.bodies(frac_phase), pos, com_forward,
+                                root_height=self._obs[:, 0])
+        return terms, com_forward
+
+    def _reward(self, terms: dict[str, np.ndarray], com_forward: np.ndarray,
+                terminated: np.ndarray, active: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Every env's reward (0 when terminated or not stepped) and, with foothold shaping,
+        its soles that hang over nothing."""
         hanging = None
         if self.config.reward.foothold:
-            hanging = hanging_soles(physics.sole_points(), self.index.sole_radius,
+            grid = self.config.grid
+            hanging = hanging_soles(self.physics.sole_points(), self.index.sole_radius,
                                     self.bank.heights, self.bank.surface, grid.x_min, grid.dx)
         reward = np.where(terminated | ~active, 0.0,
                           total_reward(self.config.reward, terms, com_forward, hanging))
-        self._returns += reward
-        done = terminated | truncated
-        self.physics_errors += int(failed.sum())
-        info: dict[str, Any] = {name: value for name, value in terms.items()}
-        info["fallen"] = fallen & ~failed
-        info["physics_error"] = failed
-        info["stalled"] = ends.stalled
-        info["sunk"] = ends.sunk
+        return reward, hanging
+
+    def _info(self, terms: dict[str, np.ndarray], ends: Ends, hanging: np.ndarray | None,
+              x: np.ndarray) -> dict[str, Any]:
+        """The step's info: the reward's terms, how it ended, the failure count and root x."""
+        info: dict[str, Any] = dict(terms)
+        info.update(fallen=ends.fallen & ~ends.failed, physics_error=ends.failed,
+                    stalled=ends.stalled, sunk=ends.sunk)
         if hanging is not None:
             info["hanging_soles"] = hanging
         info["physics_errors"] = self.physics_errors
         info["x"] = x.copy()  # root x at the end of the step, before any reset
-        out_obs = obs.astype(np.float32)
-        if done.any():
-            info["ended_episode"] = {  # not "episode": Gymnasium's RecordEpisodeStatistics' key
-                "r": np.where(done, self._returns, 0.0),
-                "l": np.where(done, self._steps, 0),
-                "_r": done,
-                "_l": done,
-            }
-            info["_ended_episode"] = done
-            self.bank.next_levels(done, terminated, x, self._steps * self.config.control_dt)
-            if self.autoreset:
-                self._next_episodes(done, out_obs, info)
-            else:
-                self._ended |= done
-        info["level"] = self.levels.copy()
-        return out_obs, reward, terminated, truncated, info
+        return info
 
-    def _next_episodes(self, done: np.ndarray, out_obs: np.ndarray,
-                       info: dict[str, Any]) -> None:
-        """Same-step autoreset: the ended envs' last observations into ``info``, new episodes,
-        and those episodes' first observations into ``out_obs``."""
+    def _end_episodes(self, done: np.ndarray, terminated: np.ndarray, x: np.ndarray,
+                      out_obs: np.ndarray, info: dict[str, Any]) -> None:
+        """The episodes that are ``done``: their returns and lengths into ``info``, their
+        next levels, and either a wait for :meth:`reset` or same-step autoreset: the ended
+        envs' last observations into ``info``, new episodes, and those episodes' first
+        observations into ``out_obs``."""
+        info["ended_episode"] = {  # not "episode": Gymnasium's RecordEpisodeStatistics' key
+            "r": np.where(done, self._returns, 0.0),
+            "l": np.where(done, self._steps, 0),
+            "_r": done,
+            "_l": done,
+        }
+        info["_ended_episode"] = done
+        self.bank.next_levels(done, terminated, x, self._steps * self.config.control_dt)
+        if not self.autoreset:
+            self._ended |= done
+            return
         ids = np.flatnonzero(done)
         info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
         info["_final_obs"] = done
@@ -328,10 +346,7 @@ class BipedVectorEnv(VectorEnv):
             )
         self.bank.check_state(state)
         self.physics.state[:] = state["physics"].numpy()
-        # boxes around where they were laid (a state without them: around each root)
-        centres = state["ground_centres"].numpy() if "ground_centres" in state \
-            else self.physics.root_x().copy()
-        self.bank.set_state(state, centres)
+        self.bank.set_state(state)
         self.physics.state[:] = state["physics"].numpy()
         self._phase0[:] = state["phase0"].numpy()
         self._steps[:] = state["steps"].numpy()
