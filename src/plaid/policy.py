@@ -91,14 +91,15 @@ class Policy:
         ``max_episode_steps``)."""
         import gymnasium as gym
 
-        from plaid.envs.single import MAX_EPISODE_STEPS, BipedEnv
+        from plaid.envs.single import MAX_EPISODE_STEPS
+        from plaid.viz.env import make_biped_env
 
         terrain, config = self._env_config(terrain, evaluation)
         env_id = f"plaid/Biped-{terrain}-v0"
         if env_id in gym.registry:
             return gym.make(env_id, config=config, **kwargs)
         steps = kwargs.pop("max_episode_steps", MAX_EPISODE_STEPS)
-        return gym.wrappers.TimeLimit(BipedEnv(terrain, config, **kwargs), steps)
+        return gym.wrappers.TimeLimit(make_biped_env(terrain, config, **kwargs), steps)
 
     def make_vector_env(self, num_envs: int, terrain: str | None = None,
                         evaluation: bool = True, **kwargs: Any) -> BipedVectorEnv:

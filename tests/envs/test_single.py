@@ -77,9 +77,7 @@ def test_the_unwrapped_env_has_no_time_limit_and_episode_seconds_is_refused():
 
 
 def test_an_ended_episode_stays_as_it_ended_until_reset():
-    from plaid.envs.single import BipedEnv
-
-    env = BipedEnv("steps", render_mode="rgb_array")
+    env = gym.make("plaid/Biped-steps-v0", render_mode="rgb_array").unwrapped
     env.reset(seed=2)
     for _ in range(300):  # no action: the biped falls within a few seconds
         obs, reward, terminated, truncated, info = env.step(np.zeros(11))
@@ -105,3 +103,20 @@ def test_the_single_env_reports_its_level_errors_and_frame_rate():
     assert env.level == 1.0 and env.physics_errors == 0
     with pytest.raises(ValueError, match="no options"):
         env.reset(options={"reset_mask": [True]})
+
+
+def test_rendering_is_attached_by_whoever_makes_the_env():
+    from plaid.envs.single import BipedEnv
+
+    env = gym.make("plaid/Biped-flat-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    assert env.render().shape == (270, 480, 3)
+    assert BipedEnv("flat").render() is None
+    with pytest.raises(ValueError, match="needs a renderer.*make_biped_env"):
+        BipedEnv("flat", render_mode="rgb_array")
+    with pytest.raises(ValueError, match="not one of"):
+        gym.make("plaid/Biped-flat-v0", render_mode="ansi")
+    frames = gym.make("plaid/Biped-flat-v0", render_mode="rgb_array_list")  # gym's collection
+    frames.reset(seed=0)
+    frames.step(np.zeros(11, dtype=np.float32))
+    assert len(frames.render()) == 2

@@ -111,9 +111,9 @@ def test_reference_qpos_steps_over_gaps(gait):
 
 
 def test_env_render():
-    from plaid.envs.single import BipedEnv
+    from plaid.viz.env import make_biped_env
 
-    env = BipedEnv("steps", render_mode="rgb_array")
+    env = make_biped_env("steps", render_mode="rgb_array")
     try:
         env.reset(seed=0)
         first = env.render()

@@ -9,12 +9,16 @@ The time limit is Gymnasium's: the registered spec has ``max_episode_steps`` (10
 ``gym.make(id, max_episode_steps=N)`` sets another. :class:`BipedEnv` made directly has no time
 limit, like any Gymnasium env, so ``EnvConfig.episode_seconds`` is not used here (passing it as a
 keyword is an error that says so). Running off the end of the terrain still truncates.
+
+Rendering is not the env's: its frames come from a ``renderer`` attached by whoever makes it.
+The registered ids' entry point, :func:`plaid.viz.env.make_biped_env`, attaches the side view
+(``plaid.viz.render.SideView``), so ``gym.make(id, render_mode="rgb_array")`` renders.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
@@ -34,7 +38,9 @@ class BipedEnv(gym.Env):
     """One biped on ``terrain`` (``plaid/Biped-<terrain>-v0``), in ``config`` (an
     :class:`EnvConfig`; its ``terrain`` is replaced by ``terrain``) with ``overrides`` of its
     fields. Observations ``(104,)`` float32, actions ``(11,)`` in [-1, 1]
-    (docs/MODEL.md); ``render_mode="rgb_array"`` draws the side view.
+    (docs/MODEL.md). ``render_mode="rgb_array"`` needs a ``renderer``: called once with the
+    biped's ``MjModel``, it returns a view whose ``frame(qpos, profile)`` is an RGB frame
+    (``plaid.viz.render.SideView``; ``gym.make`` attaches it).
 
     An episode that ends stays as it ended until :meth:`reset` (the inner vector env's
     ``autoreset=False``): ``render`` shows its last state, and ``reset`` draws the next
@@ -43,7 +49,8 @@ class BipedEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(self, terrain: str = "flat", config: EnvConfig | None = None,
-                 render_mode: str | None = None, **overrides: Any):
+                 render_mode: str | None = None,
+                 renderer: Callable[[Any], Any] | None = None, **overrides: Any):
         if "episode_seconds" in overrides:
             raise ValueError("episode_seconds: the single env's time limit is Gymnasium's "
                              "TimeLimit; use gym.make(id, max_episode_steps=N), N = seconds x "
@@ -54,8 +61,14 @@ class BipedEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not one of "
                              f"{self.metadata['render_modes']}")
+        if render_mode is not None and renderer is None:
+            raise ValueError(f"render_mode {render_mode!r} needs a renderer: make the env with "
+                             "gym.make or plaid.viz.env.make_biped_env (its entry point), or "
+                             "pass renderer=plaid.viz.render.SideView")
         self.metadata = {**self.metadata, "render_fps": config.control_hz}
         self.render_mode = render_mode
+        self._renderer = renderer
+        self._view = None
         self._vec = BipedVectorEnv(1, config, autoreset=False)
         self.config = config
         self.observation_space = self._vec.single_observation_space
@@ -94,11 +107,9 @@ class BipedEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from plaid.viz.render import SideView
-
-        view = getattr(self, "_view", None) or SideView(self._vec.models[0])
-        self._view = view
-        return view.frame(self._vec.qpos()[0], self._vec.profiles[0])
+        if self._view is None:
+            self._view = self._renderer(self._vec.models[0])
+        return self._view.frame(self._vec.qpos()[0], self._vec.profiles[0])
 
     def close(self):
         self._vec.close()
