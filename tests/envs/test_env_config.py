@@ -1,7 +1,10 @@
-"""EnvConfig's training-only declaration: for_evaluation resets exactly the fields of
-TRAINING_ONLY, each to its default, and every one of those defaults is off."""
+"""EnvConfig: a bad config is a clear error, and the training-only declaration: for_evaluation
+resets exactly the fields of TRAINING_ONLY, each to its default, and every one of those
+defaults is off."""
 
 import dataclasses
+
+import pytest
 
 from plaid.envs.config import TRAINING_ONLY, EnvConfig
 from plaid.motion.reference import GaitConfig
@@ -57,3 +60,24 @@ def test_the_training_only_defaults_are_off():
     assert measured.train_terrains == {}
     assert measured.reward == dataclasses.replace(TRAINING.reward, speed_gate=0.0,
                                                   train_weights=None, foothold=0.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(terrain="lava"), "flat, incline, steps, slopes, gaps, mixed"),
+        (dict(action_mode="torque"), "absolute"),
+        (dict(substeps=0), "substeps"),
+        (dict(terrain="incline", terrain_params={"angle": 3}), "angle_deg"),
+        (dict(terrain="gaps", terrain_params={"gap_width": [0.3, 0.2]}), "gaps.gap_width"),
+        (dict(train_terrains={"lava": {}}), "flat, incline"),
+        (dict(train_terrains={"incline": [6, 10]}), "train_terrains.incline"),
+        (dict(train_terrains={"incline": {"ramp_length": [6, 1]}}), "incline.ramp_length"),
+        (dict(train_terrains=[("incline", {})]), "train_terrains"),
+        (dict(ground="plane"), "ground must be one of heightfield, boxes"),
+        (dict(ground_boxes=0), "ground_boxes"),
+    ],
+)
+def test_bad_config_is_a_clear_error(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        EnvConfig(**kwargs)

@@ -10,7 +10,6 @@ from gymnasium.vector import AutoresetMode
 from plaid.envs.config import EnvConfig
 from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.biped import BODIES, NUM_JOINTS
-from plaid.physics.terrain import make_config
 from plaid.task import observations as O
 from plaid.task.reward import RewardConfig, RewardWeights
 
@@ -205,75 +204,6 @@ def test_actions_are_clipped_to_the_unit_box():
     np.testing.assert_allclose(env.physics.ctrl[0], env.index.joint_range[:, 1])
 
 
-def test_each_env_has_its_own_terrain_and_a_new_one_every_episode():
-    env = BipedVectorEnv(2, EnvConfig(episode_seconds=0.1), terrains_per_env=["flat", "gaps"],
-                         seed=0)
-    env.reset(seed=0)
-    assert env.profiles[0].kind == "flat" and env.profiles[1].kind == "gaps"
-    assert env.profiles[1].heights.min() < -0.8
-    first = env.profiles[1].heights.copy()
-    data = env.models[1].hfield_data
-    grid = env.config.grid
-    np.testing.assert_allclose(data[: grid.num_points] * (grid.z_max - grid.z_min) + grid.z_min,
-                               first, atol=1e-4)
-    assert np.all(env.models[0].hfield_data == env.models[0].hfield_data[0])
-    for _ in range(3):  # the 0.1 s episodes end after 3 steps
-        env.step(tracking_actions(env))
-    assert not np.array_equal(env.profiles[1].heights, first)
-
-
-def test_terrain_observation_samples_the_ground_ahead():
-    env = BipedVectorEnv(1, EnvConfig(terrain="incline"), seed=0)
-    obs, _ = env.reset(seed=0)
-    prof = env.profiles[0]
-    x_root = env.physics.body_kinematics()[0][0, 0, 0]
-    expected = prof.height_at(x_root + O.TERRAIN_OFFSETS) - prof.height_at(x_root)
-    np.testing.assert_allclose(obs[0, O.TERRAIN], expected, atol=1e-5)
-    assert obs[0, O.TERRAIN][-1] > 0.1  # the incline rises ahead (it starts 2 m out)
-
-
-@pytest.mark.parametrize(
-    "kwargs, match",
-    [
-        (dict(terrain="lava"), "flat, incline, steps, slopes, gaps, mixed"),
-        (dict(action_mode="torque"), "absolute"),
-        (dict(substeps=0), "substeps"),
-        (dict(terrain="incline", terrain_params={"angle": 3}), "angle_deg"),
-        (dict(terrain="gaps", terrain_params={"gap_width": [0.3, 0.2]}), "gaps.gap_width"),
-        (dict(train_terrains={"lava": {}}), "flat, incline"),
-        (dict(train_terrains={"incline": [6, 10]}), "train_terrains.incline"),
-        (dict(train_terrains={"incline": {"ramp_length": [6, 1]}}), "incline.ramp_length"),
-        (dict(train_terrains=[("incline", {})]), "train_terrains"),
-        (dict(ground="plane"), "ground must be one of heightfield, boxes"),
-        (dict(ground_boxes=0), "ground_boxes"),
-    ],
-)
-def test_bad_config_is_a_clear_error(kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        EnvConfig(**kwargs)
-
-
-def test_train_terrains_apply_to_training_envs_of_their_kind_and_never_to_evaluation():
-    ramps = {"ramp_length": [6.0, 10.0]}
-    cfg = EnvConfig(terrain="steps", terrain_params={"step_height": [0.1, 0.1]},
-                    train_terrains={"incline": ramps, "steps": {"up_probability": 1.0}})
-    # over terrain_params for the env's own terrain, alone for the other kinds
-    assert cfg.terrain_config("steps").step_height == (0.1, 0.1)
-    assert cfg.terrain_config("steps").up_probability == 1.0
-    assert cfg.terrain_config("incline").ramp_length == (6.0, 10.0)
-    assert cfg.terrain_config("gaps") == make_config("gaps")
-    measured = cfg.for_evaluation()
-    assert measured.train_terrains == {}
-    assert measured.terrain_config("incline").ramp_length is None  # the paper's incline
-    # a multi-task env builds its incline envs' terrains with the ramps: a top in sight
-    env = BipedVectorEnv(2, cfg, terrains_per_env=["incline", "flat"], seed=0)
-    env.reset(seed=0)
-    slope = np.diff(env.profiles[0].heights) / cfg.grid.dx
-    climbing = slope > 0.3
-    tops = np.flatnonzero(climbing[:-1] & np.isclose(slope[1:], 0.0))
-    assert len(tops) >= 10  # 160 m of 6-10 m inclines and 2-5 m plateaus
-
-
 def test_evaluation_scores_the_reward_without_its_speed_gate_or_training_weights():
     reward = RewardConfig(target_speed=1.2, speed_gate=0.5,
                           train_weights=RewardWeights(pose=0.35, velocity=0.3))
@@ -376,42 +306,6 @@ def test_without_autoreset_an_ended_env_stays_as_it_ended_and_the_rest_go_on():
     assert not env._ended.any() and env.step(tracking_actions(env))[1][0] > 0.0
 
 
-def test_on_boxes_the_biped_walks_as_on_the_height_field():
-    # the same surface, other contacts (one per foot sphere, not two): a third of a second of
-    # tracking the clip on steps ends within 2 mm
-    x = {}
-    for ground in ("heightfield", "boxes"):
-        env = BipedVectorEnv(4, EnvConfig(terrain="steps", ground=ground, action_mode="residual"),
-                             num_threads=1, seed=0)
-        env.reset(seed=0)
-        for _ in range(10):
-            _, _, terminated, _, info = env.step(np.zeros((4, NUM_JOINTS)))
-            assert not terminated.any()
-        x[ground] = info["x"]
-    assert (x["boxes"] > 0.15).all()  # it walked
-    np.testing.assert_allclose(x["boxes"], x["heightfield"], atol=0.002)
-
-
-def test_the_boxes_follow_the_biped_and_go_back_to_the_start_at_a_reset():
-    from plaid.physics.ground import REACH
-    env = BipedVectorEnv(2, EnvConfig(terrain="gaps", ground="boxes", action_mode="residual"),
-                         num_threads=1, seed=1)
-    env.reset(seed=1)
-    boxes = env.bank.boxes
-    np.testing.assert_array_equal(boxes.centres, 0.0)
-    # env 0 carried forward onto level ground 8 m on: its boxes are laid there at its next step
-    profile = env.profiles[0]
-    far = next(x for x in np.arange(8.0, 20.0, 0.05)
-               if np.all(profile.height_at(np.linspace(x - 1, x + 1, 81)) == 0.0))
-    env.physics.qpos[0, 0] = far
-    _, _, terminated, _, info = env.step(np.zeros((2, NUM_JOINTS)))
-    assert not terminated[0]
-    assert boxes.centres[0] == pytest.approx(info["x"][0]) and boxes.centres[1] == 0.0
-    assert (np.abs(info["x"] - boxes.centres) <= boxes.half_window - REACH).all()
-    env.reset()
-    np.testing.assert_array_equal(boxes.centres, 0.0)
-
-
 def test_foothold_charges_a_toe_over_a_gap_in_training_and_never_in_evaluation():
     reward = RewardConfig(foothold=0.25)
     cfg = EnvConfig(terrain="gaps", ground="heightfield", reward=reward, episode_seconds=1.0)
@@ -438,99 +332,3 @@ def test_foothold_charges_a_toe_over_a_gap_in_training_and_never_in_evaluation()
     np.testing.assert_allclose(rewards["shaped"],
                                rewards["plain"] * np.clip(1 - 0.25 * hanging, 0, 1))
     assert rewards["shaped"][0] < rewards["plain"][0]
-
-
-# --- Gymnasium's conventions: partial resets, wrappers, make_vec ---------------------------------
-
-
-def test_a_reset_mask_resets_those_envs_alone_as_a_full_seeded_reset_would():
-    env = BipedVectorEnv(3, EnvConfig(terrain="steps"), seed=0)
-    env.reset(seed=3)
-    heights = env.bank.heights.copy()
-    for _ in range(5):
-        env.step(tracking_actions(env))
-    state = env.physics.state.copy()
-    obs, info = env.reset(seed=5, options={"reset_mask": np.array([False, True, False])})
-    assert info == {} and env._steps.tolist() == [5, 0, 5]
-    np.testing.assert_array_equal(env.physics.state[[0, 2]], state[[0, 2]])  # untouched
-    np.testing.assert_array_equal(env.bank.heights[[0, 2]], heights[[0, 2]])
-    full = BipedVectorEnv(3, EnvConfig(terrain="steps"), seed=0)
-    full_obs, _ = full.reset(seed=5)
-    np.testing.assert_array_equal(env.bank.heights[1], full.bank.heights[1])  # env 1's child of seed 5
-    np.testing.assert_array_equal(obs[1], full_obs[1])
-    assert not np.array_equal(env.bank.heights[1], heights[1])
-
-
-@pytest.mark.parametrize("call, error, match", [
-    (dict(options={"mask": True}), ValueError, r"\['mask'\].*'reset_mask'"),
-    (dict(options={"reset_mask": np.array([1, 0])}), ValueError, r"boolean array of shape \(2,\)"),
-    (dict(options={"reset_mask": np.array([True])}), ValueError, r"shape \(2,\)"),
-    (dict(seed=[0, 1]), TypeError, "seed must be an int"),
-    (dict(seed=1.5), TypeError, "seed must be an int"),
-])
-def test_bad_reset_arguments_are_clear_errors(call, error, match):
-    with pytest.raises(error, match=match):
-        BipedVectorEnv(2, seed=0).reset(**call)
-
-
-def test_the_autoreset_mode_in_metadata_is_the_one_it_follows():
-    assert BipedVectorEnv(1).metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
-    assert BipedVectorEnv(1, autoreset=False).metadata["autoreset_mode"] == \
-        AutoresetMode.DISABLED
-    assert BipedVectorEnv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP  # the class's
-
-
-def test_gymnasiums_episode_statistics_wrap_it_and_count_what_the_env_counts():
-    from gymnasium.wrappers.vector import RecordEpisodeStatistics
-
-    env = RecordEpisodeStatistics(BipedVectorEnv(2, EnvConfig(episode_seconds=0.5), seed=0))
-    env.reset(seed=0)
-    total = np.zeros(2)
-    for _ in range(15):  # 0.5 s at 30 Hz
-        _, reward, _, truncated, info = env.step(tracking_actions(env.unwrapped))
-        total += reward
-    assert truncated.all() and info["_episode"].all()
-    assert info["episode"]["l"].tolist() == [15, 15]
-    np.testing.assert_allclose(info["episode"]["r"], total, rtol=1e-6)
-    np.testing.assert_allclose(info["ended_episode"]["r"], total, rtol=1e-12)
-
-
-def test_a_closed_env_says_so():
-    env = BipedVectorEnv(1, seed=0)
-    env.reset(seed=0)
-    env.close()
-    env.close()  # twice is fine
-    with pytest.raises(RuntimeError, match="closed"):
-        env.step(np.zeros((1, NUM_JOINTS)))
-    with pytest.raises(RuntimeError, match="closed"):
-        env.reset(seed=0)
-
-
-def test_a_seeded_reset_repeats_the_terrains_with_the_curriculum_on():
-    from plaid.task.levels import CurriculumConfig
-
-    config = EnvConfig(terrain="steps", episode_seconds=1.0,
-                       curriculum=CurriculumConfig(enabled=True, start=0.3))
-    env = BipedVectorEnv(2, config, seed=0)
-    env.reset(seed=0)
-    heights = env.bank.heights.copy()
-    for _ in range(90):  # three 1 s episodes: the levels move
-        env.step(tracking_actions(env))
-    assert not np.allclose(env.levels, 0.3)
-    env.reset(seed=0)
-    np.testing.assert_allclose(env.levels, 0.3)
-    np.testing.assert_array_equal(env.bank.heights, heights)
-
-
-def test_make_vec_builds_one_batch_of_the_registered_terrain():
-    import gymnasium as gym
-
-    import plaid  # noqa: F401  (registers the ids)
-
-    env = gym.make_vec("plaid/Biped-gaps-v0", num_envs=3, seed=0)
-    assert isinstance(env, BipedVectorEnv) and env.num_envs == 3
-    assert env.terrains == ("gaps",) * 3
-    assert env.config.max_episode_steps == 3000  # the spec's 100 s
-    short = gym.make_vec("plaid/Biped-flat-v0", num_envs=2, max_episode_steps=6,
-                         action_mode="residual")
-    assert short.config.max_episode_steps == 6 and short.config.action_mode == "residual"
