@@ -20,7 +20,8 @@ import time
 import numpy as np
 import torch
 
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.ground import GROUNDS
 from plaid.physics.terrain import PAPER_TERRAINS
 from plaid.train.runner import load_policy
@@ -35,7 +36,7 @@ class Timed:
         self.env = BipedVectorEnv(envs, config, num_threads=threads, seed=seed)
         self.obs, _ = self.env.reset(seed=seed)
         self.seconds, self.steps, self.laid = 0.0, 0, 0
-        boxes = self.env._boxes
+        boxes = self.env.bank.boxes
         if boxes is not None:  # count each laying
             lay = boxes.lay
 

@@ -20,8 +20,6 @@ untouched.
 from __future__ import annotations
 
 import dataclasses
-import functools
-from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import gymnasium as gym
@@ -30,159 +28,16 @@ import mujoco.batch
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from plaid.motion.reference import GaitConfig, GaitTable, ReferenceGait, clip_body_kinematics
-from plaid.physics import terrain as terrains
+from plaid.envs.config import EnvConfig
+from plaid.envs.reset import ReferenceStart, reset_ids, start_phases
+from plaid.envs.terrain_bank import TerrainBank
+from plaid.envs.termination import Ends, Termination
+from plaid.motion.reference import GaitTable, ReferenceGait
 from plaid.physics.batch import BatchPhysics
-from plaid.physics.biped import BODIES, NUM_JOINTS, build_model, write_terrain
-from plaid.physics.ground import GROUNDS, BoxGrounds
-from plaid.physics.terrain import TerrainGrid, TerrainProfile
+from plaid.physics.biped import NUM_JOINTS, build_model
+from plaid.physics.terrain import TerrainProfile
 from plaid.task import observations as obs_layout
-from plaid.task.curriculum import CurriculumConfig, next_levels, stalled, sunk
-from plaid.task.reward import RewardConfig, hanging_soles, imitation_terms, total_reward
-
-ACTION_MODES = ("absolute", "residual")
-
-
-@dataclass(frozen=True)
-class EnvConfig:
-    """Everything that defines the task; every field can be set from YAML or the CLI."""
-
-    terrain: str = "flat"
-    """Terrain of every env: one of the registered terrains (see plaid.physics.terrain)."""
-    terrain_params: dict = field(default_factory=dict)
-    """Overrides of the terrain config, e.g. {"angle_deg": [20, 25]} for incline."""
-    train_terrains: dict = field(default_factory=dict)
-    """Training-only terrain overrides, terrain -> fields, e.g. ``{"incline": {"ramp_length":
-    [6, 10]}}``: applied (over ``terrain_params``) to every env of that terrain while training,
-    a multi-task stage's envs included. Evaluation and scoring never use them."""
-    grid: TerrainGrid = TerrainGrid()
-    """Terrain sampling and extent."""
-    ground: str = "heightfield"
-    """How the terrain collides: ``heightfield`` (one MuJoCo height field over the whole grid)
-    or ``boxes`` (boxes along the profile's straight pieces near the biped: the same surface,
-    half the contacts, a cheaper step; plaid.physics.ground)."""
-    ground_boxes: int = 72
-    """Boxes of a ``boxes`` ground: enough for every straight piece within 3 m of the biped (a
-    slope changes every 10 cm: about 61 pieces)."""
-    control_hz: float = 30.0
-    """Actions per simulated second."""
-    substeps: int = 16
-    """Physics steps per action; the timestep is 1 / (control_hz * substeps) (2.08 ms)."""
-    episode_seconds: float = 100.0
-    """Longest episode (s); the paper evaluates over 100 s."""
-    random_start_phase: bool = True
-    """Start each episode at a random phase of the clip (else at phase 0)."""
-    action_mode: str = "absolute"
-    """absolute: actions map [-1, 1] to each joint's range; residual: the clip's pose plus
-    residual_scale * action."""
-    residual_scale: float = 0.5
-    """Radians per unit action in residual mode."""
-    reward: RewardConfig = RewardConfig()
-    gait: GaitConfig = GaitConfig()
-    max_joint_speed: float = 200.0
-    """A joint or root velocity above this (rad/s or m/s) counts as a physics failure."""
-    stall_seconds: float = 0.0
-    """Stall termination: every this many seconds of an episode the root must have advanced
-    ``stall_distance`` since the last check, or the episode ends as a fall; 0: off. Evaluation
-    never uses it."""
-    stall_distance: float = 0.5
-    """Metres the root must advance in each ``stall_seconds`` window."""
-    sink_depth: float = 0.0
-    """Sink termination: a foot's origin (its ankle) more than this far (m) below the terrain's
-    surface, the ground with its gaps filled (``plaid.physics.terrain.surface``), ends the
-    episode as a fall at once, not when the body reaches the bottom of the gap; 0: off.
-    Evaluation never uses it."""
-    curriculum: CurriculumConfig = CurriculumConfig()
-    """The terrain difficulty curriculum (``plaid.task.curriculum``); evaluation never uses it."""
-
-    def __post_init__(self) -> None:
-        terrains.terrain_spec(self.terrain)  # raises on an unknown terrain, naming the known ones
-        terrains.check_fits(self.terrain, terrains.make_config(self.terrain, self.terrain_params),
-                            self.grid)
-        if not isinstance(self.train_terrains, dict):
-            raise ValueError(f"train_terrains must be a mapping terrain -> fields, got "
-                             f"{self.train_terrains!r}")
-        for kind, params in self.train_terrains.items():
-            terrains.terrain_spec(kind)
-            if not isinstance(params, dict):
-                raise ValueError(f"train_terrains.{kind} must be a mapping of {kind}'s fields, "
-                                 f"got {params!r}")
-            terrains.check_fits(kind, self.terrain_config(kind), self.grid)
-        if self.ground not in GROUNDS:
-            raise ValueError(f"ground must be one of {', '.join(GROUNDS)}, got {self.ground!r}")
-        if not isinstance(self.ground_boxes, int) or self.ground_boxes < 1:
-            raise ValueError(f"ground_boxes must be an integer >= 1, got {self.ground_boxes!r}")
-        if self.action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode {self.action_mode!r} is not one of {ACTION_MODES}")
-        if not isinstance(self.substeps, int) or self.substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
-        if self.control_hz <= 0:
-            raise ValueError(f"control_hz must be > 0, got {self.control_hz}")
-        if self.episode_seconds <= 0:
-            raise ValueError(f"episode_seconds must be > 0, got {self.episode_seconds}")
-        if self.residual_scale <= 0:
-            raise ValueError(f"residual_scale must be > 0, got {self.residual_scale}")
-        if not self.stall_seconds >= 0:
-            raise ValueError(f"stall_seconds must be >= 0, got {self.stall_seconds}")
-        if self.stall_seconds and round(self.stall_seconds * self.control_hz) < 1:
-            raise ValueError(f"stall_seconds must be 0 or at least one control step "
-                             f"(1/{self.control_hz:g} s), got {self.stall_seconds}")
-        if not self.stall_distance >= 0:
-            raise ValueError(f"stall_distance must be >= 0, got {self.stall_distance}")
-        if not self.sink_depth >= 0:
-            raise ValueError(f"sink_depth must be >= 0 (0: off), got {self.sink_depth}")
-
-    @property
-    def control_dt(self) -> float:
-        return 1.0 / self.control_hz
-
-    @property
-    def timestep(self) -> float:
-        return 1.0 / (self.control_hz * self.substeps)
-
-    @property
-    def max_episode_steps(self) -> int:
-        return int(round(self.episode_seconds * self.control_hz))
-
-    @property
-    def stall_steps(self) -> int:
-        """Control steps of a stall window (0: no stall termination)."""
-        return int(round(self.stall_seconds * self.control_hz))
-
-    def terrain_config(self, kind: str) -> object:
-        """The config of terrain ``kind`` in this task: ``terrain_params`` belong to the task's
-        own ``terrain``; every other kind (the other tasks of a multi-task run or evaluation)
-        has its defaults; ``train_terrains[kind]`` goes over either."""
-        params = dict(self.terrain_params) if kind == self.terrain else {}
-        params.update(self.train_terrains.get(kind, {}))
-        return terrains.make_config(kind, params)
-
-    def on_terrain(self, kind: str) -> "EnvConfig":
-        """This config with ``kind`` as its terrain: ``terrain_params`` belong to its own
-        terrain, so another kind starts from that kind's defaults."""
-        if kind == self.terrain:
-            return self
-        return dataclasses.replace(self, terrain=kind, terrain_params={})
-
-    def for_evaluation(self) -> "EnvConfig":
-        """This task as it is measured: no stall or sink termination, no curriculum (full
-        ranges), no training-only terrains, and the reward without its speed gate, training
-        weights or foothold shaping, so that the score is the imitation reward alone whatever
-        shaping trained the policy."""
-        reward = dataclasses.replace(self.reward, speed_gate=0.0, train_weights=None,
-                                     foothold=0.0)
-        return dataclasses.replace(self, stall_seconds=0.0, sink_depth=0.0,
-                                   curriculum=CurriculumConfig(), train_terrains={},
-                                   reward=reward)
-
-
-@functools.lru_cache(maxsize=8)
-def _clip_table(gait: GaitConfig, samples: int = 1024) -> np.ndarray:
-    """The clip's body kinematics (``clip_body_kinematics``), computed once per gait."""
-    model = build_model(TerrainGrid(length=10.0, flat_start=1.0), substeps=1)  # any terrain
-    table = clip_body_kinematics(model, ReferenceGait(gait), samples)
-    table.flags.writeable = False
-    return table
+from plaid.task.reward import hanging_soles, imitation_terms, total_reward
 
 
 class BipedVectorEnv(VectorEnv):
@@ -221,70 +76,54 @@ class BipedVectorEnv(VectorEnv):
         if not self.autoreset:  # what Gymnasium's wrappers read
             self.metadata = {**self.metadata, "autoreset_mode": AutoresetMode.DISABLED}
         self._ended = np.zeros(self.num_envs, dtype=bool)
-        self._seed_keys = tuple(range(self.num_envs)) if seed_keys is None else tuple(seed_keys)
-        """Env i draws from ``SeedSequence(seed).spawn(...)``'s child ``seed_keys[i]`` (default
-        i): envs with the same key and seed get the same terrains and starts in any batch."""
         self.config = config
         kinds = list(terrains_per_env) if terrains_per_env is not None else [config.terrain]
         if terrains_per_env is not None and len(kinds) != num_envs:
             raise ValueError(f"terrains_per_env has {len(kinds)} entries for {num_envs} envs")
-        if terrains_per_env is None:
-            kinds = kinds * num_envs
-        self.terrains = tuple(kinds)
-        self._terrain_configs = {k: config.terrain_config(k) for k in set(kinds)}
+        self.terrains = tuple(kinds) if terrains_per_env is not None else tuple(kinds) * num_envs
 
-        self.single_observation_space = gym.spaces.Box(
-            -np.inf, np.inf, (obs_layout.OBS_SIZE,), np.float32
-        )
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_layout.OBS_SIZE,),
+                                                       np.float32)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), np.float32)
-        self.observation_space = gym.vector.utils.batch_space(
-            self.single_observation_space, self.num_envs
-        )
-        self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
+        batch_space = gym.vector.utils.batch_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
 
-        grid = config.grid
-        template = build_model(grid, config.substeps, config.control_hz, config.ground,
+        template = build_model(config.grid, config.substeps, config.control_hz, config.ground,
                                config.ground_boxes)
         self.physics = BatchPhysics(template, self.num_envs, num_threads,
                                     config.max_joint_speed)
-        self._boxes = BoxGrounds(self.physics.models, park_z=grid.z_min - 10.0) \
-            if config.ground == "boxes" else None
-        """The ground boxes, laid along each env's terrain near its biped (``ground: boxes``)."""
+        self.bank = TerrainBank(config, self.terrains, self.physics,
+                                tuple(range(self.num_envs)) if seed_keys is None else seed_keys)
+        """Each env's terrain, level and generator (``plaid.envs.terrain_bank``)."""
         self.index = self.physics.index
         self.gait = ReferenceGait(config.gait)
         self._gait_table = GaitTable(self.gait)
-        # the clip's body positions (end-effector reward) and velocities (first observations)
-        self._clip_bodies = _clip_table(config.gait)
-        self._heights = np.zeros((self.num_envs, grid.num_points))
-        self._surface = np.zeros((self.num_envs, grid.num_points))  # the sink rule's, foothold's
-        self._uses_surface = bool(config.sink_depth or config.reward.foothold)
-        self._feet = np.array([BODIES.index("right_foot"), BODIES.index("left_foot")])
-        self.profiles: list[TerrainProfile] = [TerrainProfile.flat(grid)] * self.num_envs
-        if self._boxes is not None:
-            for i in range(self.num_envs):
-                self._boxes.set_profile(i, grid.x, self._heights[i], 0.0)
-            self.physics.update_models()
+        self._ends = Termination(config, self.num_envs)
+        """The episode ends and the stall windows (``plaid.envs.termination``)."""
 
         low, high = self.index.joint_range[:, 0], self.index.joint_range[:, 1]
         self._ctrl_mid, self._ctrl_half = 0.5 * (low + high), 0.5 * (high - low)
         self._ctrl_low, self._ctrl_high = low, high
+        self._start = ReferenceStart(self.gait, self._gait_table, low, high)
+        """Reference state initialisation and the clip's bodies (``plaid.envs.reset``)."""
 
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._phase0 = np.zeros(self.num_envs)
         self._returns = np.zeros(self.num_envs)
-        self._stall_x = np.zeros(self.num_envs)
-        self.levels = np.full(self.num_envs, self._start_level)
-        """Each env's terrain difficulty in [0, 1] (1 when the curriculum is off)."""
         self._obs = np.zeros((self.num_envs, obs_layout.OBS_SIZE), dtype=np.float64)
         self.physics_errors = 0
-        self._rngs: list[np.random.Generator] = []
-        self._seed(seed)
+        self.bank.seed(seed)
 
     @property
-    def _start_level(self) -> float:
-        """A new env's level: the curriculum's start, or 1 (full ranges) without it."""
-        curriculum = self.config.curriculum
-        return curriculum.start if curriculum.enabled else 1.0
+    def levels(self) -> np.ndarray:
+        """Each env's terrain difficulty in [0, 1] (1 when the curriculum is off)."""
+        return self.bank.levels
+
+    @property
+    def profiles(self) -> list[TerrainProfile]:
+        """Each env's terrain."""
+        return self.bank.profiles
 
     @property
     def batch(self) -> mujoco.batch.Batch:
@@ -296,17 +135,7 @@ class BipedVectorEnv(VectorEnv):
         """Each env's own ``MjModel`` (``physics.models``)."""
         return self.physics.models
 
-    # --- seeding and resets --------------------------------------------------------------------
-
-    def _seed(self, seed: int | None, ids: Sequence[int] | None = None) -> None:
-        """Env i's generator (each of ``ids``, default all) from ``SeedSequence(seed)``'s child
-        ``seed_keys[i]``."""
-        root = np.random.SeedSequence(seed)  # its spawn(n)[k] is the child of spawn key (k,)
-        if not self._rngs:
-            self._rngs = [None] * self.num_envs  # type: ignore[list-item]
-        for i in range(self.num_envs) if ids is None else ids:
-            self._rngs[i] = np.random.default_rng(
-                np.random.SeedSequence(root.entropy, spawn_key=(self._seed_keys[i],)))
+    # --- resets --------------------------------------------------------------------------------
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -322,26 +151,10 @@ class BipedVectorEnv(VectorEnv):
         back to 0."""
         if self.physics is None:
             raise RuntimeError("the env is closed; make a new one")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
-            raise TypeError(f"seed must be an int or None (one seed for all envs; env i draws "
-                            f"from its child seed_keys[i]), got {seed!r}")
-        unknown = sorted(set(options or {}) - {"reset_mask"})
-        if unknown:
-            raise ValueError(f"reset options {unknown} are not known; the only option is "
-                             f"'reset_mask'")
-        mask = (options or {}).get("reset_mask")
-        if mask is None:
-            ids = np.arange(self.num_envs)
-        else:
-            mask = np.asarray(mask)
-            if mask.dtype != bool or mask.shape != (self.num_envs,):
-                raise ValueError(f"options['reset_mask'] must be a boolean array of shape "
-                                 f"({self.num_envs},), got {mask.dtype} {mask.shape}")
-            ids = np.flatnonzero(mask)
+        ids, full = reset_ids(self.num_envs, seed, options)
         if seed is not None:
-            self._seed(seed, ids)
-            self.levels[ids] = self._start_level
-        if mask is None:
+            self.bank.restart(seed, ids)
+        if full:
             self.physics_errors = 0
         self._ended[ids] = False
         if len(ids):
@@ -349,70 +162,16 @@ class BipedVectorEnv(VectorEnv):
         return self._obs.astype(np.float32), {}
 
     def _reset_envs(self, ids: np.ndarray) -> None:
-        grid = self.config.grid
-        physics = self.physics
-        changed = False
-        for i in ids:
-            kind = self.terrains[i]
-            if kind != "flat" or self.profiles[i].kind != "flat":
-                cfg = terrains.config_at_level(kind, self._terrain_configs[kind],
-                                               float(self.levels[i]))
-                profile = terrains.generate(kind, self._rngs[i], grid, cfg)
-                self._write_terrain(i, profile)
-                self.profiles[i] = profile
-                self._heights[i] = profile.heights
-                if self._uses_surface:
-                    self._surface[i] = terrains.surface(profile.heights, grid.dx)
-                changed = True
-            elif self._boxes is not None:  # the same flat ground, under the start again
-                self._boxes.lay(int(i), 0.0)
-                changed = True
-        if changed:
-            physics.update_models()
-        rng_phase = np.array(
-            [r.uniform() if self.config.random_start_phase else 0.0 for r in
-             (self._rngs[i] for i in ids)]
-        )
-        self._phase0[ids] = rng_phase
+        self.bank.draw(ids)
+        phase = start_phases(self.bank.rngs, ids, self.config.random_start_phase)
+        self._phase0[ids] = phase
         self._steps[ids] = 0
         self._returns[ids] = 0.0
-        self._stall_x[ids] = 0.0
-        # reference state initialisation: the clip's pose and velocity at the start phase
-        physics.reset(ids)
-        angles, velocities, height = self._gait_table.lookup(rng_phase)
-        ground = self._ground(ids, np.zeros(len(ids)))
-        qpos, qvel = physics.qpos, physics.qvel
-        qpos[ids, 0] = 0.0
-        qpos[ids, 1] = height + ground - physics.rest_height
-        qpos[ids, 2] = self.gait.config.lean
-        qpos[ids, 3:] = angles
-        qvel[ids, 0] = self.gait.config.speed
-        qvel[ids, 1] = self.gait.root_vertical_velocity(rng_phase)
-        qvel[ids, 2] = 0.0
-        qvel[ids, 3:] = velocities
-        physics.ctrl[ids] = np.clip(angles, self._ctrl_low, self._ctrl_high)
-        # The batch computes this state's kinematics at the next step (a reset leaves nothing to
-        # continue from), so the first observation is the clip's, from its table: the same
-        # numbers up to the table's interpolation, without a Batch.forward per reset.
-        physics.start_warning_counts(ids)
-        clip = self._clip_lookup(rng_phase)
-        root = np.stack([np.zeros(len(ids)), qpos[ids, 1] + physics.rest_height], axis=-1)
-        self._observe(ids, root[:, None, :] + clip[..., :2], clip[..., 2:])
-
-    def _write_terrain(self, i: int, profile: TerrainProfile, x: float = 0.0) -> None:
-        """Env ``i``'s ground becomes ``profile`` (its boxes laid around ``x``); the caller
-        hands the batch its models again."""
-        if self._boxes is None:
-            write_terrain(self.physics.models[i], profile)
-        else:
-            self._boxes.set_profile(i, profile.grid.x, profile.heights, x)
+        self._ends.start(ids)
+        ground = self.bank.ground(ids, np.zeros(len(ids)))
+        self._observe(ids, *self._start.apply(self.physics, ids, phase, ground))
 
     # --- state -------------------------------------------------------------------------------
-
-    def _ground(self, ids: np.ndarray, x: np.ndarray) -> np.ndarray:
-        grid = self.config.grid
-        return obs_layout.sample_heights(self._heights, ids, grid.x_min, grid.dx,
-                                         np.asarray(x)[:, None])[:, 0]
 
     def phase(self, ids: np.ndarray | slice = slice(None)) -> np.ndarray:
         """Clip phase of each env, in cycles (unwrapped)."""
@@ -422,7 +181,7 @@ class BipedVectorEnv(VectorEnv):
         grid = self.config.grid
         root = pos[:, 0]
         samples = obs_layout.sample_heights(
-            self._heights, ids, grid.x_min, grid.dx,
+            self.bank.heights, ids, grid.x_min, grid.dx,
             np.concatenate([root[:, :1], root[:, :1] + obs_layout.TERRAIN_OFFSETS], axis=1),
         )
         out = self._obs if isinstance(ids, slice) else np.empty((len(root), obs_layout.OBS_SIZE))
@@ -453,16 +212,7 @@ class BipedVectorEnv(VectorEnv):
         """One control step of every env (``actions``: ``(num_envs, 11)`` in [-1, 1], clipped
         to it): observations, rewards, terminated, truncated and info (module docstring; the
         keys in docs/MODEL.md)."""
-        if self.physics is None:
-            raise RuntimeError("the env is closed; make a new one")
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != (self.num_envs, NUM_JOINTS):
-            raise ValueError(
-                f"actions must have shape (num_envs, {NUM_JOINTS}) = "
-                f"({self.num_envs}, {NUM_JOINTS}), got {actions.shape}"
-            )
-        if not np.isfinite(actions).all():
-            raise ValueError("actions must be finite; got NaN or inf")
+        actions = self._checked(actions)
         physics = self.physics
         physics.ctrl[:] = self._targets(np.clip(actions, -1.0, 1.0))
         active = ~self._ended  # all True with autoreset
@@ -470,89 +220,96 @@ class BipedVectorEnv(VectorEnv):
         failed = physics.step(self.config.substeps, stepped) & active
         self._steps += active
         fallen = physics.fallen() & active
-
         pos, body_vel, com_vel = physics.body_kinematics()
         self._observe(slice(None), pos, body_vel)
-        obs = self._obs
-        frac_phase = np.mod(self.phase(), 1.0)
-        com_forward = physics.com_forward_velocity(com_vel)
-        terms = imitation_terms(self.config.reward, physics, self._gait_table.lookup(frac_phase),
-                                self._clip_lookup(frac_phase), pos, com_forward,
-                                root_height=obs[:, 0])
+        terms, com_forward = self._imitation(pos, com_vel)
         x = physics.root_x()
-        if self._boxes is not None and self._boxes.follow(x):
-            physics.update_models()
-        stall = stalled(x, self._stall_x, self._steps, self.config.stall_steps,
-                        self.config.stall_distance) & ~fallen & ~failed
-        if self.config.stall_steps:
-            window_end = self._steps % self.config.stall_steps == 0
-            self._stall_x[window_end] = x[window_end]
-        grid = self.config.grid
-        sink = sunk(pos[:, self._feet], self._surface, grid.x_min, grid.dx,
-                    self.config.sink_depth) \
-            & ~fallen & ~failed & ~stall
-        terminated = (fallen | failed | stall | sink) & active
+        self.bank.follow(x)
+        ends = self._ends.decide(x, pos, self._steps, self.bank.surface, fallen, failed, active)
+        reward, hanging = self._reward(terms, com_forward, ends.terminated, active)
+        self._returns += reward
+        self.physics_errors += int(failed.sum())
+        info = self._info(terms, ends, hanging, x)
+        out_obs = self._obs.astype(np.float32)
+        done = ends.terminated | ends.truncated
+        if done.any():
+            self._end_episodes(done, ends.terminated, x, out_obs, info)
+        info["level"] = self.levels.copy()
+        return out_obs, reward, ends.terminated, ends.truncated, info
+
+    def _checked(self, actions: np.ndarray) -> np.ndarray:
+        """``actions`` as float64, or an error for a closed env or actions of another shape or
+        not finite."""
+        if self.physics is None:
+            raise RuntimeError("the env is closed; make a new one")
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, NUM_JOINTS):
+            raise ValueError(f"actions must have shape (num_envs, {NUM_JOINTS}) = "
+                             f"({self.num_envs}, {NUM_JOINTS}), got {actions.shape}")
+        if not np.isfinite(actions).all():
+            raise ValueError("actions must be finite; got NaN or inf")
+        return actions
+
+    def _imitation(self, pos: np.ndarray, com_vel: np.ndarray
+                   ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """The imitation terms of every env's step (after :meth:`_observe`) and its forward
+        centre-of-mass velocity."""
+        frac_phase = np.mod(self.phase(), 1.0)
+        com_forward = self.physics.com_forward_velocity(com_vel)
+        terms = imitation_terms(self.config.reward, self.physics,
+                                self._gait_table.lookup(frac_phase),
+                                self._start.bodies(frac_phase), pos, com_forward,
+                                root_height=self._obs[:, 0])
+        return terms, com_forward
+
+    def _reward(self, terms: dict[str, np.ndarray], com_forward: np.ndarray,
+                terminated: np.ndarray, active: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Every env's reward (0 when terminated or not stepped) and, with foothold shaping,
+        its soles that hang over nothing."""
         hanging = None
         if self.config.reward.foothold:
-            hanging = hanging_soles(physics.sole_points(), self.index.sole_radius, self._heights,
-                                    self._surface, grid.x_min, grid.dx)
+            grid = self.config.grid
+            hanging = hanging_soles(self.physics.sole_points(), self.index.sole_radius,
+                                    self.bank.heights, self.bank.surface, grid.x_min, grid.dx)
         reward = np.where(terminated | ~active, 0.0,
                           total_reward(self.config.reward, terms, com_forward, hanging))
-        self._returns += reward
-        end_of_terrain = x > grid.length - obs_layout.TERRAIN_AHEAD - 1.0
-        truncated = ~terminated & active & (
-            (self._steps >= self.config.max_episode_steps) | end_of_terrain
-        )
-        done = terminated | truncated
-        self.physics_errors += int(failed.sum())
-        info: dict[str, Any] = {name: value for name, value in terms.items()}
-        info["fallen"] = fallen & ~failed
-        info["physics_error"] = failed
-        info["stalled"] = stall
-        info["sunk"] = sink
+        return reward, hanging
+
+    def _info(self, terms: dict[str, np.ndarray], ends: Ends, hanging: np.ndarray | None,
+              x: np.ndarray) -> dict[str, Any]:
+        """The step's info: the reward's terms, how it ended, the failure count and root x."""
+        info: dict[str, Any] = dict(terms)
+        info.update(fallen=ends.fallen & ~ends.failed, physics_error=ends.failed,
+                    stalled=ends.stalled, sunk=ends.sunk)
         if hanging is not None:
             info["hanging_soles"] = hanging
         info["physics_errors"] = self.physics_errors
         info["x"] = x.copy()  # root x at the end of the step, before any reset
-        out_obs = obs.astype(np.float32)
-        if done.any():
-            info["ended_episode"] = {  # not "episode": Gymnasium's RecordEpisodeStatistics' key
-                "r": np.where(done, self._returns, 0.0),
-                "l": np.where(done, self._steps, 0),
-                "_r": done,
-                "_l": done,
-            }
-            info["_ended_episode"] = done
-            if self.config.curriculum.enabled:  # the next episode's level
-                ids = np.flatnonzero(done)
-                self.levels[ids] = next_levels(
-                    self.config.curriculum, self.levels[ids], terminated[ids], x[ids],
-                    self._steps[ids] * self.config.control_dt, self.config.reward.target_speed)
-            if self.autoreset:
-                self._next_episodes(done, out_obs, info)
-            else:
-                self._ended |= done
-        info["level"] = self.levels.copy()
-        return out_obs, reward, terminated, truncated, info
+        return info
 
-    def _next_episodes(self, done: np.ndarray, out_obs: np.ndarray,
-                       info: dict[str, Any]) -> None:
-        """Same-step autoreset: the ended envs' last observations into ``info``, new episodes,
-        and those episodes' first observations into ``out_obs``."""
+    def _end_episodes(self, done: np.ndarray, terminated: np.ndarray, x: np.ndarray,
+                      out_obs: np.ndarray, info: dict[str, Any]) -> None:
+        """The episodes that are ``done``: their returns and lengths into ``info``, their
+        next levels, and either a wait for :meth:`reset` or same-step autoreset: the ended
+        envs' last observations into ``info``, new episodes, and those episodes' first
+        observations into ``out_obs``."""
+        info["ended_episode"] = {  # not "episode": Gymnasium's RecordEpisodeStatistics' key
+            "r": np.where(done, self._returns, 0.0),
+            "l": np.where(done, self._steps, 0),
+            "_r": done,
+            "_l": done,
+        }
+        info["_ended_episode"] = done
+        self.bank.next_levels(done, terminated, x, self._steps * self.config.control_dt)
+        if not self.autoreset:
+            self._ended |= done
+            return
         ids = np.flatnonzero(done)
         info["final_obs"] = np.where(done[:, None], out_obs, 0.0).astype(np.float32)
         info["_final_obs"] = done
         self._reset_envs(ids)
         out_obs[ids] = self._obs[ids]
-
-    def _clip_lookup(self, phase: np.ndarray) -> np.ndarray:
-        """The clip's bodies at ``phase``, ``(n, 12, 4)``: (x, z) relative to the root, (vx, vz)."""
-        table = self._clip_bodies
-        pos = phase * len(table)
-        i0 = pos.astype(np.intp) % len(table)
-        i1 = (i0 + 1) % len(table)
-        w = (pos - np.floor(pos))[:, None, None]
-        return table[i0] * (1 - w) + table[i1] * w
 
     def get_state(self) -> dict[str, Any]:
         """Everything needed to continue exactly: physics, episodes, terrains, generators.
@@ -568,16 +325,16 @@ class BipedVectorEnv(VectorEnv):
             "phase0": torch.from_numpy(self._phase0.copy()),
             "steps": torch.from_numpy(self._steps.copy()),
             "returns": torch.from_numpy(self._returns.copy()),
-            "stall_x": torch.from_numpy(self._stall_x.copy()),
+            "stall_x": torch.from_numpy(self._ends.stall_x.copy()),
             "levels": torch.from_numpy(self.levels.copy()),
-            "heights": torch.from_numpy(self._heights.copy()),
+            "heights": torch.from_numpy(self.bank.heights.copy()),
             "obs": torch.from_numpy(self._obs.copy()),
             "kinds": [p.kind for p in self.profiles],
-            "rngs": [r.bit_generator.state for r in self._rngs],
+            "rngs": [r.bit_generator.state for r in self.bank.rngs],
             "physics_errors": self.physics_errors,
             "ended": torch.from_numpy(self._ended.copy()),
-            **({"ground_centres": torch.from_numpy(self._boxes.centres.copy())}
-               if self._boxes is not None else {}),
+            **({"ground_centres": torch.from_numpy(self.bank.boxes.centres.copy())}
+               if self.bank.boxes is not None else {}),
         }
 
     def set_state(self, state: dict[str, Any]) -> np.ndarray:
@@ -587,30 +344,14 @@ class BipedVectorEnv(VectorEnv):
                 f"env state is for {state['num_envs']} envs on {sorted(set(state['terrains']))}, "
                 f"this env has {self.num_envs} on {sorted(set(self.terrains))}"
             )
-        grid = self.config.grid
-        heights = state["heights"].numpy()
-        if heights.shape != self._heights.shape:
-            raise ValueError(f"env state has terrains of {heights.shape[1]} points, this env's "
-                             f"grid has {self._heights.shape[1]}")
-        self._heights[:] = heights
-        if self._uses_surface:
-            self._surface[:] = terrains.surface(heights, grid.dx)
+        self.bank.check_state(state)
         self.physics.state[:] = state["physics"].numpy()
-        # boxes around where they were laid (a state without them: around each root)
-        centres = state["ground_centres"].numpy() if "ground_centres" in state \
-            else self.physics.root_x().copy()
-        for i, kind in enumerate(state["kinds"]):
-            self.profiles[i] = TerrainProfile(grid, self._heights[i].copy(), kind)
-            self._write_terrain(i, self.profiles[i], float(centres[i]))
-        self.physics.update_models()
+        self.bank.set_state(state)
         self.physics.state[:] = state["physics"].numpy()
         self._phase0[:] = state["phase0"].numpy()
         self._steps[:] = state["steps"].numpy()
         self._returns[:] = state["returns"].numpy()
-        self._stall_x[:] = state["stall_x"].numpy()
-        self.levels[:] = state["levels"].numpy()
-        for rng, rng_state in zip(self._rngs, state["rngs"]):
-            rng.bit_generator.state = rng_state
+        self._ends.stall_x[:] = state["stall_x"].numpy()
         self.physics_errors = int(state["physics_errors"])
         self._ended[:] = state["ended"].numpy() if "ended" in state else False
         self.physics.forward()

@@ -14,7 +14,7 @@ from plaid.algos.config import DistillConfig, PPOConfig, PTDConfig
 from plaid.compat import TRAIN_WRITTEN_BEFORE as WRITTEN_BEFORE  # noqa: F401 (callers)
 from plaid.compat import upgrade_train_config as as_written  # noqa: F401 (callers)
 from plaid.config import check_seed
-from plaid.envs.vector import EnvConfig
+from plaid.envs.config import EnvConfig
 from plaid.networks.config import NetConfig
 from plaid.physics.terrain import terrain_spec
 

@@ -7,10 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.envs.config import EnvConfig
+from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.biped import BODIES, NUM_JOINTS
 from plaid.task import observations as obs_layout
-from plaid.task.curriculum import CurriculumConfig, next_levels, stalled, sunk
+from plaid.task.levels import CurriculumConfig, next_levels, stalled, sunk
 
 CURRICULUM = CurriculumConfig(enabled=True, start=0.5, step=0.1, up_fraction=0.8,
                               down_fraction=0.4)
