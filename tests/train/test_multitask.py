@@ -9,7 +9,8 @@ import torch
 from plaid.algos.distill import Distill, DistillConfig
 from plaid.algos.ppo import PPOConfig
 from plaid.networks import NetConfig
-from plaid.train.runner import TrainConfig, Trainer, load_networks
+from plaid.train.loading import load_networks
+from plaid.train.runner import TrainConfig, Trainer
 from plaid.viz.plots import read_csv
 
 STEPS = 4 * 16  # env steps per update of the tiny configs

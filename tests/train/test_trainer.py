@@ -30,7 +30,8 @@ from plaid.train.checkpoint import (FORMAT, VERSION, CheckpointError, load_check
                                     save_checkpoint)
 from plaid.train.evaluate import Evaluator
 from plaid.train.config import evaluation_seed
-from plaid.train.runner import TrainConfig, Trainer, load_networks
+from plaid.train.loading import load_networks
+from plaid.train.runner import TrainConfig, Trainer
 
 STEPS_PER_UPDATE = 4 * 16
 TINY = TrainConfig(

@@ -29,7 +29,7 @@ from plaid.algos.ppo import PPO
 from plaid.config import differences, dump_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv
 from plaid.io import atomic_write_text, remove_stale_temps
-from plaid.networks import build_policy, build_value, from_spec, inject_terrain
+from plaid.networks import build_policy, build_value, from_spec
 from plaid.task.reward import TERMS
 from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
                                     save_checkpoint)
@@ -37,6 +37,8 @@ from plaid.train.clip_init import fit_to_clip
 from plaid.train.config import (ALGOS, RUNTIME_FIELDS, TrainConfig,  # noqa: F401 (re-exported)
                                 as_written, evaluation_seed)
 from plaid.train.evaluate import Evaluator, better
+from plaid.train.loading import (load_networks, load_policy,  # noqa: F401 (re-exported)
+                                 load_policy_module)
 from plaid.train.logger import RunLogger
 
 CLIP_FIT = "clip_fit.json"
@@ -58,40 +60,6 @@ def make_algorithm(config: TrainConfig, policy, value) -> Algorithm:
     from plaid.algos.ptd import PTD
 
     return PTD(policy, value, config.ptd, config.num_envs)
-
-
-def load_networks(source: str | Path, kind: str | None = None):
-    """Policy and value function of a run or checkpoint, made sighted if ``kind`` asks."""
-    data = load_checkpoint(resolve(source), require=("policy_spec", "value_spec", "algo"))
-    policy = from_spec(data["policy_spec"])
-    value = from_spec(data["value_spec"])
-    policy.load_state_dict(data["algo"]["policy"])
-    value.load_state_dict(data["algo"]["value"])
-    have = data["policy_spec"]["kind"]
-    if kind is not None and kind != have:
-        if (have, kind) != ("blind", "sighted"):
-            raise CheckpointError(f"cannot turn a {have} policy into a {kind} one; input "
-                                  f"injection goes from blind to sighted")
-        policy, value = inject_terrain(policy), inject_terrain(value)
-    return policy, value, data
-
-
-def load_policy_module(source: str | Path, which: str = "best"):
-    """The policy module (in eval mode) of a run or checkpoint, and the config it was trained
-    with."""
-    from plaid.config import from_dict
-
-    data = load_checkpoint(resolve(source, which), require=("policy_spec", "algo", "trainer"))
-    policy = from_spec(data["policy_spec"])
-    policy.load_state_dict(data["algo"]["policy"])
-    return policy.eval(), from_dict(TrainConfig, data["trainer"]["config"])
-
-
-def load_policy(source: str | Path, which: str = "best"):
-    """The deterministic policy (numpy observations -> mean actions) of a run or checkpoint,
-    and the config it was trained with."""
-    policy, config = load_policy_module(source, which)
-    return policy.frozen(), config
 
 
 def resolved_precision(config: TrainConfig) -> TrainConfig:
