@@ -231,7 +231,7 @@ def _train(args: argparse.Namespace) -> int:
         sources = [] if args.resume or not config.init else [(config.init, config.net.kind)]
         sources += [(path, None) for path in dict.fromkeys(config.experts.values())]
         for source, kind in sources:
-            load_networks(source, kind)
+            load_networks(source, kind, config.env)
     except (ConfigError, CheckpointError, ValueError) as err:
         return fail("train", str(err))
     if held and args.force:

@@ -8,15 +8,86 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+from plaid.config import differences, to_dict
+from plaid.envs.vector import EnvConfig
 from plaid.networks import from_spec, inject_terrain
+from plaid.physics.biped import NUM_JOINTS
+from plaid.task.observations import CHARACTER_SIZE, OBS_SIZE, TERRAIN_SAMPLES
 from plaid.train.checkpoint import CheckpointError, load_checkpoint, resolve
 from plaid.train.config import TrainConfig
 
+MEANING_FIELDS = ("action_mode", "residual_scale", "control_hz", "gait")
+"""The env settings that give a policy's observations and actions their meaning: how an action
+sets the PD targets (``action_mode``, and ``residual_scale`` where both are residual), the clip
+that residual actions and the observed phase follow (``gait``), and the control rate at which
+the phase advances (``control_hz``). An init or expert trained with other values reads and acts
+in another language; the terrain, the reward, the physics' substeps and the training-only
+shaping may differ (a transfer's or a distillation's very point)."""
 
-def load_networks(source: str | Path, kind: str | None = None):
-    """Policy and value function of a run or checkpoint, made sighted if ``kind`` asks."""
-    data = load_checkpoint(resolve(source), require=("policy_spec", "value_spec", "algo"))
+
+def meaning_differences(trained: dict, env: EnvConfig) -> list[tuple[str, Any, Any]]:
+    """``(field, value trained with, value in env)`` for each field of :data:`MEANING_FIELDS`
+    where a checkpoint's training config (``data["trainer"]["config"]``) and ``env``, the env of
+    the run that loads it, differ. A field that the saved config lacks has its default."""
+    saved = {**to_dict(TrainConfig().env), **(trained.get("env") or {})}
+    saved["gait"] = {**to_dict(TrainConfig().env.gait), **(saved["gait"] or {})}
+    run = to_dict(env)
+    names = [n for n in MEANING_FIELDS if n != "residual_scale"
+             or saved["action_mode"] == run["action_mode"] == "residual"]
+    return [(f"env.{name}", _at(saved, name), _at(run, name))
+            for name in differences({n: saved[n] for n in names}, {n: run[n] for n in names})]
+
+
+def layout_differences(data: dict) -> list[tuple[str, Any, Any]]:
+    """``(field, value in the checkpoint, value here)`` for each dimension of a checkpoint's
+    networks (``policy_spec``, ``value_spec``) that is not the one this plaid's observation
+    layout (:mod:`plaid.task.observations`) and action size give a net of its kind."""
+    out = []
+    for which in ("policy_spec", "value_spec"):
+        spec = data[which]
+        sighted = spec.get("kind") == "sighted"
+        want = {"obs_dim": OBS_SIZE if sighted else CHARACTER_SIZE}
+        if sighted:
+            want.update(char_dim=CHARACTER_SIZE, terrain_dim=TERRAIN_SAMPLES)
+        if "action_dim" in spec:
+            want["action_dim"] = NUM_JOINTS
+        out += [(f"{which}.{k}", spec.get(k), v) for k, v in want.items() if spec.get(k) != v]
+    return out
+
+
+def check_meaning(data: dict, env: EnvConfig, path: str | Path) -> None:
+    """Raise :class:`CheckpointError` if the networks of checkpoint ``data`` (read from
+    ``path``) read observations or give actions that mean something else in a run on ``env``
+    (:func:`meaning_differences`, :func:`layout_differences`), naming every field that differs,
+    with its value in the checkpoint and in the run."""
+    trained = (data.get("trainer") or {}).get("config")
+    found = layout_differences(data)
+    if isinstance(trained, dict):
+        found += meaning_differences(trained, env)
+    if found:
+        fields = "; ".join(f"{name} is {have!r} there and {want!r} in this run"
+                           for name, have, want in found)
+        raise CheckpointError(f"{path} was trained on other observations or actions than this "
+                              f"run's: {fields}. A policy reads and acts by these; its terrain, "
+                              f"reward and training-only settings may differ")
+
+
+def _at(config: dict, dotted: str) -> Any:
+    for key in dotted.split("."):
+        config = config[key]
+    return config
+
+
+def load_networks(source: str | Path, kind: str | None = None, env: EnvConfig | None = None):
+    """Policy and value function of a run or checkpoint, made sighted if ``kind`` asks. With
+    ``env``, the env of the run that loads them, a checkpoint trained on observations or actions
+    of another meaning raises :class:`CheckpointError` (:func:`check_meaning`)."""
+    path = resolve(source)
+    data = load_checkpoint(path, require=("policy_spec", "value_spec", "algo"))
+    if env is not None:
+        check_meaning(data, env, path)
     policy = from_spec(data["policy_spec"])
     value = from_spec(data["value_spec"])
     policy.load_state_dict(data["algo"]["policy"])

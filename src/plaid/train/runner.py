@@ -53,7 +53,7 @@ def make_algorithm(config: TrainConfig, policy, value) -> Algorithm:
         for task in config.all_tasks:  # one copy of an expert that serves several tasks
             path = resolve(config.experts[task])
             if path not in loaded:
-                loaded[path] = load_networks(path)[:2]
+                loaded[path] = load_networks(path, env=config.env)[:2]
             experts[task] = loaded[path]
         return Distill(policy, value, experts, config.env_tasks(), config.distill,
                        config.num_envs)
@@ -92,7 +92,7 @@ class Trainer:
         if data is not None:  # the weights come from the checkpoint: only the shapes matter
             policy, value = from_spec(data["policy_spec"]), from_spec(data["value_spec"])
         elif config.init:
-            policy, value, _ = load_networks(config.init, config.net.kind)
+            policy, value, _ = load_networks(config.init, config.net.kind, config.env)
             if config.init_min_std > 0 and hasattr(policy, "log_std"):
                 with torch.no_grad():  # explore at least this much from the start
                     policy.log_std.clamp_(min=math.log(config.init_min_std))
