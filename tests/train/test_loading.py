@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+import torch
 
 from plaid.algos.ppo import PPOConfig
 from plaid.config import to_dict
@@ -14,7 +15,7 @@ from plaid.networks import BlindNet, GaussianPolicy, NetConfig, ValueFunction, b
     build_value
 from plaid.train import loading, runner
 from plaid.train.checkpoint import CheckpointError, save_checkpoint
-from plaid.train.loading import load_networks, meaning_differences
+from plaid.train.loading import load_networks, load_policy_module, meaning_differences
 from plaid.train.runner import TrainConfig, Trainer, make_algorithm
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -156,3 +157,14 @@ def test_plaid_train_refuses_an_init_of_another_action_mode_before_it_moves_a_ru
                  "num_envs=4", "--no-progress"]) == 2
     assert "env.action_mode is 'absolute' there" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["init.pt", "run"]
+
+
+def test_a_policy_saved_before_eval_terrains_reads_back_with_fixed_terrains(tmp_path):
+    path = write_checkpoint(tmp_path / "old.pt", RUN)  # eval_terrains is "fresh" by default
+    data = torch.load(path, weights_only=True)
+    del data["trainer"]["config"]["eval_terrains"]
+    torch.save(data, path)
+    _, config = load_policy_module(path)
+    assert config.eval_terrains == "fixed"  # what it trained with, as a resume reads it
+    _, config = load_policy_module(write_checkpoint(tmp_path / "new.pt", RUN))
+    assert config.eval_terrains == "fresh"
