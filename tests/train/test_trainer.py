@@ -406,7 +406,7 @@ def test_a_run_written_before_eval_terrains_resumes_with_fixed_terrains(tiny_run
     save_checkpoint(path, data)
     old = dataclasses.replace(TINY, eval_terrains="fixed")
     trainer = Trainer(old, run, resume=True)
-    assert trainer.evaluations == 0 and trainer.config.eval_terrains == "fixed"
+    assert trainer.state.evaluations == 0 and trainer.config.eval_terrains == "fixed"
     with pytest.raises(CheckpointError, match="eval_terrains"):  # not what it was written with
         Trainer(TINY, run, resume=True)
     assert main(["train", "--out", str(run), "--resume", "--no-progress"]) == 0
@@ -625,13 +625,13 @@ def test_the_pooled_rule_stops_on_the_success_of_the_last_evaluations_together(t
     trainer.evaluator = _Scripted(script)
     summary = trainer.run(progress=False)
     assert summary["stopped"] == "learned" and summary["steps"] == 5 * STEPS_PER_UPDATE
-    assert trainer.recent_success == [1.0, 0.8]
+    assert trainer.state.recent_success == [1.0, 0.8]
     # resumed after the fourth evaluation, the window comes back with it: the fifth fires
     trainer = Trainer(config, tmp_path / "cut")
     trainer.evaluator = _Scripted(script)
     trainer.run(progress=False, stop_when=lambda result: result["steps"] >= 4 * STEPS_PER_UPDATE)
     resumed = Trainer(config, tmp_path / "cut", resume=True)
-    assert resumed.recent_success == [0.6, 1.0] and not resumed.learned
+    assert resumed.state.recent_success == [0.6, 1.0] and not resumed.learned
     resumed.evaluator = _Scripted(script[4:])
     assert resumed.run(progress=False)["steps"] == 5 * STEPS_PER_UPDATE
     # the first evaluation alone never stops a run, however good
@@ -656,7 +656,7 @@ def test_the_confirm_rule_evaluates_a_policy_at_the_bar_again_and_pools_its_epis
     trainer.evaluator = _Scripted(script)
     summary = trainer.run(progress=False)
     assert summary["stopped"] == "learned" and summary["steps"] == 3 * STEPS_PER_UPDATE
-    assert trainer.recent_success == [1.0, 1.0, 0.8]
+    assert trainer.state.recent_success == [1.0, 1.0, 0.8]
     assert (summary["success"], summary["score"]) == (1.0, 0.6)  # the evaluation, not a repeat
     assert len(set(trainer.evaluator.seeds)) == 7  # every repeat on terrains of its own
     evals = read_csv(tmp_path / "run" / "eval.csv")
@@ -667,7 +667,7 @@ def test_the_confirm_rule_evaluates_a_policy_at_the_bar_again_and_pools_its_epis
     # a policy below the bar after one that failed its repeats leaves nothing to pool
     low = Trainer(config, tmp_path / "low")
     low.evaluator = _Scripted([(1.0, 0.5), (0.6, 0.5), (0.6, 0.5)] + [(0.8, 0.5)] * 7)
-    assert low.run(progress=False)["stopped"] == "budget" and low.recent_success == [0.8]
+    assert low.run(progress=False)["stopped"] == "budget" and low.state.recent_success == [0.8]
     with pytest.raises(ValueError, match="needs eval_terrains 'fresh', got 'fixed'"):
         dataclasses.replace(config, eval_terrains="fixed")
 
@@ -684,7 +684,7 @@ def test_each_training_evaluation_has_its_own_terrains_and_resume_goes_on_counti
     assert [int(r["seed"]) for r in read_csv(tmp_path / "run" / "eval.csv")] == fresh
     # resumed from its checkpoint, the run's next evaluation is the fourth, on the fourth's seed
     resumed = Trainer(config, tmp_path / "run", resume=True)
-    assert resumed.evaluations == 3
+    assert resumed.state.evaluations == 3
     resumed.evaluator = _Scripted([(0.5, 0.5)])
     assert resumed._evaluate()["seed"] == evaluation_seed(77, 3)
     # fixed: every evaluation on eval_seed's terrains
@@ -715,7 +715,7 @@ def test_a_checkpoint_is_also_written_by_the_clock(tmp_path):
     trainer = Trainer(config, tmp_path / "run")
     saves = []
     save = trainer._save
-    trainer._save = lambda which: saves.append((which, trainer.updates)) or save(which)
+    trainer._save = lambda which: saves.append((which, trainer.state.updates)) or save(which)
     trainer.run(progress=False)
     latest = [u for which, u in saves if which == "latest"]
     assert latest[:-1] == list(range(1, 7)) and latest[-1] == 6  # each update, then the end

@@ -40,6 +40,7 @@ from plaid.train.evaluate import Evaluator, better
 from plaid.train.loading import (load_networks, load_policy,  # noqa: F401 (re-exported)
                                  load_policy_module)
 from plaid.train.logger import RunLogger
+from plaid.train.state import TrainerState
 
 CLIP_FIT = "clip_fit.json"
 """A run directory's record of its clip fit (``clip_init_steps``): errors before and after."""
@@ -107,20 +108,7 @@ class Trainer:
                                    config.eval_seconds, config.eval_seed,
                                    config.physics_threads, config.success_fraction) \
             if config.eval_episodes else None
-        self.steps = 0
-        self.updates = 0
-        self.train_seconds = 0.0
-        self.eval_seconds = 0.0
-        self.next_eval = config.eval_every if config.eval_every and config.eval_episodes \
-            else None
-        self.next_checkpoint = config.checkpoint_every
-        self.best_score = -math.inf
-        self.best_success = -math.inf
-        self.recent_success: list[float] = []
-        """The success of the last ``stop_patience`` training evaluations, oldest first."""
-        self.evaluations = 0
-        """Training evaluations done (the next one's index, for ``eval_terrains: fresh``)."""
-        self.last_eval: dict | None = None
+        self.state = TrainerState.start(config)
         self.episode_stats = _EpisodeStats()
         resume_step = None
         if data is not None:
@@ -133,22 +121,9 @@ class Trainer:
                                       f"run's own config")
             self.algo.load_state_dict(data["algo"])
             self.obs = self.env.set_state(data["env"])
-            t = data["trainer"]
-            self.steps, self.updates = int(t["steps"]), int(t["updates"])
-            self.train_seconds, self.eval_seconds = float(t["train_seconds"]), float(t["eval_seconds"])
-            self.next_eval = t["next_eval"]
-            self.next_checkpoint = int(t["next_checkpoint"])
-            self.best_score = float(t["best_score"])
-            self.best_success = float(t["best_success"])
-            if "recent_success" in t:
-                self.recent_success = [float(x) for x in t["recent_success"]]
-            else:  # written before the window: its streak of evaluations that reached the bar
-                self.recent_success = [config.stop_success] * min(int(t["learned_streak"]),
-                                                                  config.stop_patience)
-            self.evaluations = int(t.get("evaluations", 0))  # 0: written before the count
-            self.last_eval = t.get("last_eval")
+            self.state = TrainerState.from_dict(data["trainer"], config)
             torch.set_rng_state(data["rng"]["torch"])
-            resume_step = self.steps
+            resume_step = self.state.steps
         else:
             self.obs, _ = self.env.reset(seed=config.seed)
             self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -165,7 +140,7 @@ class Trainer:
         ``stop_success``, each of them (``stop_rule: streak``) or together (``pooled``; for
         ``confirm`` they are one policy's evaluation and its repeats)."""
         c = self.config
-        recent = self.recent_success
+        recent = self.state.recent_success
         if not c.stop_success or len(recent) < c.stop_patience:
             return False
         if c.stop_rule in ("pooled", "confirm"):  # each has eval_episodes: the mean pools them
@@ -173,10 +148,10 @@ class Trainer:
         return min(recent) >= c.stop_success
 
     def _budget_left(self) -> bool:
-        c = self.config
-        if self.steps >= c.total_steps or self.learned:
+        c, s = self.config, self.state
+        if s.steps >= c.total_steps or self.learned:
             return False
-        return not (c.minutes and self.train_seconds >= 60.0 * c.minutes)
+        return not (c.minutes and s.train_seconds >= 60.0 * c.minutes)
 
     def run(self, progress: bool = True, stop_when=None) -> dict[str, Any]:
         """Train until the budget is spent, or until ``stop_when(eval_result)`` is true after an
@@ -186,7 +161,8 @@ class Trainer:
         stops it at once, saving nothing): the ``latest`` checkpoint is written there, and
         :class:`Interrupted` is raised, so that a resume continues where it stopped (bit for bit
         with one torch thread; see the README)."""
-        bar = _progress_bar(self.config.total_steps, self.steps) if progress else None
+        s = self.state
+        bar = _progress_bar(self.config.total_steps, s.steps) if progress else None
         env, algo = self.env, self.algo
         obs = self.obs
         chunk_start = time.perf_counter()
@@ -199,7 +175,7 @@ class Trainer:
                 obs, reward, terminated, truncated, info = env.step(actions)
                 algo.process_env_step(obs, reward, terminated, truncated, info)
                 self.episode_stats.add(reward, terminated, info)
-                self.steps += self.config.num_envs
+                s.steps += self.config.num_envs
                 if not algo.ready():
                     continue
                 # PyTorch's second thread would spin against mujoco.batch's threads while the
@@ -207,44 +183,44 @@ class Trainer:
                 torch.set_num_threads(self.config.torch_threads)
                 stats = algo.update()
                 torch.set_num_threads(1)
-                self.updates += 1
+                s.updates += 1
                 now = time.perf_counter()
-                self.train_seconds += now - chunk_start
-                row = {"steps": self.steps, "updates": self.updates,
-                       "minutes": self.train_seconds / 60.0,
-                       "steps_per_s": self.steps / max(self.train_seconds, 1e-9)}
+                s.train_seconds += now - chunk_start
+                row = {"steps": s.steps, "updates": s.updates,
+                       "minutes": s.train_seconds / 60.0,
+                       "steps_per_s": s.steps / max(s.train_seconds, 1e-9)}
                 row.update(self.episode_stats.pop())
                 row.update(stats)
                 self.logger.log(row)
                 if bar is not None:
-                    bar.update(self.steps - bar.n)
+                    bar.update(s.steps - bar.n)
                     bar.set_postfix(sps=f"{row['steps_per_s']:.0f}",
                                     reward=f"{row.get('reward', 0):.3f}",
-                                    success="-" if self.last_eval is None
-                                    else f"{self.last_eval['success']:.2f}",
-                                    score="-" if self.last_eval is None
-                                    else f"{self.last_eval['score']:.3f}")
+                                    success="-" if s.last_eval is None
+                                    else f"{s.last_eval['success']:.2f}",
+                                    score="-" if s.last_eval is None
+                                    else f"{s.last_eval['score']:.3f}")
                 self.obs = obs
-                if self.next_eval is not None and self.steps >= self.next_eval:
+                if s.next_eval is not None and s.steps >= s.next_eval:
                     result = self._evaluate()
-                    self.next_eval += self.config.eval_every
+                    s.next_eval += self.config.eval_every
                     if stop_when is not None and stop_when(result):
                         break
                 seconds = self.config.checkpoint_seconds
-                if self.steps >= self.next_checkpoint or (
+                if s.steps >= s.next_checkpoint or (
                         seconds and time.monotonic() - saved_at >= seconds):
                     self._save("latest")
                     saved_at = time.monotonic()
-                    while self.next_checkpoint <= self.steps:
-                        self.next_checkpoint += self.config.checkpoint_every
+                    while s.next_checkpoint <= s.steps:
+                        s.next_checkpoint += self.config.checkpoint_every
                 if stop.signal is not None:
                     self._save("latest")
-                    raise Interrupted(stop.signal, self.steps, self.out_dir)
+                    raise Interrupted(stop.signal, s.steps, self.out_dir)
                 chunk_start = time.perf_counter()
             self.obs = obs
             if self.evaluator is None:  # no evaluations: the final weights are the best
                 self._save("best")
-            elif self.last_eval is None or self.last_eval["steps"] != self.steps:
+            elif s.last_eval is None or s.last_eval["steps"] != s.steps:
                 self._evaluate()
             self._save("latest")
         finally:
@@ -256,20 +232,20 @@ class Trainer:
         return self.summary()
 
     def _evaluate(self) -> dict:
-        c = self.config
+        c, s = self.config, self.state
         policy = self.algo.policy.frozen()
         result = self._evaluate_policy(policy)
         if c.stop_rule != "confirm":
-            self.recent_success = (self.recent_success + [float(result["success"])])[
+            s.recent_success = (s.recent_success + [float(result["success"])])[
                 -c.stop_patience:]
         else:  # a policy at the bar is evaluated again, on the next evaluations' terrains
-            self.recent_success = [float(result["success"])]
+            s.recent_success = [float(result["success"])]
             if c.stop_success and result["success"] >= c.stop_success - 1e-9:
                 for _ in range(c.stop_patience - 1):
                     again = self._evaluate_policy(policy, repeat=True)
-                    self.recent_success.append(float(again["success"]))
-        if better((result["success"], result["score"]), (self.best_success, self.best_score)):
-            self.best_success, self.best_score = result["success"], result["score"]
+                    s.recent_success.append(float(again["success"]))
+        if better((result["success"], result["score"]), (s.best_success, s.best_score)):
+            s.best_success, s.best_score = result["success"], result["score"]
             self._save("best")
         return result
 
@@ -277,11 +253,11 @@ class Trainer:
         """One training evaluation of ``policy`` on the next evaluation's terrains, logged
         (``repeat``: it repeats the one before, for ``stop_rule: confirm``)."""
         start = time.perf_counter()
-        c = self.config
-        seed = evaluation_seed(c.eval_seed, self.evaluations) if c.eval_terrains == "fresh" \
+        c, s = self.config, self.state
+        seed = evaluation_seed(c.eval_seed, s.evaluations) if c.eval_terrains == "fresh" \
             else c.eval_seed
         results = self.evaluator.evaluate(policy, seed=seed)
-        self.evaluations += 1
+        s.evaluations += 1
         if len(results) == 1:
             result = next(iter(results.values()))
         else:  # the mean over tasks, and each task's own numbers
@@ -292,14 +268,14 @@ class Trainer:
                     result[f"{key}_{task}"] = r[key]
             result["terms"] = {k: float(np.mean([r["terms"][k] for r in results.values()]))
                                for k in TERMS}
-        self.eval_seconds += time.perf_counter() - start
-        result["steps"] = self.steps
-        result["minutes"] = self.train_seconds / 60.0
+        s.eval_seconds += time.perf_counter() - start
+        result["steps"] = s.steps
+        result["minutes"] = s.train_seconds / 60.0
         result["seed"] = seed
         if c.stop_rule == "confirm":  # which rows of eval.csv repeat the one before
             result["repeat"] = int(repeat)
         if not repeat:
-            self.last_eval = result
+            s.last_eval = result
         row = {k: v for k, v in result.items() if isinstance(v, (int, float))}
         row.update({f"term_{k}": v for k, v in result["terms"].items()})
         self.logger.log(row, kind="eval")
@@ -317,40 +293,27 @@ class Trainer:
             "algo": self.algo.state_dict(),
             "env": self.env.get_state(),
             "rng": {"torch": torch.get_rng_state()},
-            "trainer": {
-                "config": to_dict(c),
-                "steps": self.steps,
-                "updates": self.updates,
-                "train_seconds": self.train_seconds,
-                "eval_seconds": self.eval_seconds,
-                "next_eval": self.next_eval,
-                "next_checkpoint": self.next_checkpoint,
-                "best_score": self.best_score,
-                "best_success": self.best_success,
-                "recent_success": self.recent_success,
-                "evaluations": self.evaluations,
-                "last_eval": None if self.last_eval is None else {
-                    k: v for k, v in self.last_eval.items() if k not in ("trajectory", "profiles")},
-            },
+            "trainer": {"config": to_dict(c), **self.state.to_dict()},
         }
         return save_checkpoint(self.ckpt_dir / f"{which}.pt", payload)
 
     def summary(self) -> dict[str, Any]:
-        ev = self.last_eval or {}
+        s = self.state
+        ev = s.last_eval or {}
         return {
             "task": ",".join(self.config.all_tasks),
             "algo": self.config.algo,
-            "steps": self.steps,
-            "updates": self.updates,
-            "minutes": round(self.train_seconds / 60.0, 3),
-            "eval_minutes": round(self.eval_seconds / 60.0, 3),
-            "steps_per_s": round(self.steps / max(self.train_seconds, 1e-9), 1),
+            "steps": s.steps,
+            "updates": s.updates,
+            "minutes": round(s.train_seconds / 60.0, 3),
+            "eval_minutes": round(s.eval_seconds / 60.0, 3),
+            "steps_per_s": round(s.steps / max(s.train_seconds, 1e-9), 1),
             "success": ev.get("success"),
             "distance": ev.get("distance"),
             "fall_rate": ev.get("fall_rate"),
             "score": ev.get("score"),
-            "best_success": self.best_success,
-            "best_score": self.best_score,
+            "best_success": s.best_success,
+            "best_score": s.best_score,
             "stopped": "learned" if self.learned else "budget",
             "run": str(self.out_dir),
             **self.clip_fit(),
