@@ -23,44 +23,25 @@ from typing import Any
 import numpy as np
 import torch
 
-from plaid.algos.base import Algorithm, resolve_update_dtype
-from plaid.algos.distill import Distill
-from plaid.algos.ppo import PPO
+from plaid.algos.base import resolve_update_dtype
 from plaid.config import differences, dump_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv
 from plaid.io import atomic_write_text, remove_stale_temps
 from plaid.networks import build_policy, build_value, from_spec
 from plaid.task.reward import TERMS
-from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
-                                    save_checkpoint)
+from plaid.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from plaid.train.clip_init import fit_to_clip
 from plaid.train.config import (ALGOS, RUNTIME_FIELDS, TrainConfig,  # noqa: F401 (re-exported)
                                 as_written, evaluation_seed)
 from plaid.train.evaluate import Evaluator, better
 from plaid.train.loading import (load_networks, load_policy,  # noqa: F401 (re-exported)
                                  load_policy_module)
+from plaid.train.learners import make_algorithm
 from plaid.train.logger import RunLogger
 from plaid.train.state import TrainerState
 
 CLIP_FIT = "clip_fit.json"
 """A run directory's record of its clip fit (``clip_init_steps``): errors before and after."""
-
-
-def make_algorithm(config: TrainConfig, policy, value) -> Algorithm:
-    if config.algo == "ppo":
-        return PPO(policy, value, config.ppo, config.num_envs)
-    if config.algo == "distill":
-        experts, loaded = {}, {}
-        for task in config.all_tasks:  # one copy of an expert that serves several tasks
-            path = resolve(config.experts[task])
-            if path not in loaded:
-                loaded[path] = load_networks(path, env=config.env)[:2]
-            experts[task] = loaded[path]
-        return Distill(policy, value, experts, config.env_tasks(), config.distill,
-                       config.num_envs)
-    from plaid.algos.ptd import PTD
-
-    return PTD(policy, value, config.ptd, config.num_envs)
 
 
 def resolved_precision(config: TrainConfig) -> TrainConfig:
