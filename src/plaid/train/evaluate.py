@@ -25,6 +25,7 @@ import torch
 
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
 from plaid.task.reward import TERMS
+from plaid.train.selection import better  # noqa: F401 (re-exported: docs/DECISIONS.md)
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
@@ -41,12 +42,6 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     centre = (p + z * z / (2 * n)) / denom
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
     return max(0.0, float(centre - half)), min(1.0, float(centre + half))
-
-
-def better(candidate: tuple[float, float], best: tuple[float, float]) -> bool:
-    """Whether an evaluation's (success, score) beats the best so far: success first, the
-    paper's score breaking ties. Standing still succeeds nowhere, so it never wins on score."""
-    return candidate > best
 
 
 def locomotion_measures(fell: np.ndarray, distance: np.ndarray, upright_seconds: np.ndarray,

@@ -33,11 +33,12 @@ from plaid.train.checkpoint import CheckpointError, load_checkpoint, save_checkp
 from plaid.train.clip_init import fit_to_clip
 from plaid.train.config import (ALGOS, RUNTIME_FIELDS, TrainConfig,  # noqa: F401 (re-exported)
                                 as_written, evaluation_seed)
-from plaid.train.evaluate import Evaluator, better
+from plaid.train.evaluate import Evaluator
 from plaid.train.loading import (load_networks, load_policy,  # noqa: F401 (re-exported)
                                  load_policy_module)
 from plaid.train.learners import make_algorithm
 from plaid.train.logger import RunLogger
+from plaid.train.selection import StopRule, better
 from plaid.train.state import TrainerState
 
 CLIP_FIT = "clip_fit.json"
@@ -90,6 +91,7 @@ class Trainer:
                                    config.physics_threads, config.success_fraction) \
             if config.eval_episodes else None
         self.state = TrainerState.start(config)
+        self.stopping = StopRule.of(config)
         self.episode_stats = _EpisodeStats()
         resume_step = None
         if data is not None:
@@ -120,13 +122,7 @@ class Trainer:
         """The stopping rule has fired: the last ``stop_patience`` evaluations reached
         ``stop_success``, each of them (``stop_rule: streak``) or together (``pooled``; for
         ``confirm`` they are one policy's evaluation and its repeats)."""
-        c = self.config
-        recent = self.state.recent_success
-        if not c.stop_success or len(recent) < c.stop_patience:
-            return False
-        if c.stop_rule in ("pooled", "confirm"):  # each has eval_episodes: the mean pools them
-            return float(np.mean(recent)) >= c.stop_success - 1e-9
-        return min(recent) >= c.stop_success
+        return self.stopping.learned(self.state.recent_success)
 
     def _budget_left(self) -> bool:
         c, s = self.config, self.state
@@ -213,18 +209,13 @@ class Trainer:
         return self.summary()
 
     def _evaluate(self) -> dict:
-        c, s = self.config, self.state
+        s = self.state
         policy = self.algo.policy.frozen()
         result = self._evaluate_policy(policy)
-        if c.stop_rule != "confirm":
-            s.recent_success = (s.recent_success + [float(result["success"])])[
-                -c.stop_patience:]
-        else:  # a policy at the bar is evaluated again, on the next evaluations' terrains
-            s.recent_success = [float(result["success"])]
-            if c.stop_success and result["success"] >= c.stop_success - 1e-9:
-                for _ in range(c.stop_patience - 1):
-                    again = self._evaluate_policy(policy, repeat=True)
-                    s.recent_success.append(float(again["success"]))
+        s.recent_success = self.stopping.after(s.recent_success, result["success"])
+        for _ in range(self.stopping.repeats(result["success"])):  # confirm: the same weights
+            again = self._evaluate_policy(policy, repeat=True)
+            s.recent_success.append(float(again["success"]))
         if better((result["success"], result["score"]), (s.best_success, s.best_score)):
             s.best_success, s.best_score = result["success"], result["score"]
             self._save("best")
