@@ -64,6 +64,7 @@ from plaid.algos import losses
 from plaid.algos.base import BufferedAlgorithm, check_finite, move_average
 from plaid.algos.buffers import RingBuffer, new_rng
 from plaid.algos.config import OPTIMIZERS, PTDConfig
+from plaid.runtime import torch_threads
 
 __all__ = ["ACTION_LIMIT", "OPTIMIZERS", "PTD", "PTDConfig", "ReplayBuffer"]
 
@@ -208,13 +209,8 @@ class PTD(BufferedAlgorithm):
         move_average(self._averaged, self.actor_params, self.config.actor_average)
 
     def update(self) -> dict[str, float]:
-        threads = torch.get_num_threads()
-        if self.config.update_threads:
-            torch.set_num_threads(self.config.update_threads)
-        try:
+        with torch_threads(self.config.update_threads or None):
             return self._update()
-        finally:
-            torch.set_num_threads(threads)
 
     def _update(self) -> dict[str, float]:
         cfg = self.config

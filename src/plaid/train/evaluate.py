@@ -21,9 +21,9 @@ import dataclasses
 from typing import Callable, Sequence
 
 import numpy as np
-import torch
 
 from plaid.envs.vector import BipedVectorEnv, EnvConfig
+from plaid.runtime import torch_threads
 from plaid.task.reward import TERMS
 from plaid.train.selection import better  # noqa: F401 (re-exported: docs/DECISIONS.md)
 
@@ -153,13 +153,9 @@ class Evaluator:
         if len(policies) != len(self.blocks):
             raise ValueError(f"one policy per block: {len(self.blocks)} blocks, got "
                              f"{len(policies)} policies")
-        threads = torch.get_num_threads()
-        torch.set_num_threads(self.torch_threads)
-        try:
+        with torch_threads(self.torch_threads):
             return self._evaluate(list(policies), record,
                                   self.seed if seed is None else int(seed))
-        finally:
-            torch.set_num_threads(threads)
 
     def _evaluate(self, policies: list[Policy], record: bool, seed: int) -> list[dict]:
         env, blocks = self.env, self.blocks

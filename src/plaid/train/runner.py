@@ -28,6 +28,7 @@ from plaid.config import differences, dump_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv
 from plaid.io import atomic_write_text, remove_stale_temps
 from plaid.networks import build_policy, build_value, from_spec
+from plaid.runtime import SignalGuard, torch_threads
 from plaid.task.reward import TERMS
 from plaid.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from plaid.train.clip_init import fit_to_clip
@@ -138,75 +139,76 @@ class Trainer:
         stops it at once, saving nothing): the ``latest`` checkpoint is written there, and
         :class:`Interrupted` is raised, so that a resume continues where it stopped (bit for bit
         with one torch thread; see the README)."""
-        s = self.state
-        bar = _progress_bar(self.config.total_steps, s.steps) if progress else None
-        env, algo = self.env, self.algo
-        obs = self.obs
-        chunk_start = time.perf_counter()
-        saved_at = time.monotonic()
-        torch.set_num_threads(1)
-        stop = _StopSignals()
+        bar = _progress_bar(self.config.total_steps, self.state.steps) if progress else None
         try:
-            while self._budget_left():
-                actions = algo.act(obs)
-                obs, reward, terminated, truncated, info = env.step(actions)
-                algo.process_env_step(obs, reward, terminated, truncated, info)
-                self.episode_stats.add(reward, terminated, info)
-                s.steps += self.config.num_envs
-                if not algo.ready():
-                    continue
-                # PyTorch's second thread would spin against mujoco.batch's threads while the
-                # env steps (measured: the env ran 20 % slower); it helps the update
-                torch.set_num_threads(self.config.torch_threads)
-                stats = algo.update()
-                torch.set_num_threads(1)
-                s.updates += 1
-                now = time.perf_counter()
-                s.train_seconds += now - chunk_start
-                row = {"steps": s.steps, "updates": s.updates,
-                       "minutes": s.train_seconds / 60.0,
-                       "steps_per_s": s.steps / max(s.train_seconds, 1e-9)}
-                row.update(self.episode_stats.pop())
-                row.update(stats)
-                self.logger.log(row)
-                if bar is not None:
-                    bar.update(s.steps - bar.n)
-                    bar.set_postfix(sps=f"{row['steps_per_s']:.0f}",
-                                    reward=f"{row.get('reward', 0):.3f}",
-                                    success="-" if s.last_eval is None
-                                    else f"{s.last_eval['success']:.2f}",
-                                    score="-" if s.last_eval is None
-                                    else f"{s.last_eval['score']:.3f}")
-                self.obs = obs
-                if s.next_eval is not None and s.steps >= s.next_eval:
-                    result = self._evaluate()
-                    s.next_eval += self.config.eval_every
-                    if stop_when is not None and stop_when(result):
-                        break
-                seconds = self.config.checkpoint_seconds
-                if s.steps >= s.next_checkpoint or (
-                        seconds and time.monotonic() - saved_at >= seconds):
-                    self._save("latest")
-                    saved_at = time.monotonic()
-                    while s.next_checkpoint <= s.steps:
-                        s.next_checkpoint += self.config.checkpoint_every
-                if stop.signal is not None:
-                    self._save("latest")
-                    raise Interrupted(stop.signal, s.steps, self.out_dir)
-                chunk_start = time.perf_counter()
-            self.obs = obs
-            if self.evaluator is None:  # no evaluations: the final weights are the best
-                self._save("best")
-            elif s.last_eval is None or s.last_eval["steps"] != s.steps:
-                self._evaluate()
-            self._save("latest")
+            # PyTorch's second thread would spin against mujoco.batch's threads while the env
+            # steps (measured: the env ran 20 % slower); it helps the update (_train)
+            with torch_threads(1), SignalGuard(named=False) as stop:
+                self._train(bar, stop, stop_when)
         finally:
-            stop.restore()
-            torch.set_num_threads(self.config.torch_threads)
             if bar is not None:
                 bar.close()
             self.logger.close()
         return self.summary()
+
+    def _train(self, bar, stop: SignalGuard, stop_when) -> None:
+        """The loop of :meth:`run`: rollouts, updates, evaluations and checkpoints until the
+        budget is spent, ``stop_when`` is true, or a signal (``stop``) asks for a stop."""
+        s = self.state
+        env, algo = self.env, self.algo
+        obs = self.obs
+        chunk_start = time.perf_counter()
+        saved_at = time.monotonic()
+        while self._budget_left():
+            actions = algo.act(obs)
+            obs, reward, terminated, truncated, info = env.step(actions)
+            algo.process_env_step(obs, reward, terminated, truncated, info)
+            self.episode_stats.add(reward, terminated, info)
+            s.steps += self.config.num_envs
+            if not algo.ready():
+                continue
+            with torch_threads(self.config.torch_threads):
+                stats = algo.update()
+            s.updates += 1
+            now = time.perf_counter()
+            s.train_seconds += now - chunk_start
+            row = {"steps": s.steps, "updates": s.updates,
+                   "minutes": s.train_seconds / 60.0,
+                   "steps_per_s": s.steps / max(s.train_seconds, 1e-9)}
+            row.update(self.episode_stats.pop())
+            row.update(stats)
+            self.logger.log(row)
+            if bar is not None:
+                bar.update(s.steps - bar.n)
+                bar.set_postfix(sps=f"{row['steps_per_s']:.0f}",
+                                reward=f"{row.get('reward', 0):.3f}",
+                                success="-" if s.last_eval is None
+                                else f"{s.last_eval['success']:.2f}",
+                                score="-" if s.last_eval is None
+                                else f"{s.last_eval['score']:.3f}")
+            self.obs = obs
+            if s.next_eval is not None and s.steps >= s.next_eval:
+                result = self._evaluate()
+                s.next_eval += self.config.eval_every
+                if stop_when is not None and stop_when(result):
+                    break
+            seconds = self.config.checkpoint_seconds
+            if s.steps >= s.next_checkpoint or (
+                    seconds and time.monotonic() - saved_at >= seconds):
+                self._save("latest")
+                saved_at = time.monotonic()
+                while s.next_checkpoint <= s.steps:
+                    s.next_checkpoint += self.config.checkpoint_every
+            if stop.signal is not None:
+                self._save("latest")
+                raise Interrupted(stop.signal, s.steps, self.out_dir)
+            chunk_start = time.perf_counter()
+        self.obs = obs
+        if self.evaluator is None:  # no evaluations: the final weights are the best
+            self._save("best")
+        elif s.last_eval is None or s.last_eval["steps"] != s.steps:
+            self._evaluate()
+        self._save("latest")
 
     def _evaluate(self) -> dict:
         s = self.state
@@ -310,37 +312,6 @@ class Interrupted(KeyboardInterrupt):
 
     def __reduce__(self):  # a stage's worker process sends it back to the grid
         return type(self), (self.signal_name, self.steps, self.out_dir)
-
-
-class _StopSignals:
-    """While training, SIGINT and SIGTERM ask for a stop at the next update (``signal`` holds
-    the name); a second one raises ``KeyboardInterrupt`` at once. Only the main thread can
-    install handlers: elsewhere this does nothing."""
-
-    def __init__(self):
-        import signal
-        import threading
-
-        self.signal: str | None = None
-        self._previous = {}
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._previous[sig] = signal.signal(sig, self._handle)
-
-    def _handle(self, signum, frame) -> None:
-        import signal
-
-        if self.signal is not None:
-            raise KeyboardInterrupt
-        self.signal = signal.Signals(signum).name
-
-    def restore(self) -> None:
-        import signal
-
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-        self._previous = {}
 
 
 class _EpisodeStats:
