@@ -21,11 +21,12 @@ import dataclasses
 from typing import Callable, Sequence
 
 import numpy as np
-import torch
 
 from plaid.envs.config import EnvConfig
 from plaid.envs.vector import BipedVectorEnv
+from plaid.runtime import torch_threads
 from plaid.task.reward import TERMS
+from plaid.train.selection import better  # noqa: F401 (re-exported: docs/DECISIONS.md)
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
@@ -42,12 +43,6 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     centre = (p + z * z / (2 * n)) / denom
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
     return max(0.0, float(centre - half)), min(1.0, float(centre + half))
-
-
-def better(candidate: tuple[float, float], best: tuple[float, float]) -> bool:
-    """Whether an evaluation's (success, score) beats the best so far: success first, the
-    paper's score breaking ties. Standing still succeeds nowhere, so it never wins on score."""
-    return candidate > best
 
 
 def locomotion_measures(fell: np.ndarray, distance: np.ndarray, upright_seconds: np.ndarray,
@@ -159,13 +154,9 @@ class Evaluator:
         if len(policies) != len(self.blocks):
             raise ValueError(f"one policy per block: {len(self.blocks)} blocks, got "
                              f"{len(policies)} policies")
-        threads = torch.get_num_threads()
-        torch.set_num_threads(self.torch_threads)
-        try:
+        with torch_threads(self.torch_threads):
             return self._evaluate(list(policies), record,
                                   self.seed if seed is None else int(seed))
-        finally:
-            torch.set_num_threads(threads)
 
     def _evaluate(self, policies: list[Policy], record: bool, seed: int) -> list[dict]:
         env, blocks = self.env, self.blocks

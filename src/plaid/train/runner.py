@@ -23,75 +23,28 @@ from typing import Any
 import numpy as np
 import torch
 
-from plaid.algos.base import Algorithm, resolve_update_dtype
-from plaid.algos.distill import Distill
-from plaid.algos.ppo import PPO
+from plaid.algos.base import resolve_update_dtype
 from plaid.config import differences, dump_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv
 from plaid.io import atomic_write_text, remove_stale_temps
-from plaid.networks import build_policy, build_value, from_spec, inject_terrain
+from plaid.networks import build_policy, build_value, from_spec
+from plaid.runtime import SignalGuard, torch_threads
 from plaid.task.reward import TERMS
-from plaid.train.checkpoint import (CheckpointError, load_checkpoint, resolve,
-                                    save_checkpoint)
+from plaid.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from plaid.train.clip_init import fit_to_clip
 from plaid.train.config import (ALGOS, RUNTIME_FIELDS, TrainConfig,  # noqa: F401 (re-exported)
                                 as_written, evaluation_seed)
-from plaid.train.evaluate import Evaluator, better
+from plaid.train.episodes import EpisodeStats
+from plaid.train.evaluate import Evaluator
+from plaid.train.loading import (load_networks, load_policy,  # noqa: F401 (re-exported)
+                                 load_policy_module)
+from plaid.train.learners import make_algorithm
 from plaid.train.logger import RunLogger
+from plaid.train.selection import StopRule, better
+from plaid.train.state import TrainerState
 
 CLIP_FIT = "clip_fit.json"
 """A run directory's record of its clip fit (``clip_init_steps``): errors before and after."""
-
-
-def make_algorithm(config: TrainConfig, policy, value) -> Algorithm:
-    if config.algo == "ppo":
-        return PPO(policy, value, config.ppo, config.num_envs)
-    if config.algo == "distill":
-        experts, loaded = {}, {}
-        for task in config.all_tasks:  # one copy of an expert that serves several tasks
-            path = resolve(config.experts[task])
-            if path not in loaded:
-                loaded[path] = load_networks(path)[:2]
-            experts[task] = loaded[path]
-        return Distill(policy, value, experts, config.env_tasks(), config.distill,
-                       config.num_envs)
-    from plaid.algos.ptd import PTD
-
-    return PTD(policy, value, config.ptd, config.num_envs)
-
-
-def load_networks(source: str | Path, kind: str | None = None):
-    """Policy and value function of a run or checkpoint, made sighted if ``kind`` asks."""
-    data = load_checkpoint(resolve(source), require=("policy_spec", "value_spec", "algo"))
-    policy = from_spec(data["policy_spec"])
-    value = from_spec(data["value_spec"])
-    policy.load_state_dict(data["algo"]["policy"])
-    value.load_state_dict(data["algo"]["value"])
-    have = data["policy_spec"]["kind"]
-    if kind is not None and kind != have:
-        if (have, kind) != ("blind", "sighted"):
-            raise CheckpointError(f"cannot turn a {have} policy into a {kind} one; input "
-                                  f"injection goes from blind to sighted")
-        policy, value = inject_terrain(policy), inject_terrain(value)
-    return policy, value, data
-
-
-def load_policy_module(source: str | Path, which: str = "best"):
-    """The policy module (in eval mode) of a run or checkpoint, and the config it was trained
-    with."""
-    from plaid.config import from_dict
-
-    data = load_checkpoint(resolve(source, which), require=("policy_spec", "algo", "trainer"))
-    policy = from_spec(data["policy_spec"])
-    policy.load_state_dict(data["algo"]["policy"])
-    return policy.eval(), from_dict(TrainConfig, data["trainer"]["config"])
-
-
-def load_policy(source: str | Path, which: str = "best"):
-    """The deterministic policy (numpy observations -> mean actions) of a run or checkpoint,
-    and the config it was trained with."""
-    policy, config = load_policy_module(source, which)
-    return policy.as_numpy(), config
 
 
 def resolved_precision(config: TrainConfig) -> TrainConfig:
@@ -124,7 +77,7 @@ class Trainer:
         if data is not None:  # the weights come from the checkpoint: only the shapes matter
             policy, value = from_spec(data["policy_spec"]), from_spec(data["value_spec"])
         elif config.init:
-            policy, value, _ = load_networks(config.init, config.net.kind)
+            policy, value, _ = load_networks(config.init, config.net.kind, config.env)
             if config.init_min_std > 0 and hasattr(policy, "log_std"):
                 with torch.no_grad():  # explore at least this much from the start
                     policy.log_std.clamp_(min=math.log(config.init_min_std))
@@ -139,21 +92,9 @@ class Trainer:
                                    config.eval_seconds, config.eval_seed,
                                    config.physics_threads, config.success_fraction) \
             if config.eval_episodes else None
-        self.steps = 0
-        self.updates = 0
-        self.train_seconds = 0.0
-        self.eval_seconds = 0.0
-        self.next_eval = config.eval_every if config.eval_every and config.eval_episodes \
-            else None
-        self.next_checkpoint = config.checkpoint_every
-        self.best_score = -math.inf
-        self.best_success = -math.inf
-        self.recent_success: list[float] = []
-        """The success of the last ``stop_patience`` training evaluations, oldest first."""
-        self.evaluations = 0
-        """Training evaluations done (the next one's index, for ``eval_terrains: fresh``)."""
-        self.last_eval: dict | None = None
-        self.episode_stats = _EpisodeStats()
+        self.state = TrainerState.start(config)
+        self.stopping = StopRule.of(config)
+        self.episode_stats = EpisodeStats()
         resume_step = None
         if data is not None:
             changed = [k for k in differences(as_written(data["trainer"]["config"]),
@@ -165,22 +106,9 @@ class Trainer:
                                       f"run's own config")
             self.algo.load_state_dict(data["algo"])
             self.obs = self.env.set_state(data["env"])
-            t = data["trainer"]
-            self.steps, self.updates = int(t["steps"]), int(t["updates"])
-            self.train_seconds, self.eval_seconds = float(t["train_seconds"]), float(t["eval_seconds"])
-            self.next_eval = t["next_eval"]
-            self.next_checkpoint = int(t["next_checkpoint"])
-            self.best_score = float(t["best_score"])
-            self.best_success = float(t["best_success"])
-            if "recent_success" in t:
-                self.recent_success = [float(x) for x in t["recent_success"]]
-            else:  # written before the window: its streak of evaluations that reached the bar
-                self.recent_success = [config.stop_success] * min(int(t["learned_streak"]),
-                                                                  config.stop_patience)
-            self.evaluations = int(t.get("evaluations", 0))  # 0: written before the count
-            self.last_eval = t.get("last_eval")
+            self.state = TrainerState.from_dict(data["trainer"], config)
             torch.set_rng_state(data["rng"]["torch"])
-            resume_step = self.steps
+            resume_step = self.state.steps
         else:
             self.obs, _ = self.env.reset(seed=config.seed)
             self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -196,19 +124,13 @@ class Trainer:
         """The stopping rule has fired: the last ``stop_patience`` evaluations reached
         ``stop_success``, each of them (``stop_rule: streak``) or together (``pooled``; for
         ``confirm`` they are one policy's evaluation and its repeats)."""
-        c = self.config
-        recent = self.recent_success
-        if not c.stop_success or len(recent) < c.stop_patience:
-            return False
-        if c.stop_rule in ("pooled", "confirm"):  # each has eval_episodes: the mean pools them
-            return float(np.mean(recent)) >= c.stop_success - 1e-9
-        return min(recent) >= c.stop_success
+        return self.stopping.learned(self.state.recent_success)
 
     def _budget_left(self) -> bool:
-        c = self.config
-        if self.steps >= c.total_steps or self.learned:
+        c, s = self.config, self.state
+        if s.steps >= c.total_steps or self.learned:
             return False
-        return not (c.minutes and self.train_seconds >= 60.0 * c.minutes)
+        return not (c.minutes and s.train_seconds >= 60.0 * c.minutes)
 
     def run(self, progress: bool = True, stop_when=None) -> dict[str, Any]:
         """Train until the budget is spent, or until ``stop_when(eval_result)`` is true after an
@@ -218,90 +140,87 @@ class Trainer:
         stops it at once, saving nothing): the ``latest`` checkpoint is written there, and
         :class:`Interrupted` is raised, so that a resume continues where it stopped (bit for bit
         with one torch thread; see the README)."""
-        bar = _progress_bar(self.config.total_steps, self.steps) if progress else None
-        env, algo = self.env, self.algo
-        obs = self.obs
-        chunk_start = time.perf_counter()
-        saved_at = time.monotonic()
-        torch.set_num_threads(1)
-        stop = _StopSignals()
+        bar = _progress_bar(self.config.total_steps, self.state.steps) if progress else None
         try:
-            while self._budget_left():
-                actions = algo.act(obs)
-                obs, reward, terminated, truncated, info = env.step(actions)
-                algo.process_env_step(obs, reward, terminated, truncated, info)
-                self.episode_stats.add(reward, terminated, info)
-                self.steps += self.config.num_envs
-                if not algo.ready():
-                    continue
-                # PyTorch's second thread would spin against mujoco.batch's threads while the
-                # env steps (measured: the env ran 20 % slower); it helps the update
-                torch.set_num_threads(self.config.torch_threads)
-                stats = algo.update()
-                torch.set_num_threads(1)
-                self.updates += 1
-                now = time.perf_counter()
-                self.train_seconds += now - chunk_start
-                row = {"steps": self.steps, "updates": self.updates,
-                       "minutes": self.train_seconds / 60.0,
-                       "steps_per_s": self.steps / max(self.train_seconds, 1e-9)}
-                row.update(self.episode_stats.pop())
-                row.update(stats)
-                self.logger.log(row)
-                if bar is not None:
-                    bar.update(self.steps - bar.n)
-                    bar.set_postfix(sps=f"{row['steps_per_s']:.0f}",
-                                    reward=f"{row.get('reward', 0):.3f}",
-                                    success="-" if self.last_eval is None
-                                    else f"{self.last_eval['success']:.2f}",
-                                    score="-" if self.last_eval is None
-                                    else f"{self.last_eval['score']:.3f}")
-                self.obs = obs
-                if self.next_eval is not None and self.steps >= self.next_eval:
-                    result = self._evaluate()
-                    self.next_eval += self.config.eval_every
-                    if stop_when is not None and stop_when(result):
-                        break
-                seconds = self.config.checkpoint_seconds
-                if self.steps >= self.next_checkpoint or (
-                        seconds and time.monotonic() - saved_at >= seconds):
-                    self._save("latest")
-                    saved_at = time.monotonic()
-                    while self.next_checkpoint <= self.steps:
-                        self.next_checkpoint += self.config.checkpoint_every
-                if stop.signal is not None:
-                    self._save("latest")
-                    raise Interrupted(stop.signal, self.steps, self.out_dir)
-                chunk_start = time.perf_counter()
-            self.obs = obs
-            if self.evaluator is None:  # no evaluations: the final weights are the best
-                self._save("best")
-            elif self.last_eval is None or self.last_eval["steps"] != self.steps:
-                self._evaluate()
-            self._save("latest")
+            # PyTorch's second thread would spin against mujoco.batch's threads while the env
+            # steps (measured: the env ran 20 % slower); it helps the update (_train)
+            with torch_threads(1), SignalGuard(named=False) as stop:
+                self._train(bar, stop, stop_when)
         finally:
-            stop.restore()
-            torch.set_num_threads(self.config.torch_threads)
             if bar is not None:
                 bar.close()
             self.logger.close()
         return self.summary()
 
+    def _train(self, bar, stop: SignalGuard, stop_when) -> None:
+        """The loop of :meth:`run`: rollouts, updates, evaluations and checkpoints until the
+        budget is spent, ``stop_when`` is true, or a signal (``stop``) asks for a stop."""
+        s = self.state
+        env, algo = self.env, self.algo
+        obs = self.obs
+        chunk_start = time.perf_counter()
+        saved_at = time.monotonic()
+        while self._budget_left():
+            actions = algo.act(obs)
+            obs, reward, terminated, truncated, info = env.step(actions)
+            algo.process_env_step(obs, reward, terminated, truncated, info)
+            self.episode_stats.add(reward, terminated, info)
+            s.steps += self.config.num_envs
+            if not algo.ready():
+                continue
+            with torch_threads(self.config.torch_threads):
+                stats = algo.update()
+            s.updates += 1
+            now = time.perf_counter()
+            s.train_seconds += now - chunk_start
+            row = {"steps": s.steps, "updates": s.updates,
+                   "minutes": s.train_seconds / 60.0,
+                   "steps_per_s": s.steps / max(s.train_seconds, 1e-9)}
+            row.update(self.episode_stats.pop())
+            row.update(stats)
+            self.logger.log(row)
+            if bar is not None:
+                bar.update(s.steps - bar.n)
+                bar.set_postfix(sps=f"{row['steps_per_s']:.0f}",
+                                reward=f"{row.get('reward', 0):.3f}",
+                                success="-" if s.last_eval is None
+                                else f"{s.last_eval['success']:.2f}",
+                                score="-" if s.last_eval is None
+                                else f"{s.last_eval['score']:.3f}")
+            self.obs = obs
+            if s.next_eval is not None and s.steps >= s.next_eval:
+                result = self._evaluate()
+                s.next_eval += self.config.eval_every
+                if stop_when is not None and stop_when(result):
+                    break
+            seconds = self.config.checkpoint_seconds
+            if s.steps >= s.next_checkpoint or (
+                    seconds and time.monotonic() - saved_at >= seconds):
+                self._save("latest")
+                saved_at = time.monotonic()
+                while s.next_checkpoint <= s.steps:
+                    s.next_checkpoint += self.config.checkpoint_every
+            if stop.signal is not None:
+                self._save("latest")
+                raise Interrupted(stop.signal, s.steps, self.out_dir)
+            chunk_start = time.perf_counter()
+        self.obs = obs
+        if self.evaluator is None:  # no evaluations: the final weights are the best
+            self._save("best")
+        elif s.last_eval is None or s.last_eval["steps"] != s.steps:
+            self._evaluate()
+        self._save("latest")
+
     def _evaluate(self) -> dict:
-        c = self.config
+        s = self.state
         policy = self.algo.policy.as_numpy()
         result = self._evaluate_policy(policy)
-        if c.stop_rule != "confirm":
-            self.recent_success = (self.recent_success + [float(result["success"])])[
-                -c.stop_patience:]
-        else:  # a policy at the bar is evaluated again, on the next evaluations' terrains
-            self.recent_success = [float(result["success"])]
-            if c.stop_success and result["success"] >= c.stop_success - 1e-9:
-                for _ in range(c.stop_patience - 1):
-                    again = self._evaluate_policy(policy, repeat=True)
-                    self.recent_success.append(float(again["success"]))
-        if better((result["success"], result["score"]), (self.best_success, self.best_score)):
-            self.best_success, self.best_score = result["success"], result["score"]
+        s.recent_success = self.stopping.after(s.recent_success, result["success"])
+        for _ in range(self.stopping.repeats(result["success"])):  # confirm: the same weights
+            again = self._evaluate_policy(policy, repeat=True)
+            s.recent_success.append(float(again["success"]))
+        if better((result["success"], result["score"]), (s.best_success, s.best_score)):
+            s.best_success, s.best_score = result["success"], result["score"]
             self._save("best")
         return result
 
@@ -309,11 +228,11 @@ class Trainer:
         """One training evaluation of ``policy`` on the next evaluation's terrains, logged
         (``repeat``: it repeats the one before, for ``stop_rule: confirm``)."""
         start = time.perf_counter()
-        c = self.config
-        seed = evaluation_seed(c.eval_seed, self.evaluations) if c.eval_terrains == "fresh" \
+        c, s = self.config, self.state
+        seed = evaluation_seed(c.eval_seed, s.evaluations) if c.eval_terrains == "fresh" \
             else c.eval_seed
         results = self.evaluator.evaluate(policy, seed=seed)
-        self.evaluations += 1
+        s.evaluations += 1
         if len(results) == 1:
             result = next(iter(results.values()))
         else:  # the mean over tasks, and each task's own numbers
@@ -324,14 +243,14 @@ class Trainer:
                     result[f"{key}_{task}"] = r[key]
             result["terms"] = {k: float(np.mean([r["terms"][k] for r in results.values()]))
                                for k in TERMS}
-        self.eval_seconds += time.perf_counter() - start
-        result["steps"] = self.steps
-        result["minutes"] = self.train_seconds / 60.0
+        s.eval_seconds += time.perf_counter() - start
+        result["steps"] = s.steps
+        result["minutes"] = s.train_seconds / 60.0
         result["seed"] = seed
         if c.stop_rule == "confirm":  # which rows of eval.csv repeat the one before
             result["repeat"] = int(repeat)
         if not repeat:
-            self.last_eval = result
+            s.last_eval = result
         row = {k: v for k, v in result.items() if isinstance(v, (int, float))}
         row.update({f"term_{k}": v for k, v in result["terms"].items()})
         self.logger.log(row, kind="eval")
@@ -349,40 +268,27 @@ class Trainer:
             "algo": self.algo.state_dict(),
             "env": self.env.get_state(),
             "rng": {"torch": torch.get_rng_state()},
-            "trainer": {
-                "config": to_dict(c),
-                "steps": self.steps,
-                "updates": self.updates,
-                "train_seconds": self.train_seconds,
-                "eval_seconds": self.eval_seconds,
-                "next_eval": self.next_eval,
-                "next_checkpoint": self.next_checkpoint,
-                "best_score": self.best_score,
-                "best_success": self.best_success,
-                "recent_success": self.recent_success,
-                "evaluations": self.evaluations,
-                "last_eval": None if self.last_eval is None else {
-                    k: v for k, v in self.last_eval.items() if k not in ("trajectory", "profiles")},
-            },
+            "trainer": {"config": to_dict(c), **self.state.to_dict()},
         }
         return save_checkpoint(self.ckpt_dir / f"{which}.pt", payload)
 
     def summary(self) -> dict[str, Any]:
-        ev = self.last_eval or {}
+        s = self.state
+        ev = s.last_eval or {}
         return {
             "task": ",".join(self.config.all_tasks),
             "algo": self.config.algo,
-            "steps": self.steps,
-            "updates": self.updates,
-            "minutes": round(self.train_seconds / 60.0, 3),
-            "eval_minutes": round(self.eval_seconds / 60.0, 3),
-            "steps_per_s": round(self.steps / max(self.train_seconds, 1e-9), 1),
+            "steps": s.steps,
+            "updates": s.updates,
+            "minutes": round(s.train_seconds / 60.0, 3),
+            "eval_minutes": round(s.eval_seconds / 60.0, 3),
+            "steps_per_s": round(s.steps / max(s.train_seconds, 1e-9), 1),
             "success": ev.get("success"),
             "distance": ev.get("distance"),
             "fall_rate": ev.get("fall_rate"),
             "score": ev.get("score"),
-            "best_success": self.best_success,
-            "best_score": self.best_score,
+            "best_success": s.best_success,
+            "best_score": s.best_score,
             "stopped": "learned" if self.learned else "budget",
             "run": str(self.out_dir),
             **self.clip_fit(),
@@ -407,87 +313,6 @@ class Interrupted(KeyboardInterrupt):
 
     def __reduce__(self):  # a stage's worker process sends it back to the grid
         return type(self), (self.signal_name, self.steps, self.out_dir)
-
-
-class _StopSignals:
-    """While training, SIGINT and SIGTERM ask for a stop at the next update (``signal`` holds
-    the name); a second one raises ``KeyboardInterrupt`` at once. Only the main thread can
-    install handlers: elsewhere this does nothing."""
-
-    def __init__(self):
-        import signal
-        import threading
-
-        self.signal: str | None = None
-        self._previous = {}
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self._previous[sig] = signal.signal(sig, self._handle)
-
-    def _handle(self, signum, frame) -> None:
-        import signal
-
-        if self.signal is not None:
-            raise KeyboardInterrupt
-        self.signal = signal.Signals(signum).name
-
-    def restore(self) -> None:
-        import signal
-
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-        self._previous = {}
-
-
-class _EpisodeStats:
-    """Means of the per-step reward terms and finished episodes since the last pop."""
-
-    def __init__(self):
-        self._reset()
-
-    def _reset(self):
-        self.n = 0
-        self.sums = {k: 0.0 for k in ("reward",) + TERMS}
-        self.falls = 0
-        self.stalls = 0
-        self.sinks = 0
-        self.hanging = None  # counted where the reward charges hanging soles (reward.foothold)
-        self.errors = 0
-        self.level = 0.0
-        self.episodes = 0
-        self.lengths = 0.0
-        self.returns = 0.0
-
-    def add(self, reward, terminated, info) -> None:
-        self.n += len(reward)
-        self.sums["reward"] += float(reward.sum())
-        for k in TERMS:
-            self.sums[k] += float(info[k].sum())
-        self.falls += int(info["fallen"].sum())
-        self.stalls += int(info["stalled"].sum())
-        self.sinks += int(info["sunk"].sum())
-        if "hanging_soles" in info:
-            self.hanging = (self.hanging or 0) + int(info["hanging_soles"].sum())
-        self.level += float(info["level"].sum())
-        self.errors += int(info["physics_error"].sum())
-        if "ended_episode" in info:
-            done, ended = info["_ended_episode"], info["ended_episode"]
-            self.episodes += int(done.sum())
-            self.lengths += float(ended["l"][done].sum())
-            self.returns += float(ended["r"][done].sum())
-
-    def pop(self) -> dict[str, float]:
-        out = {k: v / max(self.n, 1) for k, v in self.sums.items()}
-        out.update(falls=self.falls, stalls=self.stalls, sinks=self.sinks,
-                   physics_errors=self.errors,
-                   level=self.level / max(self.n, 1), episodes=self.episodes,
-                   episode_length=self.lengths / self.episodes if self.episodes else float("nan"),
-                   episode_return=self.returns / self.episodes if self.episodes else float("nan"))
-        if self.hanging is not None:  # hanging soles per env step, where the reward counts them
-            out["hanging_soles"] = self.hanging / max(self.n, 1)
-        self._reset()
-        return out
 
 
 def _progress_bar(total: int, initial: int):
