@@ -10,13 +10,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from plaid.compat import upgrade_train_config
 from plaid.config import differences, to_dict
 from plaid.envs.config import EnvConfig
 from plaid.networks import from_spec, inject_terrain
 from plaid.physics.biped import NUM_JOINTS
 from plaid.task.observations import CHARACTER_SIZE, OBS_SIZE, TERRAIN_SAMPLES
 from plaid.train.checkpoint import CheckpointError, load_checkpoint, resolve
-from plaid.train.config import TrainConfig, as_written
+from plaid.train.config import TrainConfig
 
 MEANING_FIELDS = ("action_mode", "residual_scale", "control_hz", "gait")
 """The env settings that give a policy's observations and actions their meaning: how an action
@@ -103,14 +104,14 @@ def load_networks(source: str | Path, kind: str | None = None, env: EnvConfig | 
 
 def load_policy_module(source: str | Path, which: str = "best"):
     """The policy module (in eval mode) of a run or checkpoint, and the config it was trained
-    with (fields added since it was written as :func:`plaid.train.config.as_written` reads
+    with (fields added since it was written as :func:`plaid.compat.upgrade_train_config` reads
     them, as a resume does)."""
     from plaid.config import from_dict
 
     data = load_checkpoint(resolve(source, which), require=("policy_spec", "algo", "trainer"))
     policy = from_spec(data["policy_spec"])
     policy.load_state_dict(data["algo"]["policy"])
-    return policy.eval(), from_dict(TrainConfig, as_written(data["trainer"]["config"]))
+    return policy.eval(), from_dict(TrainConfig, upgrade_train_config(data["trainer"]["config"]))
 
 
 def load_policy(source: str | Path, which: str = "best"):

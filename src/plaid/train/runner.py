@@ -13,7 +13,6 @@ result is the same as if it had never stopped.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import time
@@ -23,7 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from plaid.algos.base import resolve_update_dtype
+from plaid.compat import upgrade_train_config
 from plaid.config import differences, dump_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv
 from plaid.io import atomic_write_text, remove_stale_temps
@@ -33,7 +32,8 @@ from plaid.task.reward import TERMS
 from plaid.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from plaid.train.clip_init import fit_to_clip
 from plaid.train.config import (ALGOS, RUNTIME_FIELDS, TrainConfig,  # noqa: F401 (re-exported)
-                                as_written, evaluation_seed)
+                                evaluation_seed)
+from plaid.train.effective import resolved
 from plaid.train.episodes import EpisodeStats
 from plaid.train.evaluate import Evaluator
 from plaid.train.loading import (load_networks, load_policy,  # noqa: F401 (re-exported)
@@ -47,18 +47,9 @@ CLIP_FIT = "clip_fit.json"
 """A run directory's record of its clip fit (``clip_init_steps``): errors before and after."""
 
 
-def resolved_precision(config: TrainConfig) -> TrainConfig:
-    """``config`` with ``ppo.update_dtype`` and ``distill.update_dtype`` of ``"auto"`` replaced
-    by the dtype they mean on this CPU (:func:`plaid.algos.base.resolve_update_dtype`)."""
-    def resolved(learner):
-        return dataclasses.replace(learner, update_dtype=resolve_update_dtype(learner.update_dtype))
-
-    return dataclasses.replace(config, ppo=resolved(config.ppo), distill=resolved(config.distill))
-
-
 class Trainer:
     def __init__(self, config: TrainConfig, out_dir: str | Path, resume: bool = False):
-        config = resolved_precision(config)  # "auto" as this CPU's dtype, in config.yaml too
+        config = resolved(config)  # "auto" as this CPU's dtype, in config.yaml too
         self.config = config
         self.out_dir = Path(out_dir)
         self.ckpt_dir = self.out_dir / "checkpoints"
@@ -97,7 +88,7 @@ class Trainer:
         self.episode_stats = EpisodeStats()
         resume_step = None
         if data is not None:
-            changed = [k for k in differences(as_written(data["trainer"]["config"]),
+            changed = [k for k in differences(upgrade_train_config(data["trainer"]["config"]),
                                               to_dict(config))
                        if k not in RUNTIME_FIELDS]
             if changed:

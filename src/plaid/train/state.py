@@ -8,6 +8,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from plaid.compat import upgrade_trainer_state
 from plaid.train.config import TrainConfig
 
 UNSAVED_EVAL_KEYS = ("trajectory", "profiles")
@@ -57,20 +58,14 @@ class TrainerState:
 
     @classmethod
     def from_dict(cls, data: dict, config: TrainConfig) -> TrainerState:
-        """The state a checkpoint's ``trainer`` section holds, for a run of ``config``; a
-        checkpoint written before the success window holds its streak of evaluations that
-        reached ``stop_success`` instead, and one written before the count of evaluations
-        counts from 0."""
-        if "recent_success" in data:
-            recent = [float(x) for x in data["recent_success"]]
-        else:
-            recent = [config.stop_success] * min(int(data["learned_streak"]),
-                                                 config.stop_patience)
+        """The state a checkpoint's ``trainer`` section holds, for a run of ``config``, as
+        :func:`plaid.compat.upgrade_trainer_state` reads one that an older plaid wrote."""
+        data = upgrade_trainer_state(data, config.stop_success, config.stop_patience)
+        recent = [float(x) for x in data["recent_success"]]
         return cls(steps=int(data["steps"]), updates=int(data["updates"]),
                    train_seconds=float(data["train_seconds"]),
                    eval_seconds=float(data["eval_seconds"]), next_eval=data["next_eval"],
                    next_checkpoint=int(data["next_checkpoint"]),
                    best_score=float(data["best_score"]),
                    best_success=float(data["best_success"]), recent_success=recent,
-                   evaluations=int(data.get("evaluations", 0)),
-                   last_eval=data.get("last_eval"))
+                   evaluations=int(data["evaluations"]), last_eval=data["last_eval"])
