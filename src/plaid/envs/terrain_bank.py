@@ -142,7 +142,7 @@ class TerrainBank:
         models again."""
         grid = self.config.grid
         # boxes around where they were laid (a state without them: around each root)
-        centres = state["ground_centres"].numpy() if "ground_centres" in state \
+        centres = state["ground_centres"].numpy() if state.get("ground_centres") is not None \
             else self.physics.root_x().copy()
         heights = state["heights"].numpy()
         self.heights[:] = heights

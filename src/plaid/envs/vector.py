@@ -28,6 +28,7 @@ import mujoco.batch
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
+from plaid.compat import upgrade_env_state
 from plaid.envs.config import EnvConfig
 from plaid.envs.reset import ReferenceStart, reset_ids, start_phases
 from plaid.envs.terrain_bank import TerrainBank
@@ -338,7 +339,9 @@ class BipedVectorEnv(VectorEnv):
         }
 
     def set_state(self, state: dict[str, Any]) -> np.ndarray:
-        """Restore :meth:`get_state`'s result; returns the current observations."""
+        """Restore :meth:`get_state`'s result (one an older plaid saved as
+        :func:`plaid.compat.upgrade_env_state` reads it); returns the current observations."""
+        state = upgrade_env_state(state)
         if state["num_envs"] != self.num_envs or list(state["terrains"]) != list(self.terrains):
             raise ValueError(
                 f"env state is for {state['num_envs']} envs on {sorted(set(state['terrains']))}, "
@@ -353,12 +356,12 @@ class BipedVectorEnv(VectorEnv):
         self._returns[:] = state["returns"].numpy()
         self._ends.stall_x[:] = state["stall_x"].numpy()
         self.physics_errors = int(state["physics_errors"])
-        self._ended[:] = state["ended"].numpy() if "ended" in state else False
+        self._ended[:] = state["ended"].numpy() if state["ended"] is not None else False
         self.physics.forward()
         self.physics.start_warning_counts()
-        if "obs" in state:  # an env reset at the last step observes the clip's table, not this
+        if state["obs"] is not None:  # an env reset at the last step observes the clip's table
             self._obs[:] = state["obs"].numpy()
-        else:  # a state saved before the observations were
+        else:  # a state saved before the observations were: observe the restored one
             self._observe(slice(None), *self.physics.body_kinematics()[:2])
         return self._obs.astype(np.float32)
 
