@@ -24,8 +24,8 @@ def info(n: int, fallen=(), ended=None) -> dict:
 
 def test_two_steps_of_two_envs_and_one_finished_episode():
     stats = EpisodeStats()
-    stats.add(np.array([1.0, 0.0]), None, info(2))
-    stats.add(np.array([0.5, 0.5]), None, info(2, fallen=[1], ended={1: (30, 12.0)}))
+    stats.add(np.array([1.0, 0.0]), info(2))
+    stats.add(np.array([0.5, 0.5]), info(2, fallen=[1], ended={1: (30, 12.0)}))
     row = stats.pop()
     assert row["reward"] == 0.5 and row["falls"] == 1 and row["level"] == 2.0
     assert row["episodes"] == 1 and (row["episode_length"], row["episode_return"]) == (30, 12.0)

@@ -27,7 +27,7 @@ class EpisodeStats:
         self.lengths = 0.0
         self.returns = 0.0
 
-    def add(self, reward, terminated, info) -> None:
+    def add(self, reward, info) -> None:
         self.n += len(reward)
         self.sums["reward"] += float(reward.sum())
         for k in TERMS:

@@ -155,7 +155,7 @@ class Trainer:
             actions = algo.act(obs)
             obs, reward, terminated, truncated, info = env.step(actions)
             algo.process_env_step(obs, reward, terminated, truncated, info)
-            self.episode_stats.add(reward, terminated, info)
+            self.episode_stats.add(reward, info)
             s.steps += self.config.num_envs
             if not algo.ready():
                 continue
