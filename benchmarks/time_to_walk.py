@@ -50,7 +50,7 @@ def main() -> None:
 
     start = time.perf_counter()
     summary = trainer.run(progress=not args.json, stop_when=walked)
-    last = trainer.last_eval or {}
+    last = trainer.state.last_eval or {}
     reached = bool(curve) and curve[-1]["score"] >= args.score and curve[-1]["fall_rate"] == 0
     result = {
         "reached": reached,

@@ -60,3 +60,31 @@ def test_the_import_graph_has_no_cycle():
     graph = _graph()
     assert graph["plaid.cli"] >= {"plaid.experiment.commands", "plaid.viz.policy"}
     assert _cycle(graph) is None, " -> ".join(_cycle(graph))
+
+
+FLOORS = {"config": 0, "io": 0, "compat": 0, "runtime": 0, "physics": 1, "motion": 2,
+          "task": 3, "envs": 4, "networks": 5, "algos": 6, "train": 7, "viz": 8,
+          "experiment": 9, "configs": 9, "policy": 10, "cli": 10, "cli_common": 10,
+          "__main__": 10}
+"""The package's floors, low to high: a module imports only from its own floor and below."""
+
+
+def _floor(module: str) -> int:
+    parts = module.split(".")
+    return 10 if len(parts) == 1 else FLOORS[parts[1]]
+
+
+def test_every_module_has_a_floor():
+    assert {m.split(".")[1] for m in _graph() if "." in m} <= set(FLOORS)
+
+
+def test_no_module_imports_from_a_floor_above_its_own():
+    upward = sorted(f"{m} -> {d}" for m, deps in _graph().items() for d in deps
+                    if _floor(d) > _floor(m))
+    assert upward == []
+
+
+def test_no_source_file_is_over_400_lines():
+    long = {str(p.relative_to(SOURCE)): n for p in SOURCE.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > 400}
+    assert long == {}
