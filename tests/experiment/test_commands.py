@@ -116,6 +116,21 @@ def test_add_skill_extends_a_finished_plaid_run_with_a_registered_terrain(tmp_pa
         TERRAINS.pop("pavement")
 
 
+def test_a_terrain_the_workers_cannot_receive_fails_before_any_work(tmp_path, capsys):
+    register_terrain("doodle", lambda rng, x, cfg: 0.0 * x, FlatConfig)
+    try:
+        path = tmp_path / "doodle.yaml"
+        path.write_text(yaml.safe_dump(dict(TINY, tasks=["flat", "doodle"])))
+        out = tmp_path / "out"
+        assert main(["experiment", str(path), "--out", str(out), "--methods", "tl-only",
+                     "--workers", "2", "--no-progress"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("plaid experiment: error: terrain 'doodle'")
+        assert "'plaid.terrains' entry point" in err and not out.exists()
+    finally:
+        TERRAINS.pop("doodle")
+
+
 def test_add_skill_needs_an_experiment(tmp_path, capsys):
     assert main(["add-skill", str(tmp_path), "--task", "steps"]) == 2
     assert "not an experiment directory" in capsys.readouterr().err

@@ -114,6 +114,42 @@ def test_two_workers_give_the_results_of_one(tmp_path):
     assert scores(one) == scores(two)
 
 
+@pytest.fixture
+def pavement():
+    """A terrain registered in this process, as a user's script registers one: flat ground
+    under another name (its generator and config are plaid's, importable by every worker)."""
+    from plaid.physics.terrain import TERRAINS, register_terrain, terrain_spec
+
+    flat = terrain_spec("flat")
+    register_terrain("pavement", flat.generate, flat.config)
+    yield "pavement"
+    TERRAINS.pop("pavement")
+
+
+@pytest.mark.slow
+def test_a_terrain_registered_here_reaches_the_pool_workers(tmp_path, pavement):
+    grid = build_grid(tiny(tasks=["flat", pavement]), tmp_path, ["tl-only"], [0])
+    outcome = run_grid(grid, workers=2, progress=False, log=lambda _: None)
+    assert outcome.ok, outcome.failed
+    final = read_result(grid.chains["tl-only"][0][-1].dir)
+    assert set(final["scores"]) == {"flat", pavement, "mixed"}
+
+
+def test_a_terrain_no_worker_can_receive_is_refused_before_any_work(tmp_path):
+    from plaid.config import ConfigError
+    from plaid.physics.terrain import TERRAINS, FlatConfig, register_terrain
+
+    register_terrain("doodle", lambda rng, x, cfg: 0.0 * x, FlatConfig)
+    try:
+        grid = build_grid(tiny(tasks=["flat", "doodle"]), tmp_path / "out", ["tl-only"], [0])
+        with pytest.raises(ConfigError, match="terrain 'doodle' was registered in this "
+                                              "process .* 'plaid.terrains' entry point"):
+            run_grid(grid, workers=2, progress=False, log=lambda _: None)
+        assert not (tmp_path / "out").exists()
+    finally:
+        TERRAINS.pop("doodle")
+
+
 @pytest.mark.slow
 def test_a_killed_grid_resumes_with_nothing_lost_or_recomputed(tmp_path):
     """SIGKILL the experiment command in the middle of its second stage, run it again, and get

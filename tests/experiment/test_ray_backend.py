@@ -9,7 +9,7 @@ from plaid.cli import main
 from plaid.experiment.grid import build_grid, run_grid
 from plaid.experiment.stage import read_result
 
-from .test_grid import STEPS, scores, tiny
+from .test_grid import STEPS, pavement, scores, tiny  # noqa: F401 (pavement: a fixture)
 
 ray = pytest.importorskip("ray")
 
@@ -90,6 +90,14 @@ def test_a_stage_that_keeps_failing_is_reported_and_the_others_finish(tmp_path, 
     assert "latest.pt" in outcome.failed["tl_incline seed 0 (plaid)"]
     assert outcome.skipped == ["distill_incline seed 0 (plaid)"]
     assert all(read_result(j.dir) is not None for j in grid.chains["multitasker"][0])
+
+
+def test_a_terrain_registered_here_reaches_the_ray_workers(tmp_path, cluster, pavement):
+    config = tiny(tasks=[pavement])
+    outcome = run_grid(build_grid(config, tmp_path, ["plaid"], [0]), log=lambda _: None,
+                       backend=ray_backend(config))
+    assert outcome.ok, outcome.failed
+    assert set(scores(tmp_path).popitem()[1]) == {pavement, "mixed"}
 
 
 def _with_train(config, fields):

@@ -128,7 +128,7 @@ def _outcome_rc(outcome) -> int:
 
 def _experiment(args: argparse.Namespace) -> int:
     from plaid.experiment.config import load_experiment, parse_seeds
-    from plaid.experiment.grid import build_grid, run_grid
+    from plaid.experiment.grid import build_grid, local_backend, run_grid
 
     try:
         config = load_experiment(args.config)
@@ -140,12 +140,18 @@ def _experiment(args: argparse.Namespace) -> int:
         _check_directory(grid, args.merge)
         if args.address and args.backend != "ray":
             raise ValueError("--address needs --backend ray")
-        backend = None
         if args.backend == "ray":
             from plaid.experiment.ray_backend import RayBackend
 
             backend = RayBackend(config.evaluation, args.address,
                                  config.cluster.cpus_per_stage, config.cluster.retries)
+        else:
+            backend = local_backend(grid, args.workers, progress=not args.no_progress)
+        try:
+            backend.check(grid.jobs)
+        except ConfigError:
+            backend.close()
+            raise
     except (ConfigError, ValueError, OSError, RuntimeError) as err:
         return _fail("experiment", str(err))
     outcome = run_grid(grid, args.workers, progress=not args.no_progress, backend=backend,

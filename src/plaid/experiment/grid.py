@@ -33,6 +33,8 @@ from plaid.config import ConfigError, differences, dump_yaml, to_dict
 from plaid.experiment.config import ExperimentConfig, StageEval, check_methods
 from plaid.experiment.plan import StageJob, chain_jobs, check_stage_names
 from plaid.experiment.stage import job_missing_scores, read_result, run_stage, score_stages
+from plaid.experiment.worker_terrains import (check_sendable, job_terrains, register,
+                                              spawn_dumps)
 from plaid.io import atomic_write_text
 from plaid.train.config import RUNTIME_FIELDS
 
@@ -205,7 +207,11 @@ class Outcome:
         return not self.failed and not self.skipped
 
 
-def _run_job(job: StageJob, evaluation: StageEval, threads: int, progress: bool) -> dict:
+def _run_job(job: StageJob, evaluation: StageEval, threads: int, progress: bool,
+             terrains=()) -> dict:
+    """Run ``job`` on ``threads`` cores; in a worker process, ``terrains`` are the
+    registrations it was sent (:mod:`plaid.experiment.worker_terrains`), made first."""
+    register(terrains)
     return run_stage(job, evaluation, progress=progress, torch_threads=threads,
                      physics_threads=threads)
 
@@ -278,6 +284,10 @@ class Backend:
     def describe(self) -> str:
         raise NotImplementedError
 
+    def check(self, jobs: list[StageJob]) -> None:
+        """Before any stage runs: raise ``ConfigError`` for a stage of ``jobs`` that this
+        backend's workers could not run (a terrain registered here they cannot receive)."""
+
     def submit(self, job: StageJob) -> None:
         raise NotImplementedError
 
@@ -347,12 +357,12 @@ def _worker_start(parent: int) -> None:
     threading.Thread(target=watch, daemon=True, name="plaid-grid-watch").start()
 
 
-def _pool_job(job: StageJob, evaluation: StageEval, threads: int) -> dict:
+def _pool_job(job: StageJob, evaluation: StageEval, threads: int, terrains=()) -> dict:
     """:func:`_run_job` in a pool worker, marked as running for the worker's SIGINT."""
     global _JOB_RUNNING
     _JOB_RUNNING = True
     try:
-        return _run_job(job, evaluation, threads, False)
+        return _run_job(job, evaluation, threads, False, terrains)
     finally:
         _JOB_RUNNING = False
 
@@ -372,8 +382,12 @@ class ProcessPool(Backend):
     def describe(self) -> str:
         return f"{self.slots} stages at a time on {self.cores} cores"
 
+    def check(self, jobs: list[StageJob]) -> None:
+        check_sendable(jobs, spawn_dumps, "the pool's worker processes")
+
     def submit(self, job: StageJob) -> None:
-        future = self.pool.submit(_pool_job, job, self.evaluation, self.cores_per_stage)
+        future = self.pool.submit(_pool_job, job, self.evaluation, self.cores_per_stage,
+                                  job_terrains(job))
         self.running[future] = job
 
     def wait(self):
@@ -413,9 +427,10 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
              mode: str = "extend") -> Outcome:
     """Run every unfinished stage of ``grid`` (see the module docstring) on ``backend``
     (default: the local one with ``workers``); ``mode`` as in :func:`write_manifest`."""
-    write_manifest(grid, mode)
     backend = backend or local_backend(grid, workers, progress)
     jobs = grid.jobs
+    backend.check(jobs)
+    write_manifest(grid, mode)
     outcome = Outcome()
     tracker = _Progress(jobs, backend.slots, log, grid.label)
     start = time.perf_counter()

@@ -24,6 +24,7 @@ from typing import Any
 from plaid.experiment.config import StageEval
 from plaid.experiment.grid import Backend, _run_job
 from plaid.experiment.plan import StageJob
+from plaid.experiment.worker_terrains import check_sendable, job_terrains
 
 INSTALL_HINT = "the ray backend needs Ray: pip install 'plaid[ray]' (or pip install ray)"
 
@@ -39,8 +40,8 @@ def import_ray():
     return ray
 
 
-def _stage_task(job: StageJob, evaluation: StageEval, threads: int) -> dict:
-    return _run_job(job, evaluation, threads, progress=False)
+def _stage_task(job: StageJob, evaluation: StageEval, threads: int, terrains=()) -> dict:
+    return _run_job(job, evaluation, threads, False, terrains)
 
 
 class RayBackend(Backend):
@@ -88,8 +89,13 @@ class RayBackend(Backend):
         return (f"Ray: {self.slots} stage(s) at a time, {self.cpus_per_stage} CPUs each, on "
                 f"{self.cpus} CPUs, {self.retries} retries per stage")
 
+    def check(self, jobs: list[StageJob]) -> None:
+        from ray import cloudpickle
+
+        check_sendable(jobs, cloudpickle.dumps, "the Ray workers")
+
     def submit(self, job: StageJob) -> None:
-        ref = self.remote.remote(job, self.evaluation, self.cpus_per_stage)
+        ref = self.remote.remote(job, self.evaluation, self.cpus_per_stage, job_terrains(job))
         self.running[ref] = job
 
     def wait(self):
