@@ -1,15 +1,23 @@
 """The grid on a local Ray instance with 2 CPUs: the local backend's results, worker deaths
 retried, failures reported."""
 
+import json
+import os
+import signal
 import sys
+import threading
+import time
 
 import pytest
+import yaml
 
 from plaid.cli import main
 from plaid.experiment.grid import build_grid, run_grid
 from plaid.experiment.stage import read_result
+from plaid.train.checkpoint import load_checkpoint
 
-from .test_grid import STEPS, pavement, scores, tiny  # noqa: F401 (pavement: a fixture)
+from .test_grid import (STEPS, TINY, pavement, scores,  # noqa: F401 (pavement: a fixture)
+                        tiny)
 
 ray = pytest.importorskip("ray")
 
@@ -98,6 +106,47 @@ def test_a_terrain_registered_here_reaches_the_ray_workers(tmp_path, cluster, pa
                        backend=ray_backend(config))
     assert outcome.ok, outcome.failed
     assert set(scores(tmp_path).popitem()[1]) == {pavement, "mixed"}
+
+
+def test_a_stop_on_ray_stops_the_stage_at_the_end_of_its_update_with_a_checkpoint(
+        tmp_path, cluster):
+    """SIGINT to the driver while a stage trains on Ray: the stage stops as on the local pool,
+    at the end of its update, and its checkpoint (the only one: checkpoint_every is past the
+    budget) holds the last update it logged."""
+    config = _with_train(tiny(tasks=["flat"], first={"steps": STEPS * 2000}),
+                         {"checkpoint_every": STEPS * 4000})
+    grid = build_grid(config, tmp_path, ["plaid"], [0])
+    (job,) = grid.jobs
+    log = job.dir / "progress.csv"
+
+    def interrupt_when_it_trains() -> None:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline:
+            if log.is_file() and len(log.read_text().splitlines()) > 2:
+                os.kill(os.getpid(), signal.SIGINT)
+                return
+            time.sleep(0.05)
+
+    threading.Thread(target=interrupt_when_it_trains, daemon=True).start()
+    with pytest.raises(KeyboardInterrupt):
+        run_grid(grid, log=lambda _: None, backend=ray_backend(config))
+    assert read_result(job.dir) is None  # stopped, not finished
+    logged = int(log.read_text().splitlines()[-1].split(",")[0])
+    assert logged < STEPS * 2000
+    saved = load_checkpoint(job.dir / "checkpoints" / "latest.pt")["trainer"]["steps"]
+    assert saved == logged
+
+
+def test_workers_caps_the_stages_ray_runs_at_once(tmp_path, cluster, capsys):
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(dict(TINY, tasks=["flat", "incline"],
+                                        cluster={"cpus_per_stage": 1})))  # room for 2
+    assert main(["experiment", str(path), "--out", str(tmp_path / "out"), "--backend", "ray",
+                 "--methods", "parallel", "--workers", "1", "--no-report",
+                 "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "Ray: 1 stage(s) at a time, 1 CPUs each, on 2 CPUs" in out
+    assert json.loads(out.strip().splitlines()[-1])["stages_run"] == 3
 
 
 def _with_train(config, fields):

@@ -34,7 +34,9 @@ def add_commands(commands) -> None:
                             help="seeds, e.g. 0-4 or 0,2 (default: the config's)")
     experiment.add_argument("--out", type=out_dir, required=True, help="experiment directory")
     experiment.add_argument("--workers", type=int, default=None,
-                            help="stages run at once, sharing the cores (default: the config's)")
+                            help="stages run at once, sharing the cores (default: the "
+                                 "config's); with --backend ray, at most this many at once "
+                                 "(default: as many as the cluster's CPUs allow)")
     experiment.add_argument("--backend", choices=["local", "ray"], default="local",
                             help="where stages run: this machine's processes, or Ray tasks "
                                  "(default: %(default)s)")
@@ -144,7 +146,8 @@ def _experiment(args: argparse.Namespace) -> int:
             from plaid.experiment.ray_backend import RayBackend
 
             backend = RayBackend(config.evaluation, args.address,
-                                 config.cluster.cpus_per_stage, config.cluster.retries)
+                                 config.cluster.cpus_per_stage, config.cluster.retries,
+                                 workers=args.workers)
         else:
             backend = local_backend(grid, args.workers, progress=not args.no_progress)
         try:

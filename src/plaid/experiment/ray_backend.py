@@ -9,6 +9,10 @@ run side by side as far as the cluster's CPUs allow. Every node must reach the e
 directory at the same path (shared storage); a stage writes there atomically, so a rerun of the
 same command skips finished stages exactly as the local backend does.
 
+``workers`` caps the stages that run at once below what the CPUs allow (``plaid experiment
+--workers``). A stop (Ctrl-C, SIGTERM) stops the stages as the local pool does: each at the end
+of its update, with a checkpoint, and the grid waits until they have.
+
 Faults: when the worker running a stage dies (its process is killed, its node goes away), Ray
 runs the task again, up to ``retries`` times, and the stage resumes from its last checkpoint. A
 stage that raises, or whose retries are spent, is reported with its error; the stages that need
@@ -53,9 +57,12 @@ class RayBackend(Backend):
     same either way."""
 
     def __init__(self, evaluation: StageEval, address: str | None = None,
-                 cpus_per_stage: int = 1, retries: int = 2, num_cpus: int | None = None):
+                 cpus_per_stage: int = 1, retries: int = 2, num_cpus: int | None = None,
+                 workers: int | None = None):
         if cpus_per_stage < 1:
             raise ValueError(f"cpus_per_stage must be >= 1, got {cpus_per_stage}")
+        if workers is not None and workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {workers}")
         if retries < 0:
             raise ValueError(f"retries must be >= 0, got {retries}")
         ray = import_ray()
@@ -81,6 +88,8 @@ class RayBackend(Backend):
                              f"{cpus} CPUs")
         self.cpus = cpus
         self.slots = max(1, cpus // cpus_per_stage)
+        if workers is not None:
+            self.slots = min(self.slots, workers)
         self.remote = ray.remote(num_cpus=cpus_per_stage, max_retries=retries,
                                  retry_exceptions=False)(_stage_task)
         self.running: dict[Any, StageJob] = {}
@@ -110,8 +119,22 @@ class RayBackend(Backend):
         return out
 
     def close(self, interrupted: bool = False) -> None:
-        for ref in self.running:
-            self.ray.cancel(ref, force=True)
-        self.running.clear()
-        if self.started_here:
-            self.ray.shutdown()
+        """Stop the stages still running and wait until they have. A cancel without force
+        raises ``KeyboardInterrupt`` in its task through SIGINT's handler, which in training
+        is the trainer's: the stage stops at the end of its update and writes its checkpoint
+        (a stage waiting for CPUs never starts). A second signal meanwhile ends them at once,
+        saving nothing, as it ends a training."""
+        running = list(self.running)
+        for ref in running:
+            self.ray.cancel(ref)
+        try:
+            if running:
+                self.ray.wait(running, num_returns=len(running))
+        except KeyboardInterrupt:
+            for ref in running:
+                self.ray.cancel(ref, force=True)
+            raise
+        finally:
+            self.running.clear()
+            if self.started_here:
+                self.ray.shutdown()
