@@ -38,6 +38,60 @@ def test_bad_experiment_arguments_fail_before_any_work(tmp_path, tiny_yaml, caps
     assert not out.exists()
 
 
+def _plan(capsys, *argv) -> list[dict]:
+    assert main(["experiment", *argv, "--plan"]) == 0
+    return [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+
+
+def test_plan_prints_every_stage_of_every_chain_and_writes_nothing(tmp_path, capsys):
+    from plaid.experiment.config import load_experiment
+    from plaid.experiment.grid import build_grid
+    from plaid.experiment.stage import scoring_settings
+
+    out = tmp_path / "out"
+    argv = ("quick", "--out", str(out), "--methods", "plaid,tl-only", "--seeds", "0")
+    lines = _plan(capsys, *argv)
+    assert not out.exists()  # not even experiment.yaml or grid.json
+    assert [(x["method"], x["stage"]) for x in lines[:3]] == [
+        ("plaid", "rl_flat"), ("plaid", "tl_incline"), ("plaid", "distill_incline")]
+    assert len(lines) == 9 + 5  # PLAiD's nine, TL-Only's five (four of them PLAiD's too)
+    by = {(x["method"], x["stage"]): x for x in lines}
+    assert set(lines[0]) == {"method", "seed", "stage", "key", "state", "steps", "depends"}
+    assert by["plaid", "tl_incline"]["key"] == by["tl-only", "tl_incline"]["key"]
+    assert by["plaid", "distill_incline"]["depends"] == ["tl_incline", "rl_flat"]
+    assert by["tl-only", "tl_steps"]["depends"] == ["tl_incline"]
+    assert (by["plaid", "rl_flat"]["steps"], by["plaid", "tl_incline"]["steps"],
+            by["plaid", "distill_incline"]["steps"]) == (307200, 65536, 32768)
+    assert {x["state"] for x in lines} == {"run"} and all(x["seed"] == 0 for x in lines)
+    # a finished rl_flat with every score it needs, a stopped tl_incline, a half-scored tl_steps
+    config = load_experiment("quick")
+    grid = build_grid(config, out, ["plaid", "tl-only"], [0])
+    jobs = {j.stage.name: j for j in grid.jobs}
+    settings = scoring_settings(config.evaluation)
+    for name, tasks in (("rl_flat", jobs["rl_flat"].eval_tasks), ("tl_steps", ())):
+        jobs[name].dir.mkdir(parents=True)
+        scores = {t: {"success": 1.0, "episodes": 8, "scoring": settings} for t in tasks}
+        (jobs[name].dir / "result.json").write_text(json.dumps({"scores": scores}))
+    (jobs["tl_incline"].dir / "checkpoints").mkdir(parents=True)
+    (jobs["tl_incline"].dir / "checkpoints" / "latest.pt").write_bytes(b"")
+    before = sorted(p.relative_to(out) for p in out.rglob("*"))
+    states = {(x["method"], x["stage"]): x["state"] for x in _plan(capsys, *argv)}
+    assert sorted(p.relative_to(out) for p in out.rglob("*")) == before
+    assert states["plaid", "rl_flat"] == states["tl-only", "rl_flat"] == "done"
+    assert states["plaid", "tl_incline"] == states["tl-only", "tl_incline"] == "resume"
+    assert states["plaid", "tl_steps"] == "run"  # finished, its scores missing
+    assert [s for k, s in states.items() if k[1] not in ("rl_flat", "tl_incline")] == \
+        ["run"] * 10
+
+
+def test_plan_of_the_plaid_preset_prints_its_nine_stages(tmp_path, capsys):
+    lines = _plan(capsys, "src/plaid/configs/plaid.yaml", "--out", str(tmp_path / "out"))
+    assert [x["stage"] for x in lines] == [
+        "rl_flat", "tl_incline", "distill_incline", "tl_steps", "distill_steps", "tl_slopes",
+        "distill_slopes", "tl_gaps", "distill_gaps"]
+    assert {x["method"] for x in lines} == {"plaid"} and not (tmp_path / "out").exists()
+
+
 def test_a_bad_config_file_names_the_field(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("tasks: [flat]\ntrain: {num_envz: 4}\n")

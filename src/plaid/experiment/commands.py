@@ -45,6 +45,10 @@ def add_commands(commands) -> None:
                                  "instance sized to this machine)")
     experiment.add_argument("--no-report", action="store_true",
                             help="do not write the report at the end")
+    experiment.add_argument("--plan", action="store_true",
+                            help="train nothing and write nothing: print one JSON line per "
+                                 "(method, seed, stage) with its key, state (done, resume or "
+                                 "run), steps and the stages it depends on")
     _add_merge_flags(experiment)
     add_no_progress(experiment)
     experiment.set_defaults(handler=_experiment)
@@ -142,6 +146,12 @@ def _experiment(args: argparse.Namespace) -> int:
         _check_directory(grid, args.merge)
         if args.address and args.backend != "ray":
             raise ValueError("--address needs --backend ray")
+        if args.plan:
+            from plaid.experiment.preview import plan_lines
+
+            for line in plan_lines(grid):
+                print(json.dumps(line), flush=True)
+            return 0
         if args.backend == "ray":
             from plaid.experiment.ray_backend import RayBackend
 
