@@ -21,7 +21,8 @@ from pathlib import Path
 
 from plaid.config import from_dict
 from plaid.experiment.config import ExperimentConfig
-from plaid.experiment.grid import build_grid, run_grid
+from plaid.experiment.grid import build_grid
+from plaid.experiment.scheduler import run_grid
 from plaid.experiment.stage import read_result
 
 from _report import emit

@@ -6,7 +6,8 @@ import pytest
 
 from plaid.config import from_dict
 from plaid.experiment.config import ExperimentConfig
-from plaid.experiment.grid import build_grid, run_grid
+from plaid.experiment.grid import build_grid
+from plaid.experiment.scheduler import run_grid
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 

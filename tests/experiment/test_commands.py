@@ -192,7 +192,8 @@ def test_add_skill_needs_an_experiment(tmp_path, capsys):
 
 def test_a_changed_config_in_an_experiment_directory_is_refused_and_names_the_fields(
         tmp_path, capsys):
-    from plaid.experiment.grid import build_grid, write_manifest
+    from plaid.experiment.grid import build_grid
+    from plaid.experiment.manifest import write_manifest
 
     from .test_grid import tiny
 
@@ -209,13 +210,15 @@ def test_a_changed_config_in_an_experiment_directory_is_refused_and_names_the_fi
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing rewritten
         assert not (out / "stages").exists()
     # other methods and seeds are the same experiment, extended: no refusal before work
-    from plaid.experiment.grid import check_directory
+    from plaid.experiment.directory import check_directory
 
     assert check_directory(build_grid(tiny(), out, ["tl-only"], [1])) == []
 
 
 def test_replace_lists_the_stages_no_chain_uses_any_more(tmp_path):
-    from plaid.experiment.grid import build_grid, check_directory, write_manifest
+    from plaid.experiment.directory import check_directory
+    from plaid.experiment.grid import build_grid
+    from plaid.experiment.manifest import write_manifest
 
     from .test_grid import tiny
 

@@ -13,9 +13,10 @@ import yaml
 
 from plaid.config import from_dict
 from plaid.experiment.config import METHODS, ExperimentConfig, StageEval
-from plaid.experiment.grid import build_grid, run_grid
+from plaid.experiment.grid import build_grid
 from plaid.experiment.manifest import load_grid
 from plaid.experiment.measures import summary
+from plaid.experiment.scheduler import run_grid
 from plaid.experiment.stage import missing_scores, read_result
 from plaid.train.checkpoint import load_checkpoint
 
@@ -366,11 +367,11 @@ def test_a_pool_workers_sigint_stops_its_stage_and_is_ignored_while_idle():
     # what a worker does with the grid's SIGINT outside training (loading, scoring): stop
     code = """
 import os, signal, time
-from plaid.experiment import grid
-grid._worker_start(os.getppid())
+from plaid.experiment import backends
+backends._worker_start(os.getppid())
 os.kill(os.getpid(), signal.SIGINT); time.sleep(0.2)   # idle: ignored
 print("idle: went on", flush=True)
-grid._JOB_RUNNING = True
+backends._JOB_RUNNING = True
 try:
     os.kill(os.getpid(), signal.SIGINT); time.sleep(5)
     print("running: went on")
@@ -444,7 +445,8 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(
 
 def test_extend_refuses_to_replace_a_chain_with_another_configs(tmp_path):
     from plaid.config import ConfigError
-    from plaid.experiment.grid import check_directory, write_manifest
+    from plaid.experiment.directory import check_directory
+    from plaid.experiment.manifest import write_manifest
 
     write_manifest(build_grid(tiny(), tmp_path, ["plaid", "tl-only"], [0, 1]))
     other = tiny(distill={"steps": STEPS * 4})
@@ -476,7 +478,8 @@ def test_a_stage_runs_on_its_configs_threads_capped_at_its_share(own, share, exp
 
 
 def test_thread_counts_and_when_scores_are_made_leave_it_the_same_experiment(tmp_path):
-    from plaid.experiment.grid import check_directory, config_changes, write_manifest
+    from plaid.experiment.directory import check_directory, config_changes
+    from plaid.experiment.manifest import write_manifest
 
     write_manifest(build_grid(tiny(), tmp_path, ["plaid"], [0]))
     same = tiny(train={**TINY["train"], "torch_threads": 2, "physics_threads": 2,

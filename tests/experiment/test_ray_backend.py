@@ -12,7 +12,8 @@ import pytest
 import yaml
 
 from plaid.cli import main
-from plaid.experiment.grid import build_grid, run_grid
+from plaid.experiment.grid import build_grid
+from plaid.experiment.scheduler import run_grid
 from plaid.experiment.stage import read_result
 from plaid.train.checkpoint import load_checkpoint
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -115,7 +114,7 @@ def _add_merge_flags(parser) -> None:
 def _check_directory(grid, mode: str) -> None:
     """Refuse a directory holding another config unless ``mode`` says what to do; list the
     stages that a replace leaves unused."""
-    from plaid.experiment.grid import check_directory
+    from plaid.experiment.directory import check_directory
 
     orphans = check_directory(grid, mode)
     if orphans:
@@ -134,7 +133,9 @@ def _outcome_rc(outcome) -> int:
 
 def _experiment(args: argparse.Namespace) -> int:
     from plaid.experiment.config import load_experiment, parse_seeds
-    from plaid.experiment.grid import build_grid, local_backend, run_grid
+    from plaid.experiment.backends import local_backend
+    from plaid.experiment.grid import build_grid
+    from plaid.experiment.scheduler import run_grid
 
     try:
         config = load_experiment(args.config)
@@ -201,23 +202,19 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _final_stage(out: Path, method: str, seed: int, manifest: dict | None = None) -> Path:
-    """The last stage of a chain, from ``manifest`` (default: the experiment's grid.json)."""
-    manifest = manifest or json.loads((out / "grid.json").read_text())
-    return out / manifest["chains"][method][str(seed)][-1]["dir"]
-
-
 def _render_final(out: Path, seed: int) -> None:
     """The final PLAiD policy crossing mixed terrain (the paper's Figure 7)."""
+    from plaid.experiment.manifest import final_stage
     from plaid.viz.policy import render_policy
 
-    render_policy(_final_stage(out, "plaid", seed), "mixed", out / "report", seconds=12.0,
+    render_policy(final_stage(out, "plaid", seed), "mixed", out / "report", seconds=12.0,
                   seed=seed, width=560, stem=FINAL_MIXED)
 
 
 def _run(args: argparse.Namespace) -> int:
     from plaid.experiment.config import load_experiment
-    from plaid.experiment.grid import build_grid, run_grid, stage_minutes
+    from plaid.experiment.grid import build_grid
+    from plaid.experiment.scheduler import run_grid, stage_minutes
     from plaid.experiment.report import load_grid, summary
     from plaid.experiment.stage import read_result
 
@@ -253,13 +250,16 @@ def _run(args: argparse.Namespace) -> int:
 def _add_skill(args: argparse.Namespace) -> int:
     """TL + distillation of one more task; a stopped add-skill resumes when run again."""
     from plaid.experiment.config import load_experiment, parse_seeds, replace
-    from plaid.experiment.grid import build_grid, run_grid
+    from plaid.experiment.grid import build_grid
+    from plaid.experiment.manifest import (MANIFEST, final_stage, read_manifest,
+                                           recorded_chains, recorded_seeds, set_aside)
+    from plaid.experiment.scheduler import run_grid
     from plaid.experiment.stage import read_result
 
     out: Path = args.out
     backup = out / f"grid-before-{args.task}.json"
     try:
-        if not (out / "experiment.yaml").is_file() or not (out / "grid.json").is_file():
+        if not (out / "experiment.yaml").is_file() or not (out / MANIFEST).is_file():
             raise ValueError(f"{out} is not an experiment directory (no experiment.yaml and "
                              f"grid.json)")
         config = load_experiment(out / "experiment.yaml")
@@ -269,16 +269,16 @@ def _add_skill(args: argparse.Namespace) -> int:
         elif args.task in config.tasks:
             raise ValueError(f"--task {args.task!r}: the run has already learned it "
                              f"(tasks {', '.join(config.tasks)})")
-        manifest = json.loads((backup if resuming else out / "grid.json").read_text())
-        if "plaid" not in manifest["chains"]:
+        manifest = read_manifest(out, backup.name if resuming else MANIFEST)
+        recorded = recorded_seeds(manifest, "plaid")
+        if recorded is None:
             raise ValueError(f"{out} has no PLAiD chain to add a skill to")
-        seeds = parse_seeds(args.seeds) if args.seeds is not None else tuple(
-            int(s) for s in manifest["chains"]["plaid"])
+        seeds = parse_seeds(args.seeds) if args.seeds is not None else recorded
         before = {}
         for seed in seeds:
-            if str(seed) not in manifest["chains"]["plaid"]:
+            if seed not in recorded:
                 raise ValueError(f"--seeds: {out} has no PLAiD seed {seed}")
-            final = _final_stage(out, "plaid", seed, manifest)
+            final = final_stage(out, "plaid", seed, manifest)
             result = read_result(final)
             if result is None:
                 raise ValueError(f"PLAiD seed {seed} in {out} has not finished ({final.name} "
@@ -288,12 +288,11 @@ def _add_skill(args: argparse.Namespace) -> int:
         grid = build_grid(new, out, ["plaid"], seeds)
     except (ConfigError, ValueError, OSError) as err:
         return _fail("add-skill", str(err))
-    left = [f"{m} seed {s}" for m, chains in manifest["chains"].items() for s in chains
-            if m != "plaid" or int(s) not in seeds]
+    left = [f"{m} seed {s}" for m, s in recorded_chains(manifest)
+            if m != "plaid" or s not in seeds]
     old_report = out / f"report-before-{args.task}"
     if not resuming:  # the grid becomes the PLAiD chains over the longer task list
-        shutil.copyfile(out / "grid.json", backup)
-        (out / "grid.json").unlink()
+        set_aside(out, backup.name)
         if (out / "report").is_dir():
             (out / "report").rename(old_report)
     if left:
@@ -307,7 +306,7 @@ def _add_skill(args: argparse.Namespace) -> int:
         return rc
     lost, scores = {}, {}
     for seed in seeds:
-        after = read_result(_final_stage(out, "plaid", seed))["scores"]
+        after = read_result(final_stage(out, "plaid", seed))["scores"]
         scores[seed] = {t: after[t]["score"] for t in new.eval_tasks}
         lost[seed] = {t: round((after[t]["score"] - before[seed][t]["score"])
                                / max(before[seed][t]["score"], 1e-9), 4) for t in config.tasks}

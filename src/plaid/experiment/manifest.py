@@ -1,25 +1,39 @@
-"""``grid.json`` as the report reads it: :class:`GridView` and its :class:`StageEntry` chains.
+"""An experiment directory's ``grid.json`` and ``experiment.yaml``: the one module that writes
+and reads ``grid.json``.
 
+    write_manifest(grid)                 # experiment.yaml and grid.json of a planned grid
     grid = load_grid("out/experiment")   # grid.json and every finished stage's result.json
     grid.chain("plaid", 0)[-1]           # the final stage of PLAiD seed 0: a StageEntry
     grid.result(stage)                   # its result.json, or None while it has not finished
 
-These are the read side of the file that :func:`plaid.experiment.grid.write_manifest` writes
-(each entry is a :meth:`plaid.experiment.plan.StageJob.describe`). They differ from the types
-that plan and run the grid, :class:`plaid.experiment.plan.Stage` and
-:class:`plaid.experiment.grid.Grid`, on purpose: those hold the experiment's config and every
-stage's training config, while a ``grid.json`` holds only what the report needs (each stage's
-name, kind, tasks, new task and directory), so that a report can be made from an experiment
-directory alone, without its config and without planning anything.
+``grid.json`` records each chain's stages (each entry a
+:meth:`plaid.experiment.plan.StageJob.describe`). The report reads it as a :class:`GridView` of
+:class:`StageEntry` chains. These differ from the types that plan and run the grid,
+:class:`plaid.experiment.plan.Stage` and :class:`plaid.experiment.grid.Grid`, on purpose: those
+hold the experiment's config and every stage's training config, while a ``grid.json`` holds
+only what the report needs (each stage's name, kind, tasks, new task and directory), so that a
+report can be made from an experiment directory alone, without its config and without planning
+anything. The runner reads the file as it was written (:func:`read_manifest`), to compare it
+with a new run's chains and to find a chain's final stage.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from plaid.config import ConfigError, dump_yaml, to_dict
+from plaid.io import atomic_write_text
+
+if TYPE_CHECKING:
+    from plaid.experiment.grid import Grid
+
+MANIFEST = "grid.json"
+CONFIG = "experiment.yaml"
 
 KINDS = ("rl", "tl", "multitask", "distill")
 """The kinds of stage that :func:`plaid.experiment.plan.plan` makes: from scratch, transfer
@@ -114,10 +128,10 @@ def load_grid(out: str | os.PathLike) -> GridView:
     A missing or malformed ``grid.json`` (or an unreadable ``result.json``) is a ValueError
     that names the file."""
     out = Path(out)
-    path = out / "grid.json"
-    if not path.is_file():
+    path = out / MANIFEST
+    raw = read_manifest(out)
+    if raw is None:
         raise ValueError(f"{path}: not found; is {out} an experiment directory?")
-    raw = _read_json(path)
     where = str(path)
     lists = {key: _require(raw, key, list, where)
              for key in ("tasks", "eval_tasks", "methods", "seeds")}
@@ -133,3 +147,72 @@ def load_grid(out: str | os.PathLike) -> GridView:
                if (out / d / "result.json").is_file()}
     return GridView(out=out, tasks=lists["tasks"], eval_tasks=lists["eval_tasks"],
                 methods=lists["methods"], seeds=lists["seeds"], chains=chains, results=results)
+
+
+def read_manifest(out: str | os.PathLike, name: str = MANIFEST) -> dict | None:
+    """``OUT/grid.json`` (or ``name``, a copy of it) as written, or None where there is none;
+    malformed JSON is a ValueError that names the file."""
+    path = Path(out) / name
+    return _read_json(path) if path.is_file() else None
+
+
+def check_same_tasks(manifest: dict, out: Path, tasks) -> None:
+    """Chains are only added beside those of ``manifest`` (``out``'s) over the same tasks."""
+    if manifest["tasks"] != list(tasks):
+        raise ConfigError(f"{out} holds an experiment over the tasks {manifest['tasks']}, "
+                          f"not {list(tasks)}; use another --out")
+
+
+def recorded_chain(manifest: dict, method: str, seed: int) -> list[dict] | None:
+    """The entries ``manifest`` holds for the chain of (``method``, ``seed``), or None."""
+    return manifest["chains"].get(method, {}).get(str(seed))
+
+
+def recorded_seeds(manifest: dict, method: str) -> tuple[int, ...] | None:
+    """The seeds of ``method``'s chains in ``manifest``, or None without any."""
+    chains = manifest["chains"].get(method)
+    return None if chains is None else tuple(int(s) for s in chains)
+
+
+def recorded_chains(manifest: dict) -> list[tuple[str, int]]:
+    """Every (method, seed) chain ``manifest`` holds, in its order."""
+    return [(m, int(s)) for m, chains in manifest["chains"].items() for s in chains]
+
+
+def final_stage(out: Path, method: str, seed: int, manifest: dict | None = None) -> Path:
+    """The directory of a chain's last stage, from ``manifest`` (default: ``out``'s)."""
+    manifest = manifest or read_manifest(out)
+    return Path(out) / recorded_chain(manifest, method, seed)[-1]["dir"]
+
+
+def write_manifest(grid: Grid, mode: str = "extend") -> Path:
+    """``experiment.yaml`` and ``grid.json``; with ``mode`` extend, the chains of an earlier
+    grid in the same directory (over the same tasks) are kept beside this one's."""
+    path = grid.out / MANIFEST
+    chains: dict[str, dict[str, list]] = {}
+    methods: list[str] = []
+    seeds: list[int] = []
+    old = read_manifest(grid.out)
+    if old is not None and mode == "extend":
+        check_same_tasks(old, grid.out, grid.config.tasks)
+        chains, methods, seeds = old["chains"], old["methods"], old["seeds"]
+    for method in grid.methods:
+        for seed in grid.seeds:
+            chains.setdefault(method, {})[str(seed)] = [
+                j.describe() for j in grid.chains[method][seed]]
+    methods = list(dict.fromkeys(list(methods) + list(grid.methods)))
+    seeds = sorted(set(seeds) | set(grid.seeds))
+    manifest = {"tasks": list(grid.config.tasks), "eval_tasks": list(grid.config.eval_tasks),
+                "methods": methods, "seeds": seeds, "chains": chains}
+    grid.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(grid.out / CONFIG, dump_yaml(to_dict(grid.config)))
+    return atomic_write_text(path, json.dumps(manifest, indent=1) + "\n")
+
+
+def set_aside(out: Path, name: str) -> Path:
+    """Keep ``out``'s ``grid.json`` as ``name`` beside it and remove it (``plaid add-skill``,
+    which makes a new grid in the same directory); returns the copy's path."""
+    copy = Path(out) / name
+    shutil.copyfile(Path(out) / MANIFEST, copy)
+    (Path(out) / MANIFEST).unlink()
+    return copy

@@ -1,7 +1,7 @@
 """The grid on a Ray cluster: every stage a Ray task, chained by the grid's own scheduler.
 
     backend = RayBackend(evaluation, address="auto", cpus_per_stage=2, retries=2)
-    run_grid(grid, backend=backend)
+    run_grid(grid, backend=backend)   # plaid.experiment.scheduler
 
 The stages are the local backend's units, unchanged: a stage is submitted as a task that asks
 for ``cpus_per_stage`` CPUs once every stage it starts from has finished, and independent chains
@@ -26,7 +26,7 @@ import os
 from typing import Any
 
 from plaid.experiment.config import StageEval
-from plaid.experiment.grid import Backend, _run_job
+from plaid.experiment.backends import Backend, run_job
 from plaid.experiment.plan import StageJob
 from plaid.experiment.worker_terrains import check_sendable, job_terrains
 
@@ -45,7 +45,7 @@ def import_ray():
 
 
 def _stage_task(job: StageJob, evaluation: StageEval, threads: int, terrains=()) -> dict:
-    return _run_job(job, evaluation, threads, False, terrains)
+    return run_job(job, evaluation, threads, False, terrains)
 
 
 class RayBackend(Backend):
