@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from plaid.cli import _set_aside, main
+from plaid.cli import main
+from plaid.cli_common import set_aside
 from plaid.physics.terrain import TERRAINS
 
 
@@ -87,15 +88,15 @@ def test_demo_writes_the_gallery_and_the_reference_walks(tmp_path, capsys):
 
 def test_a_second_demo_moves_the_first_demos_run_aside(tmp_path):
     run = tmp_path / "flat_run"
-    assert _set_aside(run) is None  # nothing there yet
+    assert set_aside(run) is None  # nothing there yet
     (run / "tb").mkdir(parents=True)
     (run / "config.yaml").write_text("seed: 0\n")
-    aside = _set_aside(run)
+    aside = set_aside(run)
     assert not run.exists() and aside.parent == tmp_path
     assert aside.name.startswith("flat_run.old-") and (aside / "config.yaml").is_file()
     run.mkdir()
     (run / "notes.txt").write_text("not a run")
-    assert _set_aside(run) is None and (run / "notes.txt").is_file()
+    assert set_aside(run) is None and (run / "notes.txt").is_file()
 
 
 # --- conventions ---------------------------------------------------------------------------------

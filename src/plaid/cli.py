@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Sequence
 
 from plaid.cli_common import Parser, add_no_progress, fail, finite_positive, out_dir
+from plaid.cli_train import train as train_command
 from plaid.physics.terrain import terrain_names
 
 FORMATS = ("gif", "mp4")
@@ -120,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="start afresh even if --out holds a run: the old run is moved "
                             "aside to OUT.old-<time>, never deleted")
     add_no_progress(train)
-    train.set_defaults(handler=_train)
+    train.set_defaults(handler=train_command)
 
     evaluate = commands.add_parser(
         "eval", help="does a trained policy cross a terrain? success, falls, distance, score",
@@ -205,128 +206,6 @@ def _list(args: argparse.Namespace) -> int:
     for name in names:
         print(name)
     return 0
-
-
-RUN_FILES = ("config.yaml", "checkpoints", "progress.csv", "eval.csv", "tb")
-"""What a training run writes into its directory: one of them there means the directory holds a
-run, which ``plaid train`` continues (--resume) or moves aside (--force), never overwrites."""
-
-
-def _train(args: argparse.Namespace) -> int:
-    from plaid.config import ConfigError
-    from plaid.train.checkpoint import CheckpointError
-    from plaid.train.runner import Trainer, load_networks
-
-    if args.resume and args.force:
-        return fail("train", "--resume and --force exclude each other: --resume continues the "
-                             "run in --out, --force moves it aside and starts afresh")
-    held = [name for name in RUN_FILES if (args.out / name).exists()]
-    if held and not (args.resume or args.force):
-        return fail("train", f"--out {args.out} already holds a run ({', '.join(held)}); "
-                             f"continue it with --resume, or start afresh with --force (which "
-                             f"moves the old run aside)")
-    try:
-        config = _train_config(args)
-        # the policies it starts from, checked before anything is moved or written
-        sources = [] if args.resume or not config.init else [(config.init, config.net.kind)]
-        sources += [(path, None) for path in dict.fromkeys(config.experts.values())]
-        for source, kind in sources:
-            load_networks(source, kind)
-    except (ConfigError, CheckpointError, ValueError) as err:
-        return fail("train", str(err))
-    if held and args.force:
-        try:
-            aside = _move_aside(args.out)
-        except OSError as err:
-            return fail("train", f"--force: cannot move {args.out} aside ({err})")
-        print(f"moved the old run in {args.out} to {aside}", flush=True)
-    try:
-        trainer = Trainer(config, args.out, resume=args.resume)
-    except (CheckpointError, ValueError) as err:
-        return fail("train", str(err))
-    print(f"training {config.algo} on {', '.join(config.all_tasks)} for {config.total_steps:,} steps"
-          + (f" or {config.minutes} minutes" if config.minutes else "")
-          + f"; run directory {args.out}", flush=True)
-    summary = trainer.run(progress=not args.no_progress)
-    print(json.dumps(summary), flush=True)
-    return 0
-
-
-def _train_config(args: argparse.Namespace):
-    """The TrainConfig of ``plaid train``: the defaults (or the run's own config.yaml with
-    --resume), then --config, then the flags, then --set. With --resume, settings that change
-    what the run computes are an error: a run continues with its own config."""
-    from plaid.config import ConfigError, apply_overrides, differences, load_yaml, to_dict
-    from plaid.train.config import RUNTIME_FIELDS, WRITTEN_BEFORE, TrainConfig
-
-    def load(path: Path, what: str, missing: dict | None = None) -> TrainConfig:
-        try:
-            return load_yaml(path, TrainConfig, missing)
-        except ConfigError as err:
-            raise ConfigError(f"{what} {path}: {err}") from None
-
-    flags = {"task": args.task, "algo": args.algo, "seed": args.seed,
-             "total_steps": args.steps, "minutes": args.minutes, "init": args.init}
-    flags = {k: v for k, v in flags.items() if v is not None}
-    if any(o.partition("=")[0].strip() == "env.terrain" for o in args.overrides):
-        raise ConfigError("--set env.terrain: a run's terrain is its task; use --task")
-    if not args.resume:
-        base = load(args.config, "--config") if args.config is not None else TrainConfig()
-        return apply_overrides(base, args.overrides, flags)
-    saved_path = args.out / "config.yaml"
-    if not saved_path.is_file():
-        raise ConfigError(f"--resume: {args.out} has no config.yaml (not a run)")
-    saved = load(saved_path, "--resume:", WRITTEN_BEFORE)  # the run's own, as it was written
-    base = load(args.config, "--config") if args.config is not None else saved
-    config = apply_overrides(base, args.overrides, flags)
-    changed = [k for k in differences(to_dict(saved), to_dict(config))
-               if k.split(".")[0] not in RUNTIME_FIELDS]
-    if changed:
-        given = _changing_options(args, flags, changed)
-        raise ConfigError(f"--resume continues {args.out} with its own config, and "
-                          f"{', '.join(given)} would make it a different config "
-                          f"({', '.join(changed)} differ); drop them (only "
-                          f"{' and '.join(RUNTIME_FIELDS)} may change), or train a new run "
-                          f"into another --out")
-    return config
-
-
-def _changing_options(args: argparse.Namespace, flags: dict, changed: list[str]) -> list[str]:
-    """The options of a ``--resume`` command that change its run's config (``changed``, the
-    dotted fields that differ): the flags and ``--set`` fields among them, and ``--config``
-    for the rest; every option given when none of them names a field."""
-    flag = {k: f"--{'steps' if k == 'total_steps' else k}" for k in flags}
-    sets = [o.partition("=")[0].strip() for o in args.overrides]
-    named = [flag[k] for k in flags if k in changed]
-    named += [f"--set {k}" for k in sets if k in changed]
-    rest = set(changed) - set(flags) - set(sets)
-    if args.config is not None and (rest or not named):
-        named.insert(0, f"--config {args.config}")
-    return named or [*flag.values(), *(["--set"] if sets else [])]
-
-
-def _set_aside(run_dir: Path) -> Path | None:
-    """Move the run ``run_dir`` holds (any of :data:`RUN_FILES`) aside, never over it: where it
-    went (:func:`_move_aside`), or None when it holds none."""
-    if any((run_dir / name).exists() for name in RUN_FILES):
-        return _move_aside(run_dir)
-    return None
-
-
-def _move_aside(out: Path) -> Path:
-    """Rename the run directory ``out`` to ``<out>.old-<time>`` beside it (``-2``, ``-3`` ...
-    when taken); nothing is deleted. Returns the new path."""
-    out = out.resolve()
-    if Path.cwd().resolve().is_relative_to(out):
-        raise OSError("it is the current directory or holds it")
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    aside = out.with_name(f"{out.name}.old-{stamp}")
-    n = 1
-    while aside.exists():
-        n += 1
-        aside = out.with_name(f"{out.name}.old-{stamp}-{n}")
-    out.rename(aside)
-    return aside
 
 
 def eval_env_config(env_config, task: str, terrain: Sequence[str] = ()):
@@ -425,61 +304,10 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str, Path]:
-    """Train the default PPO on flat for ``steps``, score it over 100 s episodes, render it."""
-    import dataclasses
-
-    from plaid.train.runner import TrainConfig, Trainer
-    from plaid.viz.policy import render_policy
-
-    run_dir = out / "flat_run"
-    aside = _set_aside(run_dir)
-    if aside is not None:
-        print(f"    moved the earlier demo's run in {run_dir} to {aside}", flush=True)
-    config = dataclasses.replace(TrainConfig(), seed=seed, total_steps=steps, eval_every=0,
-                                 eval_episodes=10)
-    summary = Trainer(config, run_dir).run(progress=True)
-    results["flat"] = {"score": round(summary["score"], 4), "fall_rate": summary["fall_rate"],
-                       "env_steps": summary["steps"], "training_minutes": summary["minutes"]}
-    print(f"    scored {summary['score']:.3f} over 10 episodes of 100 s "
-          f"(fall rate {summary['fall_rate']:.1f}) after {summary['steps']:,} env steps", flush=True)
-    render_policy(run_dir, "flat", out, seconds=5.0, seed=seed)
-    return {"run": run_dir, "policy_animation": out / "policy_flat.gif",
-            "policy_strip": out / "policy_flat_strip.png"}
-
-
 def _demo(args: argparse.Namespace) -> int:
-    from plaid.viz.files import render_reference, terrain_gallery
+    from plaid.experiment.demo import demo
 
-    start = time.perf_counter()
-    out: Path = args.out
-    outputs: dict[str, str] = {}
-    results: dict[str, dict] = {}
-    steps = [
-        ("terrain gallery", lambda: {"gallery": terrain_gallery(out / "terrains.png",
-                                                                seed=args.seed)}),
-        ("reference walk on flat", lambda: render_reference("flat", out, seed=args.seed)),
-        ("reference walk on mixed", lambda: render_reference("mixed", out, seed=args.seed)),
-    ]
-    if args.train_steps > 0:
-        steps.append((f"PPO on flat for {args.train_steps:,} env steps",
-                      lambda: _demo_training(out, args.seed, args.train_steps, results)))
-    for i, (label, step) in enumerate(steps, 1):
-        t = time.perf_counter()
-        print(f"[{i}/{len(steps)}] {label} ...", flush=True)
-        written = step()
-        key = label.split(" on ")[-1].split()[0] if " on " in label else None
-        for name, path in written.items():
-            outputs[f"{name}_{key}" if key else name] = str(path)
-        print(f"[{i}/{len(steps)}] {label}: done in {time.perf_counter() - t:.1f} s", flush=True)
-    print("wrote:")
-    for name, path in outputs.items():
-        print(f"  {name}: {path}")
-    minutes = (time.perf_counter() - start) / 60.0
-    summary = {"outputs": outputs, "minutes": round(minutes, 3)}
-    if results:
-        summary["trained"] = results
-    print(json.dumps(summary), flush=True)
+    print(json.dumps(demo(args.out, args.seed, args.train_steps)), flush=True)
     return 0
 
 

@@ -1,5 +1,6 @@
-"""What every ``plaid`` command shares: the parser class, the error line, and the argument types
-and flags used by more than one command.
+"""What every ``plaid`` command shares: the parser class, the error line, the argument types
+and flags used by more than one command, and a run directory moved aside (``plaid train
+--force``, ``plaid demo``).
 
 A bad input is one line on stderr, ``plaid <command>: error: <what and where>``, and exit code 2,
 before any work starts: :func:`fail` for the errors a handler finds, :class:`Parser` for those
@@ -13,6 +14,7 @@ import math
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 
@@ -87,3 +89,32 @@ def out_dir(text: str) -> Path:
 
 
 out_dir.__name__ = "directory"
+
+
+RUN_FILES = ("config.yaml", "checkpoints", "progress.csv", "eval.csv", "tb")
+"""What a training run writes into its directory: one of them there means the directory holds a
+run, which ``plaid train`` continues (--resume) or moves aside (--force), never overwrites."""
+
+
+def set_aside(run_dir: Path) -> Path | None:
+    """Move the run ``run_dir`` holds (any of :data:`RUN_FILES`) aside, never over it: where it
+    went (:func:`move_aside`), or None when it holds none."""
+    if any((run_dir / name).exists() for name in RUN_FILES):
+        return move_aside(run_dir)
+    return None
+
+
+def move_aside(out: Path) -> Path:
+    """Rename the run directory ``out`` to ``<out>.old-<time>`` beside it (``-2``, ``-3`` ...
+    when taken); nothing is deleted. Returns the new path."""
+    out = out.resolve()
+    if Path.cwd().resolve().is_relative_to(out):
+        raise OSError("it is the current directory or holds it")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    aside = out.with_name(f"{out.name}.old-{stamp}")
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = out.with_name(f"{out.name}.old-{stamp}-{n}")
+    out.rename(aside)
+    return aside

@@ -132,8 +132,8 @@ def _outcome_rc(outcome) -> int:
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    from plaid.experiment.config import load_experiment, parse_seeds
     from plaid.experiment.backends import local_backend
+    from plaid.experiment.config import load_experiment, parse_seeds
     from plaid.experiment.grid import build_grid
     from plaid.experiment.scheduler import run_grid
 
@@ -214,8 +214,8 @@ def _render_final(out: Path, seed: int) -> None:
 def _run(args: argparse.Namespace) -> int:
     from plaid.experiment.config import load_experiment
     from plaid.experiment.grid import build_grid
-    from plaid.experiment.scheduler import run_grid, stage_minutes
     from plaid.experiment.report import load_grid, summary
+    from plaid.experiment.scheduler import run_grid, stage_minutes
     from plaid.experiment.stage import read_result
 
     start = time.perf_counter()
@@ -249,71 +249,19 @@ def _run(args: argparse.Namespace) -> int:
 
 def _add_skill(args: argparse.Namespace) -> int:
     """TL + distillation of one more task; a stopped add-skill resumes when run again."""
-    from plaid.experiment.config import load_experiment, parse_seeds, replace
-    from plaid.experiment.grid import build_grid
-    from plaid.experiment.manifest import (MANIFEST, final_stage, read_manifest,
-                                           recorded_chains, recorded_seeds, set_aside)
+    from plaid.experiment.add_skill import plan_addition
     from plaid.experiment.scheduler import run_grid
-    from plaid.experiment.stage import read_result
 
-    out: Path = args.out
-    backup = out / f"grid-before-{args.task}.json"
     try:
-        if not (out / "experiment.yaml").is_file() or not (out / MANIFEST).is_file():
-            raise ValueError(f"{out} is not an experiment directory (no experiment.yaml and "
-                             f"grid.json)")
-        config = load_experiment(out / "experiment.yaml")
-        resuming = backup.is_file() and config.tasks[-1] == args.task
-        if resuming:
-            config = replace(config, tasks=config.tasks[:-1])
-        elif args.task in config.tasks:
-            raise ValueError(f"--task {args.task!r}: the run has already learned it "
-                             f"(tasks {', '.join(config.tasks)})")
-        manifest = read_manifest(out, backup.name if resuming else MANIFEST)
-        recorded = recorded_seeds(manifest, "plaid")
-        if recorded is None:
-            raise ValueError(f"{out} has no PLAiD chain to add a skill to")
-        seeds = parse_seeds(args.seeds) if args.seeds is not None else recorded
-        before = {}
-        for seed in seeds:
-            if seed not in recorded:
-                raise ValueError(f"--seeds: {out} has no PLAiD seed {seed}")
-            final = final_stage(out, "plaid", seed, manifest)
-            result = read_result(final)
-            if result is None:
-                raise ValueError(f"PLAiD seed {seed} in {out} has not finished ({final.name} "
-                                 f"has no result); run its experiment to the end first")
-            before[seed] = result["scores"]
-        new = replace(config, tasks=tuple(config.tasks) + (args.task,), methods=("plaid",))
-        grid = build_grid(new, out, ["plaid"], seeds)
+        addition = plan_addition(args.out, args.task, args.seeds)
     except (ConfigError, ValueError, OSError) as err:
         return _fail("add-skill", str(err))
-    left = [f"{m} seed {s}" for m, s in recorded_chains(manifest)
-            if m != "plaid" or s not in seeds]
-    old_report = out / f"report-before-{args.task}"
-    if not resuming:  # the grid becomes the PLAiD chains over the longer task list
-        set_aside(out, backup.name)
-        if (out / "report").is_dir():
-            (out / "report").rename(old_report)
-    if left:
-        print(f"add-skill: the directory becomes PLAiD's over {len(new.tasks)} tasks; "
-              f"{', '.join(left)} (over {len(config.tasks)}) leave its report. Their chains "
-              f"are kept in {backup.name}, the report they were in in {old_report.name}/",
-              file=sys.stderr, flush=True)
-    outcome = run_grid(grid, 1, progress=not args.no_progress)
+    note = addition.start()
+    if note:
+        print(note, file=sys.stderr, flush=True)
+    outcome = run_grid(addition.grid, 1, progress=not args.no_progress)
     rc = _outcome_rc(outcome)
     if rc:
         return rc
-    lost, scores = {}, {}
-    for seed in seeds:
-        after = read_result(final_stage(out, "plaid", seed))["scores"]
-        scores[seed] = {t: after[t]["score"] for t in new.eval_tasks}
-        lost[seed] = {t: round((after[t]["score"] - before[seed][t]["score"])
-                               / max(before[seed][t]["score"], 1e-9), 4) for t in config.tasks}
-    report = _write_report(out)
-    print(json.dumps({"task": args.task, "scores": scores, "change_of_old_skills": lost,
-                      "report": str(report), "left_out": left,
-                      "before": {"grid": str(backup),
-                                 **({"report": str(old_report)} if old_report.is_dir()
-                                    else {})}}), flush=True)
+    print(json.dumps(addition.summary(_write_report(args.out))), flush=True)
     return 0
