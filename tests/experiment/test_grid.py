@@ -13,9 +13,10 @@ import yaml
 
 from plaid.config import from_dict
 from plaid.experiment.config import METHODS, ExperimentConfig, StageEval
-from plaid.experiment.grid import build_grid, run_grid
+from plaid.experiment.grid import build_grid
 from plaid.experiment.manifest import load_grid
 from plaid.experiment.measures import summary
+from plaid.experiment.scheduler import run_grid
 from plaid.experiment.stage import missing_scores, read_result
 from plaid.train.checkpoint import load_checkpoint
 
@@ -112,6 +113,42 @@ def test_two_workers_give_the_results_of_one(tmp_path):
                        progress=False, log=lambda _: None)
     assert outcome.ok
     assert scores(one) == scores(two)
+
+
+@pytest.fixture
+def pavement():
+    """A terrain registered in this process, as a user's script registers one: flat ground
+    under another name (its generator and config are plaid's, importable by every worker)."""
+    from plaid.physics.terrain import TERRAINS, register_terrain, terrain_spec
+
+    flat = terrain_spec("flat")
+    register_terrain("pavement", flat.generate, flat.config)
+    yield "pavement"
+    TERRAINS.pop("pavement")
+
+
+@pytest.mark.slow
+def test_a_terrain_registered_here_reaches_the_pool_workers(tmp_path, pavement):
+    grid = build_grid(tiny(tasks=["flat", pavement]), tmp_path, ["tl-only"], [0])
+    outcome = run_grid(grid, workers=2, progress=False, log=lambda _: None)
+    assert outcome.ok, outcome.failed
+    final = read_result(grid.chains["tl-only"][0][-1].dir)
+    assert set(final["scores"]) == {"flat", pavement, "mixed"}
+
+
+def test_a_terrain_no_worker_can_receive_is_refused_before_any_work(tmp_path):
+    from plaid.config import ConfigError
+    from plaid.physics.terrain import TERRAINS, FlatConfig, register_terrain
+
+    register_terrain("doodle", lambda rng, x, cfg: 0.0 * x, FlatConfig)
+    try:
+        grid = build_grid(tiny(tasks=["flat", "doodle"]), tmp_path / "out", ["tl-only"], [0])
+        with pytest.raises(ConfigError, match="terrain 'doodle' was registered in this "
+                                              "process .* 'plaid.terrains' entry point"):
+            run_grid(grid, workers=2, progress=False, log=lambda _: None)
+        assert not (tmp_path / "out").exists()
+    finally:
+        TERRAINS.pop("doodle")
 
 
 @pytest.mark.slow
@@ -330,11 +367,11 @@ def test_a_pool_workers_sigint_stops_its_stage_and_is_ignored_while_idle():
     # what a worker does with the grid's SIGINT outside training (loading, scoring): stop
     code = """
 import os, signal, time
-from plaid.experiment import grid
-grid._worker_start(os.getppid())
+from plaid.experiment import backends
+backends._worker_start(os.getppid())
 os.kill(os.getpid(), signal.SIGINT); time.sleep(0.2)   # idle: ignored
 print("idle: went on", flush=True)
-grid._JOB_RUNNING = True
+backends._JOB_RUNNING = True
 try:
     os.kill(os.getpid(), signal.SIGINT); time.sleep(5)
     print("running: went on")
@@ -408,7 +445,8 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(
 
 def test_extend_refuses_to_replace_a_chain_with_another_configs(tmp_path):
     from plaid.config import ConfigError
-    from plaid.experiment.grid import check_directory, write_manifest
+    from plaid.experiment.directory import check_directory
+    from plaid.experiment.manifest import write_manifest
 
     write_manifest(build_grid(tiny(), tmp_path, ["plaid", "tl-only"], [0, 1]))
     other = tiny(distill={"steps": STEPS * 4})
@@ -440,7 +478,8 @@ def test_a_stage_runs_on_its_configs_threads_capped_at_its_share(own, share, exp
 
 
 def test_thread_counts_and_when_scores_are_made_leave_it_the_same_experiment(tmp_path):
-    from plaid.experiment.grid import check_directory, config_changes, write_manifest
+    from plaid.experiment.directory import check_directory, config_changes
+    from plaid.experiment.manifest import write_manifest
 
     write_manifest(build_grid(tiny(), tmp_path, ["plaid"], [0]))
     same = tiny(train={**TINY["train"], "torch_threads": 2, "physics_threads": 2,

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -34,7 +33,9 @@ def add_commands(commands) -> None:
                             help="seeds, e.g. 0-4 or 0,2 (default: the config's)")
     experiment.add_argument("--out", type=out_dir, required=True, help="experiment directory")
     experiment.add_argument("--workers", type=int, default=None,
-                            help="stages run at once, sharing the cores (default: the config's)")
+                            help="stages run at once, sharing the cores (default: the "
+                                 "config's); with --backend ray, at most this many at once "
+                                 "(default: as many as the cluster's CPUs allow)")
     experiment.add_argument("--backend", choices=["local", "ray"], default="local",
                             help="where stages run: this machine's processes, or Ray tasks "
                                  "(default: %(default)s)")
@@ -43,6 +44,10 @@ def add_commands(commands) -> None:
                                  "instance sized to this machine)")
     experiment.add_argument("--no-report", action="store_true",
                             help="do not write the report at the end")
+    experiment.add_argument("--plan", action="store_true",
+                            help="train nothing and write nothing: print one JSON line per "
+                                 "(method, seed, stage) with its key, state (done, resume or "
+                                 "run), steps and the stages it depends on")
     _add_merge_flags(experiment)
     add_no_progress(experiment)
     experiment.set_defaults(handler=_experiment)
@@ -109,7 +114,7 @@ def _add_merge_flags(parser) -> None:
 def _check_directory(grid, mode: str) -> None:
     """Refuse a directory holding another config unless ``mode`` says what to do; list the
     stages that a replace leaves unused."""
-    from plaid.experiment.grid import check_directory
+    from plaid.experiment.directory import check_directory
 
     orphans = check_directory(grid, mode)
     if orphans:
@@ -127,8 +132,10 @@ def _outcome_rc(outcome) -> int:
 
 
 def _experiment(args: argparse.Namespace) -> int:
+    from plaid.experiment.backends import local_backend
     from plaid.experiment.config import load_experiment, parse_seeds
-    from plaid.experiment.grid import build_grid, run_grid
+    from plaid.experiment.grid import build_grid
+    from plaid.experiment.scheduler import run_grid
 
     try:
         config = load_experiment(args.config)
@@ -140,12 +147,25 @@ def _experiment(args: argparse.Namespace) -> int:
         _check_directory(grid, args.merge)
         if args.address and args.backend != "ray":
             raise ValueError("--address needs --backend ray")
-        backend = None
+        if args.plan:
+            from plaid.experiment.preview import plan_lines
+
+            for line in plan_lines(grid):
+                print(json.dumps(line), flush=True)
+            return 0
         if args.backend == "ray":
             from plaid.experiment.ray_backend import RayBackend
 
             backend = RayBackend(config.evaluation, args.address,
-                                 config.cluster.cpus_per_stage, config.cluster.retries)
+                                 config.cluster.cpus_per_stage, config.cluster.retries,
+                                 workers=args.workers)
+        else:
+            backend = local_backend(grid, args.workers, progress=not args.no_progress)
+        try:
+            backend.check(grid.jobs)
+        except ConfigError:
+            backend.close()
+            raise
     except (ConfigError, ValueError, OSError, RuntimeError) as err:
         return _fail("experiment", str(err))
     outcome = run_grid(grid, args.workers, progress=not args.no_progress, backend=backend,
@@ -182,24 +202,21 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _final_stage(out: Path, method: str, seed: int, manifest: dict | None = None) -> Path:
-    """The last stage of a chain, from ``manifest`` (default: the experiment's grid.json)."""
-    manifest = manifest or json.loads((out / "grid.json").read_text())
-    return out / manifest["chains"][method][str(seed)][-1]["dir"]
-
-
 def _render_final(out: Path, seed: int) -> None:
     """The final PLAiD policy crossing mixed terrain (the paper's Figure 7)."""
+    from plaid.experiment.manifest import final_stage
     from plaid.viz.policy import render_policy
 
-    render_policy(_final_stage(out, "plaid", seed), "mixed", out / "report", seconds=12.0,
+    render_policy(final_stage(out, "plaid", seed), "mixed", out / "report", seconds=12.0,
                   seed=seed, width=560, stem=FINAL_MIXED)
 
 
 def _run(args: argparse.Namespace) -> int:
     from plaid.experiment.config import load_experiment
-    from plaid.experiment.grid import build_grid, run_grid, stage_minutes
+    from plaid.experiment.grid import build_grid
     from plaid.experiment.report import load_grid, summary
+    from plaid.compat import stage_minutes
+    from plaid.experiment.scheduler import run_grid
     from plaid.experiment.stage import read_result
 
     start = time.perf_counter()
@@ -233,69 +250,19 @@ def _run(args: argparse.Namespace) -> int:
 
 def _add_skill(args: argparse.Namespace) -> int:
     """TL + distillation of one more task; a stopped add-skill resumes when run again."""
-    from plaid.experiment.config import load_experiment, parse_seeds, replace
-    from plaid.experiment.grid import build_grid, run_grid
-    from plaid.experiment.stage import read_result
+    from plaid.experiment.add_skill import plan_addition
+    from plaid.experiment.scheduler import run_grid
 
-    out: Path = args.out
-    backup = out / f"grid-before-{args.task}.json"
     try:
-        if not (out / "experiment.yaml").is_file() or not (out / "grid.json").is_file():
-            raise ValueError(f"{out} is not an experiment directory (no experiment.yaml and "
-                             f"grid.json)")
-        config = load_experiment(out / "experiment.yaml")
-        resuming = backup.is_file() and config.tasks[-1] == args.task
-        if resuming:
-            config = replace(config, tasks=config.tasks[:-1])
-        elif args.task in config.tasks:
-            raise ValueError(f"--task {args.task!r}: the run has already learned it "
-                             f"(tasks {', '.join(config.tasks)})")
-        manifest = json.loads((backup if resuming else out / "grid.json").read_text())
-        if "plaid" not in manifest["chains"]:
-            raise ValueError(f"{out} has no PLAiD chain to add a skill to")
-        seeds = parse_seeds(args.seeds) if args.seeds is not None else tuple(
-            int(s) for s in manifest["chains"]["plaid"])
-        before = {}
-        for seed in seeds:
-            if str(seed) not in manifest["chains"]["plaid"]:
-                raise ValueError(f"--seeds: {out} has no PLAiD seed {seed}")
-            final = _final_stage(out, "plaid", seed, manifest)
-            result = read_result(final)
-            if result is None:
-                raise ValueError(f"PLAiD seed {seed} in {out} has not finished ({final.name} "
-                                 f"has no result); run its experiment to the end first")
-            before[seed] = result["scores"]
-        new = replace(config, tasks=tuple(config.tasks) + (args.task,), methods=("plaid",))
-        grid = build_grid(new, out, ["plaid"], seeds)
+        addition = plan_addition(args.out, args.task, args.seeds)
     except (ConfigError, ValueError, OSError) as err:
         return _fail("add-skill", str(err))
-    left = [f"{m} seed {s}" for m, chains in manifest["chains"].items() for s in chains
-            if m != "plaid" or int(s) not in seeds]
-    old_report = out / f"report-before-{args.task}"
-    if not resuming:  # the grid becomes the PLAiD chains over the longer task list
-        shutil.copyfile(out / "grid.json", backup)
-        (out / "grid.json").unlink()
-        if (out / "report").is_dir():
-            (out / "report").rename(old_report)
-    if left:
-        print(f"add-skill: the directory becomes PLAiD's over {len(new.tasks)} tasks; "
-              f"{', '.join(left)} (over {len(config.tasks)}) leave its report. Their chains "
-              f"are kept in {backup.name}, the report they were in in {old_report.name}/",
-              file=sys.stderr, flush=True)
-    outcome = run_grid(grid, 1, progress=not args.no_progress)
+    note = addition.start()
+    if note:
+        print(note, file=sys.stderr, flush=True)
+    outcome = run_grid(addition.grid, 1, progress=not args.no_progress)
     rc = _outcome_rc(outcome)
     if rc:
         return rc
-    lost, scores = {}, {}
-    for seed in seeds:
-        after = read_result(_final_stage(out, "plaid", seed))["scores"]
-        scores[seed] = {t: after[t]["score"] for t in new.eval_tasks}
-        lost[seed] = {t: round((after[t]["score"] - before[seed][t]["score"])
-                               / max(before[seed][t]["score"], 1e-9), 4) for t in config.tasks}
-    report = _write_report(out)
-    print(json.dumps({"task": args.task, "scores": scores, "change_of_old_skills": lost,
-                      "report": str(report), "left_out": left,
-                      "before": {"grid": str(backup),
-                                 **({"report": str(old_report)} if old_report.is_dir()
-                                    else {})}}), flush=True)
+    print(json.dumps(addition.summary(_write_report(args.out))), flush=True)
     return 0

@@ -11,8 +11,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from plaid.algos.config import DistillConfig, PPOConfig, PTDConfig
-from plaid.compat import TRAIN_WRITTEN_BEFORE as WRITTEN_BEFORE  # noqa: F401 (callers)
-from plaid.compat import upgrade_train_config as as_written  # noqa: F401 (callers)
 from plaid.config import check_seed
 from plaid.envs.config import EnvConfig
 from plaid.networks.config import NetConfig
