@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from plaid.cli import main
-from plaid.cli_common import set_aside
+from plaid.io import set_aside
 from plaid.physics.terrain import TERRAINS
 
 

@@ -166,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--title", default=None, help="figure title (default: none)")
     plot.set_defaults(handler=_plot)
 
-    from plaid.experiment.commands import add_commands
+    from plaid.cli_experiment import add_commands
 
     add_commands(commands)
 

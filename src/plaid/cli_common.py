@@ -14,7 +14,6 @@ import math
 import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 
@@ -89,32 +88,3 @@ def out_dir(text: str) -> Path:
 
 
 out_dir.__name__ = "directory"
-
-
-RUN_FILES = ("config.yaml", "checkpoints", "progress.csv", "eval.csv", "tb")
-"""What a training run writes into its directory: one of them there means the directory holds a
-run, which ``plaid train`` continues (--resume) or moves aside (--force), never overwrites."""
-
-
-def set_aside(run_dir: Path) -> Path | None:
-    """Move the run ``run_dir`` holds (any of :data:`RUN_FILES`) aside, never over it: where it
-    went (:func:`move_aside`), or None when it holds none."""
-    if any((run_dir / name).exists() for name in RUN_FILES):
-        return move_aside(run_dir)
-    return None
-
-
-def move_aside(out: Path) -> Path:
-    """Rename the run directory ``out`` to ``<out>.old-<time>`` beside it (``-2``, ``-3`` ...
-    when taken); nothing is deleted. Returns the new path."""
-    out = out.resolve()
-    if Path.cwd().resolve().is_relative_to(out):
-        raise OSError("it is the current directory or holds it")
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    aside = out.with_name(f"{out.name}.old-{stamp}")
-    n = 1
-    while aside.exists():
-        n += 1
-        aside = out.with_name(f"{out.name}.old-{stamp}-{n}")
-    out.rename(aside)
-    return aside

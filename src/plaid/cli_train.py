@@ -11,7 +11,8 @@ import argparse
 import json
 from pathlib import Path
 
-from plaid.cli_common import RUN_FILES, fail, move_aside
+from plaid.cli_common import fail
+from plaid.io import RUN_FILES, move_aside
 
 
 def train(args: argparse.Namespace) -> int:

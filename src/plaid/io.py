@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -103,3 +104,32 @@ def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+RUN_FILES = ("config.yaml", "checkpoints", "progress.csv", "eval.csv", "tb")
+"""What a training run writes into its directory: one of them there means the directory holds a
+run, which ``plaid train`` continues (--resume) or moves aside (--force), never overwrites."""
+
+
+def set_aside(run_dir: Path) -> Path | None:
+    """Move the run ``run_dir`` holds (any of :data:`RUN_FILES`) aside, never over it: where it
+    went (:func:`move_aside`), or None when it holds none."""
+    if any((run_dir / name).exists() for name in RUN_FILES):
+        return move_aside(run_dir)
+    return None
+
+
+def move_aside(out: Path) -> Path:
+    """Rename the run directory ``out`` to ``<out>.old-<time>`` beside it (``-2``, ``-3`` ...
+    when taken); nothing is deleted. Returns the new path."""
+    out = out.resolve()
+    if Path.cwd().resolve().is_relative_to(out):
+        raise OSError("it is the current directory or holds it")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    aside = out.with_name(f"{out.name}.old-{stamp}")
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = out.with_name(f"{out.name}.old-{stamp}-{n}")
+    out.rename(aside)
+    return aside

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from plaid.cli_common import set_aside
+from plaid.io import set_aside
 
 
 def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str, Path]:
