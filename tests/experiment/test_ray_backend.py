@@ -17,8 +17,8 @@ from plaid.experiment.scheduler import run_grid
 from plaid.experiment.stage import read_result
 from plaid.train.checkpoint import load_checkpoint
 
-from .test_grid import (STEPS, TINY, pavement, scores,  # noqa: F401 (pavement: a fixture)
-                        tiny)
+from .test_backends import pavement  # noqa: F401 (a fixture)
+from .test_grid import STEPS, TINY, scores, tiny
 
 ray = pytest.importorskip("ray")
 
