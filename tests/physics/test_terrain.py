@@ -13,23 +13,15 @@ import pytest
 
 from plaid.physics.terrain import (
     PAPER_TERRAINS,
-    TerrainGrid,
     TerrainProfile,
     generate,
     make_config,
 )
 from plaid.physics.terrain.builtin import _incline
 
-GRID = TerrainGrid()
-DX = GRID.dx
+from terrain_grid import DX, GRID, start_index
+
 SEEDS = range(30)
-
-
-def _start(grid: TerrainGrid = GRID) -> int:
-    """Index of the first sample at ``flat_start``."""
-    i = int(np.argmin(np.abs(grid.x - grid.flat_start)))
-    assert abs(grid.x[i] - grid.flat_start) < 1e-9
-    return i
 
 
 def _profile(name: str, seed: int, overrides: dict | None = None) -> TerrainProfile:
@@ -39,7 +31,7 @@ def _profile(name: str, seed: int, overrides: dict | None = None) -> TerrainProf
 
 def _features(profile: TerrainProfile) -> tuple[np.ndarray, np.ndarray]:
     """Positions and heights from the flat start on."""
-    s = _start(profile.grid)
+    s = start_index(profile.grid)
     return profile.grid.x[s:], profile.heights[s:]
 
 

@@ -12,15 +12,7 @@ from plaid.physics import terrain as T
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
 from plaid.physics.terrain.profile import _sliding
 
-GRID = TerrainGrid()
-DX = GRID.dx
-
-
-def _start(grid: TerrainGrid = GRID) -> int:
-    """Index of the first sample at ``flat_start``."""
-    i = int(np.argmin(np.abs(grid.x - grid.flat_start)))
-    assert abs(grid.x[i] - grid.flat_start) < 1e-9
-    return i
+from terrain_grid import DX, GRID, start_index
 
 
 def test_grid_covers_an_episode_at_paper_resolution():
@@ -39,7 +31,7 @@ def test_grid_covers_an_episode_at_paper_resolution():
 def test_height_at_interpolates_linearly():
     x = GRID.x
     h = np.zeros_like(x)
-    i = _start() + 10
+    i = start_index() + 10
     h[i] = 1.0
     p = TerrainProfile(GRID, h, "custom")
     assert p.height_at(x[i]) == pytest.approx(1.0)

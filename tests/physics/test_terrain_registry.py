@@ -19,15 +19,7 @@ from plaid.physics.terrain import (
     register_terrain,
 )
 
-GRID = TerrainGrid()
-DX = GRID.dx
-
-
-def _start(grid: TerrainGrid = GRID) -> int:
-    """Index of the first sample at ``flat_start``."""
-    i = int(np.argmin(np.abs(grid.x - grid.flat_start)))
-    assert abs(grid.x[i] - grid.flat_start) < 1e-9
-    return i
+from terrain_grid import DX, GRID, start_index
 
 
 def test_unknown_terrain_lists_known_names():
@@ -118,7 +110,7 @@ def test_register_terrain_makes_a_usable_terrain():
         p = generate("wave", np.random.default_rng(5), GRID, cfg)
         assert p.kind == "wave"
         # the same as calling the generator on the samples past the flat start
-        s = _start()
+        s = start_index()
         expected = _wave(np.random.default_rng(5), GRID.x[s:], cfg)
         np.testing.assert_allclose(p.heights[s:], expected, atol=1e-12)
         np.testing.assert_array_equal(p.heights[:s], 0.0)
