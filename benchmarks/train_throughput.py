@@ -120,8 +120,8 @@ def base_config(preset: str, stage: str | None) -> tuple[str, TrainConfig]:
     experiment = load_experiment(preset)
     stages = {s.name: s for s in plan("plaid", experiment)}
     name = stage or next(iter(stages))
-    if name not in stages or stages[name].kind == "distill":
-        rl = [n for n, s in stages.items() if s.kind != "distill"]
+    if name not in stages or stages[name].role == "distill":
+        rl = [n for n, s in stages.items() if s.role != "distill"]
         raise ConfigError(f"--stage {name!r}: not an RL stage of {preset} ({', '.join(rl)})")
     return name, stage_config(stages[name], 0, experiment)
 

@@ -55,3 +55,11 @@ def upgrade_env_state(state: dict[str, Any]) -> dict[str, Any]:
     root) and no ``obs`` (the env observes its restored state). The env fills in what the
     ``None`` values stand for."""
     return {"ended": None, "ground_centres": None, "obs": None, **state}
+
+
+def upgrade_manifest_stage(entry: Any) -> Any:
+    """A stage of ``grid.json``'s chains (or a ``result.json``) with ``role``, which older
+    plaids wrote as ``kind``: how the stage learns (rl, tl, multitask, distill)."""
+    if isinstance(entry, dict) and "role" not in entry and "kind" in entry:
+        entry = {("role" if k == "kind" else k): v for k, v in entry.items()}
+    return entry

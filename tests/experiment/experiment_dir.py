@@ -39,8 +39,8 @@ def stage_dir(name: str, seed: int) -> str:
 
 
 def _entry(name: str, seed: int) -> dict:
-    kind, tasks, new_task = STAGES[name]
-    return {"name": name, "kind": kind, "tasks": tasks, "new_task": new_task,
+    role, tasks, new_task = STAGES[name]
+    return {"name": name, "role": role, "tasks": tasks, "new_task": new_task,
             "dir": stage_dir(name, seed)}
 
 
@@ -61,13 +61,13 @@ def _write_eval(run: Path, name: str, seed: int) -> None:
 
 
 def _write_result(run: Path, name: str, seed: int) -> None:
-    kind, tasks, new_task = STAGES[name]
+    role, tasks, new_task = STAGES[name]
     # success in the fixture: 1 where the score is at least 0.6, else 0.2
     scores = {t: {"score": s, "score_std": 0.01, "fall_rate": 0.0, "distance": 100 * s,
                   "speed": s, "success": 1.0 if s >= 0.6 else 0.2}
               for t, s in zip(EVAL_TASKS, SCORES[name][seed])}
     own = float(np.mean([scores[t]["score"] for t in tasks]))
-    result = {"stage": name, "kind": kind, "tasks": tasks, "new_task": new_task, "seed": seed,
+    result = {"stage": name, "role": role, "tasks": tasks, "new_task": new_task, "seed": seed,
               "summary": {"steps": 2000, "minutes": 2.0, "eval_minutes": 0.1, "score": own},
               "scores": scores, "wall_minutes": 2.2}
     (run / "result.json").write_text(json.dumps(result))

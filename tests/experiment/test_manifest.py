@@ -17,7 +17,7 @@ def test_load_grid_reads_the_chains_and_the_finished_results(out: Path) -> None:
     grid = load_grid(out)
     assert grid.tasks == TASKS and grid.eval_tasks == EVAL_TASKS and grid.seeds == [0, 1]
     stage = grid.chains["plaid"][1][2]
-    assert (stage.name, stage.kind, stage.tasks, stage.new_task) == (
+    assert (stage.name, stage.role, stage.tasks, stage.new_task) == (
         "distill_incline", "distill", ("flat", "incline"), None)
     # a stage shared by every method is one directory and one result
     assert {grid.chains[m][0][0].dir for m in CHAINS} == {stage_dir("rl_flat", 0)}
@@ -35,9 +35,9 @@ def test_load_grid_reads_the_chains_and_the_finished_results(out: Path) -> None:
     (json.dumps({"tasks": ["flat"], "eval_tasks": ["flat"], "methods": ["plaid"], "seeds": [0],
                  "chains": {"plaid": {}}}), r"missing '0'"),
     (json.dumps({"tasks": ["flat"], "eval_tasks": ["flat"], "methods": ["plaid"], "seeds": [0],
-                 "chains": {"plaid": {"0": [{"name": "x", "kind": "magic", "tasks": ["flat"],
+                 "chains": {"plaid": {"0": [{"name": "x", "role": "magic", "tasks": ["flat"],
                                              "new_task": "flat", "dir": "stages/x"}]}}}),
-     "unknown stage kind 'magic'"),
+     "unknown stage role 'magic'"),
 ])
 def test_load_grid_errors_name_the_file(tmp_path: Path, text: str | None, message: str) -> None:
     if text is not None:
@@ -45,3 +45,14 @@ def test_load_grid_errors_name_the_file(tmp_path: Path, text: str | None, messag
     with pytest.raises(ValueError, match=message) as error:
         load_grid(tmp_path)
     assert str(tmp_path / "grid.json") in str(error.value)
+
+
+def test_a_manifest_of_an_older_plaid_names_the_role_kind(tmp_path: Path) -> None:
+    # grid.json written before a stage's "role" was called so: "kind"
+    from plaid.experiment.manifest import load_grid
+
+    (tmp_path / "grid.json").write_text(json.dumps(
+        {"tasks": ["flat"], "eval_tasks": ["flat"], "methods": ["plaid"], "seeds": [0],
+         "chains": {"plaid": {"0": [{"name": "rl_flat", "kind": "rl", "tasks": ["flat"],
+                                     "new_task": "flat", "dir": "stages/rl_flat-s0-x"}]}}}))
+    assert [s.role for s in load_grid(tmp_path).chains["plaid"][0]] == ["rl"]

@@ -47,16 +47,16 @@ def test_the_stage_plan(jobs):
 def test_the_baselines_plan_with_ptd_too(paper, tmp_path):
     # `plaid experiment paper --methods ...`: every RL stage of every method learns by PTD
     grid = build_grid(paper, tmp_path, METHODS, [0, 1])
-    kinds = {j.stage.kind for j in grid.jobs}
+    kinds = {j.stage.role for j in grid.jobs}
     assert kinds == {"rl", "tl", "multitask", "distill"}
     for job in grid.jobs:
-        assert job.config.algo == ("distill" if job.stage.kind == "distill" else "ptd")
+        assert job.config.algo == ("distill" if job.stage.role == "distill" else "ptd")
 
 
 def test_every_rl_stage_uses_ptd_and_every_stage_absolute_actions(jobs):
     for job in jobs:
         c = job.config
-        assert c.algo == ("distill" if job.stage.kind == "distill" else "ptd"), job.stage.name
+        assert c.algo == ("distill" if job.stage.role == "distill" else "ptd"), job.stage.name
         # the distillations too: their experts' actions are absolute PD targets
         assert c.env.action_mode == "absolute", job.stage.name
         # the paper had neither a terrain curriculum nor a stall termination

@@ -182,9 +182,10 @@ class ExperimentConfig:
                 raise ValueError(f"stages.{stage}: expected a mapping of training fields, got "
                                  f"{overrides!r}")
 
-    def budget(self, kind: str) -> Budget:
+    def budget(self, role: str) -> Budget:
+        """The budget of a stage that learns as ``role`` (``Stage.role``)."""
         return {"rl": self.first, "tl": self.transfer, "multitask": self.multitask,
-                "distill": self.distill}[kind]
+                "distill": self.distill}[role]
 
     @property
     def eval_tasks(self) -> tuple[str, ...]:

@@ -116,7 +116,7 @@ def _learning_pieces(chain: list[StageEntry], task: str) -> tuple[tuple[StageEnt
         return ()
     pieces = [(expert, _score_column(expert, task))]
     after = chain[chain.index(expert) + 1:]
-    if after and after[0].kind == "distill" and task in after[0].tasks:
+    if after and after[0].role == "distill" and task in after[0].tasks:
         pieces.append((after[0], _score_column(after[0], task)))
     return tuple(pieces)
 
@@ -194,7 +194,7 @@ def _distill_stages(grid: GridView) -> dict[tuple[tuple[int, StageEntry], ...], 
         chains = {seed: grid.chain(method, seed) for seed in grid.seeds}
         for i in range(max(len(c) for c in chains.values())):
             key = tuple((seed, c[i]) for seed, c in chains.items()
-                        if len(c) > i and c[i].kind == "distill")
+                        if len(c) > i and c[i].role == "distill")
             if key:
                 stages.setdefault(key, []).append(method)
     return stages

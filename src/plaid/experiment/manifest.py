@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from plaid.compat import upgrade_manifest_stage
 from plaid.config import ConfigError, dump_yaml, to_dict
 from plaid.io import atomic_write_text
 
@@ -35,7 +36,8 @@ if TYPE_CHECKING:
 MANIFEST = "grid.json"
 CONFIG = "experiment.yaml"
 
-KINDS = ("rl", "tl", "multitask", "distill")
+ROLES = ("rl", "tl", "multitask", "distill")
+"""What a stage's ``role`` may be (``plaid.experiment.plan.Stage.role``)."""
 """The kinds of stage that :func:`plaid.experiment.plan.plan` makes: from scratch, transfer
 learning, one RL run over several tasks, DAgger."""
 
@@ -44,7 +46,7 @@ learning, one RL run over several tasks, DAgger."""
 class StageEntry:
     """One stage of a chain as ``grid.json`` records it: a training run in ``OUT/<dir>``."""
     name: str
-    kind: str
+    role: str
     tasks: tuple[str, ...]
     new_task: str | None
     dir: str
@@ -96,13 +98,14 @@ def _require(mapping: Any, key: str, kind: type | tuple[type, ...], where: str) 
 
 
 def _parse_stage(entry: Any, where: str) -> StageEntry:
+    entry = upgrade_manifest_stage(entry)
     stage = StageEntry(name=_require(entry, "name", str, where),
-                  kind=_require(entry, "kind", str, where),
+                  role=_require(entry, "role", str, where),
                   tasks=tuple(_require(entry, "tasks", list, where)),
                   new_task=_require(entry, "new_task", (str, type(None)), where),
                   dir=_require(entry, "dir", str, where))
-    if stage.kind not in KINDS:
-        raise ValueError(f"{where}: unknown stage kind {stage.kind!r} (one of {', '.join(KINDS)})")
+    if stage.role not in ROLES:
+        raise ValueError(f"{where}: unknown stage role {stage.role!r} (one of {', '.join(ROLES)})")
     return stage
 
 

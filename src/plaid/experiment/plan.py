@@ -40,7 +40,8 @@ class Stage:
     chain, or nothing) and, when it distils, learns from ``experts`` (task -> stage name)."""
 
     name: str
-    kind: str
+    role: str
+    """How it learns: ``rl`` (from scratch), ``tl`` (transfer), ``multitask`` or ``distill``."""
     tasks: tuple[str, ...]
     new_task: str | None = None
     """The task this stage learns first (None for a distillation)."""
@@ -107,7 +108,7 @@ class StageJob:
     def describe(self) -> dict:
         """The stage's entry in ``grid.json``."""
         s = self.stage
-        return {"name": s.name, "kind": s.kind, "tasks": list(s.tasks), "new_task": s.new_task,
+        return {"name": s.name, "role": s.role, "tasks": list(s.tasks), "new_task": s.new_task,
                 "dir": f"stages/{self.dir.name}", "key": self.key}
 
 
@@ -116,11 +117,11 @@ def stage_config(stage: Stage, seed: int, config: ExperimentConfig, init: str = 
     """The training config of ``stage``: the experiment's ``train`` with the stage's task(s),
     learner, seed, budget, network kind, start and experts, then its ``stages`` overrides."""
     base = config.train
-    budget = config.budget(stage.kind)
+    budget = config.budget(stage.role)
     fields = {
         "task": stage.tasks[0],
         "tasks": stage.tasks if len(stage.tasks) > 1 else (),
-        "algo": "distill" if stage.kind == "distill" else base.algo,
+        "algo": "distill" if stage.role == "distill" else base.algo,
         "seed": seed,
         "total_steps": budget.steps,
         "minutes": budget.minutes,
@@ -182,7 +183,7 @@ def stage_key(config: TrainConfig, stage: Stage, upstream: dict[str, str]) -> st
     data = effective_config(config)
     data["init"] = upstream.get(stage.init, "")
     data["experts"] = {t: upstream[s] for t, s in stage.experts}
-    blob = json.dumps({"stage": [stage.name, stage.kind, list(stage.tasks)], "train": data},
+    blob = json.dumps({"stage": [stage.name, stage.role, list(stage.tasks)], "train": data},
                       sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:10]
 

@@ -189,7 +189,7 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
     stage = job.stage
     score_minutes = (time.perf_counter() - train_done) / 60.0
     result = {
-        "stage": stage.name, "kind": stage.kind, "tasks": list(stage.tasks),
+        "stage": stage.name, "role": stage.role, "tasks": list(stage.tasks),
         "new_task": stage.new_task, "seed": job.seed, "key": job.key,
         "stopped": summary["stopped"],  # learned (the stopping rule fired) or budget
         "summary": summary, "scores": scores,

@@ -142,8 +142,8 @@ def matrix_table(grid: GridView, method: str, measure: str = "score") -> list[st
         finished = int(np.any(~np.isnan(values[:, i, :]), axis=1).sum())
         cells = [_cell([v for v in values[:, i, j] if not np.isnan(v)], None, finished)
                  for j in range(len(grid.eval_tasks))]
-        rows.append([f"`{stage.name}`", stage.kind, _seeds_cell(grid, finished), *cells])
-    return _table(["stage", "kind", "seeds", *grid.eval_tasks], rows)
+        rows.append([f"`{stage.name}`", stage.role, _seeds_cell(grid, finished), *cells])
+    return _table(["stage", "role", "seeds", *grid.eval_tasks], rows)
 
 
 def _stage_uses(grid: GridView) -> dict[str, tuple[StageEntry, int, list[str]]]:

@@ -252,7 +252,7 @@ class Trainer:
     def _save(self, which: str) -> Path:
         c = self.config
         payload = {
-            "kind": which,
+            "which": which,
             "policy_spec": self.algo.policy.spec(),
             "value_spec": self.algo.value.spec(),
             "algo_name": c.algo,
