@@ -20,6 +20,7 @@ from plaid.experiment.config import StageEval
 from plaid.experiment.grid import Grid
 from plaid.experiment.plan import StageJob
 from plaid.experiment.stage import run_stage
+from plaid.runtime import SignalGuard
 from plaid.experiment.worker_terrains import (check_sendable, job_terrains, register,
                                               spawn_dumps)
 
@@ -108,11 +109,7 @@ def _worker_start(parent: int) -> None:
 
     os.setpgrp()
 
-    def interrupt(signum, frame):
-        if _JOB_RUNNING:
-            raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    signal.signal(signal.SIGINT, interrupt)
+    SignalGuard((signal.SIGINT,), defer=0, active=lambda: _JOB_RUNNING).install()
 
     def watch() -> None:
         while os.getppid() == parent:

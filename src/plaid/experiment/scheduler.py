@@ -14,7 +14,6 @@ stops the running stages, each at the end of its update with a checkpoint, and r
 
 from __future__ import annotations
 
-import contextlib
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -27,6 +26,7 @@ from plaid.experiment.grid import Grid
 from plaid.experiment.manifest import write_manifest
 from plaid.experiment.plan import StageJob
 from plaid.experiment.stage import job_missing_scores, read_result, score_stages
+from plaid.runtime import SignalGuard
 
 
 @dataclass
@@ -147,7 +147,10 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
             rescoring.add(job.dir)
     interrupted = False
     try:
-        with _signals_interrupt():
+        # SIGINT and SIGTERM raise KeyboardInterrupt meanwhile (whatever the process inherited: a
+        # shell starts background jobs with SIGINT ignored), so that the grid stops its stages
+        # and says how to resume instead of dying with them running
+        with SignalGuard(defer=0):
             while pending or running:
                 for job in ready():
                     if running >= backend.slots:
@@ -168,34 +171,10 @@ def run_grid(grid: Grid, workers: int | None = None, progress: bool = True,
     finally:
         backend.close(interrupted)
     if at_end:
-        with _signals_interrupt():
+        with SignalGuard(defer=0):
             _score_at_end(grid, [j for j in jobs if j.dir in finished], outcome, log)
     outcome.minutes = (time.perf_counter() - start) / 60.0
     return outcome
-
-
-@contextlib.contextmanager
-def _signals_interrupt():
-    """SIGINT and SIGTERM raise ``KeyboardInterrupt`` meanwhile (in the main thread), so that
-    the grid stops its stages and says how to resume instead of dying with them running. Both
-    are installed whatever the process inherited (a shell starts background jobs with SIGINT
-    ignored), as training installs its own."""
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def _score_at_end(grid: Grid, jobs: list[StageJob], outcome: Outcome,
