@@ -108,11 +108,11 @@ def test_tiny_run_writes_config_logs_and_checkpoints(tiny_run):
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["best.pt", "latest.pt"]
     latest = load_checkpoint(out / "checkpoints" / "latest.pt",
                              require=("policy_spec", "value_spec", "algo", "env", "rng", "trainer"))
-    assert latest["kind"] == "latest"
+    assert latest["which"] == "latest"
     assert latest["trainer"]["updates"] == 6 and latest["trainer"]["steps"] == TINY.total_steps
     assert latest["trainer"]["config"] == to_dict(TINY)
     best = load_checkpoint(out / "checkpoints" / "best.pt")
-    assert best["kind"] == "best"
+    assert best["which"] == "best"
     assert best["trainer"]["best_score"] == pytest.approx(
         max(float(r["score"]) for r in evals), abs=1e-5)
 
