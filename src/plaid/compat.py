@@ -58,8 +58,8 @@ def upgrade_env_state(state: dict[str, Any]) -> dict[str, Any]:
 
 
 def upgrade_manifest_stage(entry: Any) -> Any:
-    """A stage of ``grid.json``'s chains (or a ``result.json``) with ``role``, which older
-    plaids wrote as ``kind``: how the stage learns (rl, tl, multitask, distill)."""
+    """A stage of ``grid.json``'s chains with ``role``, which older plaids wrote as ``kind``:
+    how the stage learns (rl, tl, multitask, distill)."""
     if isinstance(entry, dict) and "role" not in entry and "kind" in entry:
         entry = {("role" if k == "kind" else k): v for k, v in entry.items()}
     return entry

@@ -17,6 +17,8 @@ from plaid.networks.config import NetConfig
 from plaid.physics.terrain import terrain_spec
 
 ALGOS = ("ppo", "ptd", "cacla", "distill")
+ALGO_ALIASES: dict[str, str] = {"cacla": "ptd"}
+"""Other names of a learner (alias -> name): the paper calls its positive-TD actor-critic CACLA."""
 
 EVAL_TERRAINS = ("fresh", "fixed")
 """What :attr:`TrainConfig.eval_terrains` allows."""

@@ -20,10 +20,7 @@ import dataclasses
 from typing import Any
 
 from plaid.config import to_dict
-from plaid.train.config import RUNTIME_FIELDS, TrainConfig
-
-ALGO_ALIASES: dict[str, str] = {"cacla": "ptd"}
-"""Names of the same learner: the alias -> the canonical name."""
+from plaid.train.config import ALGO_ALIASES, RUNTIME_FIELDS, TrainConfig
 
 LEARNER_SECTION: dict[str, str] = {"ppo": "ppo", "ptd": "ptd", "distill": "distill"}
 """The config section each (canonical) algorithm reads; the others mean nothing to it."""

@@ -13,7 +13,7 @@ from plaid.algos.base import Algorithm
 from plaid.algos.distill import Distill
 from plaid.algos.ppo import PPO
 from plaid.train.checkpoint import resolve
-from plaid.train.config import TrainConfig
+from plaid.train.config import ALGO_ALIASES, TrainConfig
 from plaid.train.loading import load_networks
 
 Learner = Callable[[TrainConfig, object, object], Algorithm]
@@ -44,8 +44,8 @@ def _distill(config: TrainConfig, policy, value) -> Algorithm:
 
 LEARNERS: dict[str, Learner] = {"ppo": _ppo, "ptd": _ptd, "distill": _distill}
 """Learner name -> its factory."""
-ALIASES: dict[str, str] = {"cacla": "ptd"}
-"""Other names of a learner: the paper calls its positive-TD actor-critic CACLA."""
+ALIASES = ALGO_ALIASES
+"""Other names of a learner (:data:`plaid.train.config.ALGO_ALIASES`)."""
 
 
 def learner(name: str) -> Learner:
