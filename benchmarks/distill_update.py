@@ -58,7 +58,7 @@ def main() -> None:
 
     experiment = load_experiment(args.preset)
     stages = {s.name: s for s in plan("plaid", experiment)}
-    if stages.get(args.stage) is None or stages[args.stage].kind != "distill":
+    if stages.get(args.stage) is None or stages[args.stage].role != "distill":
         names = [n for n, s in stages.items() if s.role == "distill"]
         raise ConfigError(f"--stage {args.stage!r}: not a distillation stage of {args.preset} "
                           f"({', '.join(names)})")

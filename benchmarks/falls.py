@@ -15,7 +15,7 @@ For each fall on an incline it also reports how far into the constant-slope run 
 and how far that run goes on ahead (``into_m``, ``to_end_m``), and the root's mean speed over
 the last second (negative: sliding back). ``footholds`` says how the feet meet the gaps on
 the way: the steps with a heel or toe sphere that bears on nothing (at the ground's level over a
-gap, ``plaid.task.reward.hanging_soles``, what ``reward.foothold`` charges in training), per gap
+gap, ``plaid.task.reward.hanging_soles``, what ``training.foothold`` charges), per gap
 the root passed and as a share of all steps. Prints one JSON line with ``--json``.
 
     python benchmarks/falls.py --run out/plaid/stages/distill_gaps-s0-<key> --episodes 30 \\

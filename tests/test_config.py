@@ -31,12 +31,12 @@ def test_a_nested_mapping_starts_from_the_fields_default_not_its_class():
 
     # TrainConfig.env is EnvConfig(episode_seconds=15.0, ...), EnvConfig's own default is 100 s
     assert EnvConfig().episode_seconds == 100.0
-    cfg = from_dict(TrainConfig, {"env": {"stall_seconds": 2.0, "reward": {"target_speed": 1.5}}})
-    assert cfg.env.episode_seconds == 15.0 and cfg.env.stall_seconds == 2.0
+    cfg = from_dict(TrainConfig, {"env": {"substeps": 12, "reward": {"target_speed": 1.5}}})
+    assert cfg.env.episode_seconds == 15.0 and cfg.env.substeps == 12
     assert cfg.env.reward.target_speed == 1.5
     assert cfg.env.reward.weights == TrainConfig().env.reward.weights
     assert cfg.env == TrainConfig(env=EnvConfig(
-        episode_seconds=15.0, action_mode="residual", stall_seconds=2.0,
+        episode_seconds=15.0, action_mode="residual", substeps=12,
         reward=dataclasses.replace(EnvConfig().reward, target_speed=1.5))).env
     # and a bad value inside it still names the field
     with pytest.raises(ConfigError, match="env.grid.dx"):
@@ -210,10 +210,11 @@ def test_the_leaf_fields_are_the_free_form_mappings_of_a_training_config():
         return found
 
     assert mappings(TrainConfig) == LEAF_FIELDS == {"experts", "task_weights", "terrain_params",
-                                                 "train_terrains", "train_weights"}
+                                                 "terrains", "reward_weights"}
     assert is_leaf("terrain_params", {"a": 1}) and is_leaf("experts", {})
-    assert is_leaf("train_terrains", {"incline": {"ramp_length": [6, 10]}})
-    assert is_leaf("env.reward.train_weights", {"pose": 0.25}) and not is_leaf("env.reward", {})
+    assert is_leaf("terrains", {"incline": {"ramp_length": [6, 10]}})
+    assert is_leaf("env.training.reward_weights", {"pose": 0.25})
+    assert not is_leaf("env.training", {})
     assert is_leaf("ppo", 3) and not is_leaf("ppo", {"lr": 1e-4})
 
 
@@ -222,10 +223,11 @@ def test_training_weights_are_set_whole_over_the_defaults():
     from plaid.train.runner import TrainConfig
 
     config = apply_overrides(TrainConfig(),
-                             ['env.reward.train_weights={"velocity": 0.3, "pose": 0.35}'])
-    assert config.env.reward.train_weights == RewardWeights(velocity=0.3, pose=0.35)
+                             ['env.training.reward_weights={"velocity": 0.3, "pose": 0.35}'])
+    assert config.env.training.reward_weights == RewardWeights(velocity=0.3, pose=0.35)
     assert config.env.reward.weights == RewardWeights()
     back = from_dict(TrainConfig, parse_yaml(dump_yaml(to_dict(config))))
-    assert back == config and to_dict(TrainConfig())["env"]["reward"]["train_weights"] is None
-    with pytest.raises(ConfigError, match=r"env\.reward\.train_weights.*sum to 1"):
-        apply_overrides(TrainConfig(), ['env.reward.train_weights={"velocity": 0.3}'])
+    assert back == config
+    assert to_dict(TrainConfig())["env"]["training"]["reward_weights"] is None
+    with pytest.raises(ConfigError, match=r"env\.training\.reward_weights.*sum to 1"):
+        apply_overrides(TrainConfig(), ['env.training.reward_weights={"velocity": 0.3}'])

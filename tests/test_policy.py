@@ -61,8 +61,8 @@ def test_its_env_is_the_measured_one_in_its_action_mode(run):
     env = policy.make_env(max_episode_steps=45)
     assert env.spec.id == "plaid/Biped-steps-v0"
     config = env.unwrapped.config
-    assert config.action_mode == "residual" and config.stall_seconds == 0.0
-    assert config.terrain == "steps" and not config.curriculum.enabled
+    assert config.action_mode == "residual" and config.training.stall_seconds == 0.0
+    assert config.terrain == "steps" and not config.training.curriculum.enabled
     assert policy.make_env("gaps").unwrapped.config.terrain == "gaps"
     # an episode in it is the episode of a one-env batch of the same config and seed
     obs, _ = env.reset(seed=7)

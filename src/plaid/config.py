@@ -27,10 +27,12 @@ from typing import Any, TypeVar
 from ruamel.yaml import YAML
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
+from plaid.compat import ENV_FIELDS_MOVED, MovedFieldError, move_fields, moved_path
+
 T = TypeVar("T")
 
-LEAF_FIELDS = frozenset({"experts", "task_weights", "terrain_params", "train_terrains",
-                         "train_weights"})
+LEAF_FIELDS = frozenset({"experts", "task_weights", "terrain_params", "terrains",
+                         "reward_weights"})
 """The config fields (at any depth) whose value is one mapping, not a section of fields to look
 into: a distillation's ``task -> expert``, a multi-task run's ``task -> share of the envs``, a
 terrain's overrides, the training-only terrains and the training reward's weights (optional:
@@ -39,11 +41,16 @@ None, or the weights it names over their defaults).
 ``stages``) sets them whole."""
 
 
+_OLD_LEAVES = frozenset(old.rsplit(".", 1)[-1] for old, new in ENV_FIELDS_MOVED.items()
+                        if new.rsplit(".", 1)[-1] in LEAF_FIELDS)
+"""The old names of fields of :data:`LEAF_FIELDS` (``train_terrains``, ``train_weights``)."""
+
+
 def is_leaf(key: str, value: Any) -> bool:
     """Whether the config value ``value`` under ``key`` (a field's name, or a dotted path to
     it) is one value rather than a section of fields to look into: anything but a mapping, and
-    the mappings of :data:`LEAF_FIELDS`."""
-    return not isinstance(value, dict) or key.rsplit(".", 1)[-1] in LEAF_FIELDS
+    the mappings of :data:`LEAF_FIELDS` (under their old names too)."""
+    return not isinstance(value, dict) or key.rsplit(".", 1)[-1] in LEAF_FIELDS | _OLD_LEAVES
 
 
 class ConfigError(ValueError):
@@ -188,9 +195,16 @@ def from_dict(cls: type[T], data: dict, path: str = "", base: T | None = None) -
 
     The defaults are ``base``'s values when it is given, and otherwise the fields' own: so a
     mapping for a nested config starts from the *field's* default, not its class's (``env:
-    {stall_seconds: 2}`` in a training config keeps ``TrainConfig.env``'s 15 s episodes)."""
+    {substeps: 12}`` in a training config keeps ``TrainConfig.env``'s 15 s episodes). A class's
+    ``moved_fields`` (old dotted name -> new, ``plaid.compat``) are read under their new names."""
     if not isinstance(data, dict):
         raise ConfigError(f"{path or cls.__name__}: expected a mapping, got {type(data).__name__}")
+    moved = getattr(cls, "moved_fields", None)
+    if moved:
+        try:
+            data = move_fields(data, moved, path)
+        except MovedFieldError as err:
+            raise ConfigError(str(err)) from None
     prepare = getattr(cls, "prepare_dict", None)  # a class may derive fields before checks
     if prepare is not None:
         data = prepare(dict(data))
@@ -261,9 +275,22 @@ def check_seed(seed, where: str) -> None:
         raise ValueError(f"{where}: a seed must be an integer >= 0, got {seed!r}")
 
 
+def _new_path(cls: type, parts: list[str]) -> list[str]:
+    """The dotted path ``parts`` into the dataclass ``cls`` with every field that moved (a
+    section's ``moved_fields``) under its new name."""
+    out: list[str] = []
+    while parts and dataclasses.is_dataclass(cls):
+        parts = moved_path(parts, getattr(cls, "moved_fields", None) or {})
+        hint = typing.get_type_hints(cls).get(parts[0])
+        out.append(parts.pop(0))
+        cls = next((a for a in typing.get_args(hint) if dataclasses.is_dataclass(a)), hint)
+    return out + parts
+
+
 def apply_overrides(config: T, overrides: list[str], fields: dict | None = None) -> T:
     """``config`` with top-level ``fields`` replaced and ``a.b.c=value`` overrides applied
-    (values parsed as YAML 1.2), validated once, after all of them."""
+    (values parsed as YAML 1.2), validated once, after all of them. A field that moved
+    (``plaid.compat``) may be named the old way."""
     data = to_dict(config)
     data.update(to_dict(fields or {}))
     for item in overrides:
@@ -271,7 +298,7 @@ def apply_overrides(config: T, overrides: list[str], fields: dict | None = None)
             raise ConfigError(f"override {item!r} must look like field.path=value")
         key, raw = item.split("=", 1)
         node = data
-        parts = key.strip().split(".")
+        parts = _new_path(type(config), key.strip().split("."))
         for i, part in enumerate(parts[:-1]):
             if not isinstance(node.get(part), dict):
                 raise ConfigError(f"override {key!r}: {'.'.join(parts[:i + 1])!r} is not a "

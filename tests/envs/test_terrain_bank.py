@@ -9,6 +9,7 @@ from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.biped import NUM_JOINTS
 from plaid.physics.terrain import make_config
 from plaid.task import observations as O
+from plaid.task.shaping import TrainingShaping
 
 
 def test_each_env_has_its_own_terrain_and_a_new_one_every_episode():
@@ -38,17 +39,18 @@ def test_terrain_observation_samples_the_ground_ahead():
     assert obs[0, O.TERRAIN][-1] > 0.1  # the incline rises ahead (it starts 2 m out)
 
 
-def test_train_terrains_apply_to_training_envs_of_their_kind_and_never_to_evaluation():
+def test_training_terrains_apply_to_training_envs_of_their_terrain_and_never_to_evaluation():
     ramps = {"ramp_length": [6.0, 10.0]}
     cfg = EnvConfig(terrain="steps", terrain_params={"step_height": [0.1, 0.1]},
-                    train_terrains={"incline": ramps, "steps": {"up_probability": 1.0}})
-    # over terrain_params for the env's own terrain, alone for the other kinds
+                    training=TrainingShaping(terrains={"incline": ramps,
+                                                       "steps": {"up_probability": 1.0}}))
+    # over terrain_params for the env's own terrain, alone for the other terrains
     assert cfg.terrain_config("steps").step_height == (0.1, 0.1)
     assert cfg.terrain_config("steps").up_probability == 1.0
     assert cfg.terrain_config("incline").ramp_length == (6.0, 10.0)
     assert cfg.terrain_config("gaps") == make_config("gaps")
     measured = cfg.for_evaluation()
-    assert measured.train_terrains == {}
+    assert measured.training.terrains == {}
     assert measured.terrain_config("incline").ramp_length is None  # the paper's incline
     # a multi-task env builds its incline envs' terrains with the ramps: a top in sight
     env = BipedVectorEnv(2, cfg, terrains_per_env=["incline", "flat"], seed=0)
@@ -98,8 +100,8 @@ def test_the_boxes_follow_the_biped_and_go_back_to_the_start_at_a_reset():
 def test_a_seeded_reset_repeats_the_terrains_with_the_curriculum_on():
     from plaid.task.levels import CurriculumConfig
 
-    config = EnvConfig(terrain="steps", episode_seconds=1.0,
-                       curriculum=CurriculumConfig(enabled=True, start=0.3))
+    config = EnvConfig(terrain="steps", episode_seconds=1.0, training=TrainingShaping(
+        curriculum=CurriculumConfig(enabled=True, start=0.3)))
     env = BipedVectorEnv(2, config, seed=0)
     env.reset(seed=0)
     heights = env.bank.heights.copy()

@@ -12,6 +12,7 @@ from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.biped import BODIES, NUM_JOINTS
 from plaid.task import observations as O
 from plaid.task.reward import RewardConfig, RewardWeights
+from plaid.task.shaping import TrainingShaping
 
 
 def tracking_actions(env: BipedVectorEnv) -> np.ndarray:
@@ -205,11 +206,12 @@ def test_actions_are_clipped_to_the_unit_box():
 
 
 def test_evaluation_scores_the_reward_without_its_speed_gate_or_training_weights():
-    reward = RewardConfig(target_speed=1.2, speed_gate=0.5,
-                          train_weights=RewardWeights(pose=0.35, velocity=0.3))
-    cfg = EnvConfig(action_mode="residual", reward=reward, episode_seconds=1.0)
+    shaping = TrainingShaping(speed_gate=0.5,
+                              reward_weights=RewardWeights(pose=0.35, velocity=0.3))
+    cfg = EnvConfig(action_mode="residual", reward=RewardConfig(target_speed=1.2),
+                    training=shaping, episode_seconds=1.0)
     measured = cfg.for_evaluation()
-    assert measured.reward == RewardConfig(target_speed=1.2)
+    assert measured.training == TrainingShaping()
     # the same steps pay the ungated reward in the measured env; the gated one pays less
     rewards = {}
     for name, config in (("gated", cfg), ("measured", measured),
@@ -307,12 +309,11 @@ def test_without_autoreset_an_ended_env_stays_as_it_ended_and_the_rest_go_on():
 
 
 def test_foothold_charges_a_toe_over_a_gap_in_training_and_never_in_evaluation():
-    reward = RewardConfig(foothold=0.25)
-    cfg = EnvConfig(terrain="gaps", ground="heightfield", reward=reward, episode_seconds=1.0)
-    assert cfg.for_evaluation().reward == RewardConfig()
+    cfg = EnvConfig(terrain="gaps", ground="heightfield", episode_seconds=1.0,
+                    training=TrainingShaping(foothold=0.25))
+    assert cfg.for_evaluation().training == TrainingShaping()
     rewards, hanging = {}, None
-    for name, config in (("shaped", cfg), ("plain", dataclasses.replace(cfg,
-                                                                        reward=RewardConfig()))):
+    for name, config in (("shaped", cfg), ("plain", cfg.for_evaluation())):
         env = BipedVectorEnv(2, config, num_threads=1, seed=5)
         env.reset(seed=5)
         # env 0's biped stands with its right toe over the middle of the first gap

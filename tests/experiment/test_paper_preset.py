@@ -60,7 +60,8 @@ def test_every_rl_stage_uses_ptd_and_every_stage_absolute_actions(jobs):
         # the distillations too: their experts' actions are absolute PD targets
         assert c.env.action_mode == "absolute", job.stage.name
         # the paper had neither a terrain curriculum nor a stall termination
-        assert not c.env.curriculum.enabled and c.env.stall_seconds == 0.0, job.stage.name
+        assert not c.env.training.curriculum.enabled, job.stage.name
+        assert c.env.training.stall_seconds == 0.0, job.stage.name
 
 
 def test_every_stage_has_the_released_codes_reward(jobs):
@@ -70,8 +71,8 @@ def test_every_stage_has_the_released_codes_reward(jobs):
         scales = to_dict(reward.scales)
         assert {k: scales[k] for k in CODE_SCALES} == pytest.approx(CODE_SCALES), job.stage.name
         # plaid's one change to it: the speed gate, for training only
-        assert reward.speed_gate == 0.5 and reward.target_speed == 1.0
-        assert job.config.env.for_evaluation().reward.speed_gate == 0.0
+        assert job.config.env.training.speed_gate == 0.5 and reward.target_speed == 1.0
+        assert job.config.env.for_evaluation().training.speed_gate == 0.0
 
 
 def test_the_reward_weights_sum_to_one(paper):
@@ -81,10 +82,11 @@ def test_the_reward_weights_sum_to_one(paper):
 
 def test_the_env_is_the_trainers_but_for_actions_and_reward(paper):
     # a train.env mapping starts from the trainer's env (15 s episodes): the preset changes
-    # the actions and the reward, and nothing else by accident
+    # the actions, the reward and its speed gate, and nothing else by accident
     changed = differences(to_dict(TrainConfig().env), to_dict(paper.train.env))
     assert "action_mode" in changed
-    assert all(k == "action_mode" or k.startswith("reward.") for k in changed), changed
+    assert all(k in ("action_mode", "training.speed_gate") or k.startswith("reward.")
+               for k in changed), changed
     assert paper.train.env.episode_seconds == TrainConfig().env.episode_seconds
 
 
@@ -94,14 +96,15 @@ def test_everything_else_is_the_plaid_presets(paper):
     # PPO's settings are unused by a PTD learner; the paper has no stopping rule; its ground
     # is the height field, the terrain's own shape, at the default's finer physics step (the
     # main job's boxes and 12 substeps are its speed)
-    assert all(k in ("algo", "env.action_mode", "env.train_terrains", "stop_success",
-                     "stop_rule", "env.ground", "env.substeps")
+    assert all(k in ("algo", "env.action_mode", "env.training.terrains",
+                     "env.training.speed_gate", "stop_success", "stop_rule", "env.ground",
+                     "env.substeps")
                or k.startswith(("env.reward.", "ppo.")) for k in changed), changed
     assert paper.train.stop_success == 0.0
     assert paper.train.env.ground == "heightfield" and plaid.train.env.ground == "boxes"
     assert paper.train.env.substeps == 16 and plaid.train.env.substeps == 12
     # the paper trains on its own terrains: plaid's inclines that end are plaid's
-    assert paper.train.env.train_terrains == {} and plaid.train.env.train_terrains
+    assert paper.train.env.training.terrains == {} and plaid.train.env.training.terrains
     assert paper.distill == plaid.distill and paper.evaluation == plaid.evaluation
     assert paper.train.distill == plaid.train.distill
     # one per-stage rule: the fresh flat policy starts at the clip (plaid's tl_incline

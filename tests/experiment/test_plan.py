@@ -85,12 +85,13 @@ def test_per_stage_overrides_apply_to_their_stage_only():
     # a dotted override of a mapping field sets it whole, the weights it does not name at
     # their defaults; the stage trains on them and is scored on the paper's
     fast = from_dict(ExperimentConfig, {"stages": {"tl_incline": {
-        "env.reward.train_weights": {"velocity": 0.4, "pose": 0.25}}}})
+        "env.training.reward_weights": {"velocity": 0.4, "pose": 0.25}}}})
     chain = {s.name: s for s in plan("plaid", fast)}
     incline = stage_config(chain["tl_incline"], 0, fast).env
-    assert incline.reward.train_weights == RewardWeights(velocity=0.4, pose=0.25)
+    assert incline.training.reward_weights == RewardWeights(velocity=0.4, pose=0.25)
     assert incline.for_evaluation().reward == RewardConfig()
-    assert stage_config(chain["tl_steps"], 0, fast).env.reward.train_weights is None
+    assert incline.for_evaluation().training.reward_weights is None
+    assert stage_config(chain["tl_steps"], 0, fast).env.training.reward_weights is None
     typo = from_dict(ExperimentConfig, {"stages": {"tl_gapz": {"total_steps": 5}}})
     with pytest.raises(ConfigError, match="no stage named 'tl_gapz'"):
         check_stage_names(typo, ["plaid"])
@@ -211,16 +212,16 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
 
 
 MAIN_JOB_KEYS = {
-    "float32": {"rl_flat": "fd85a95586", "tl_incline": "691092fb11",
-                "distill_incline": "326ab5dbe2", "tl_steps": "f1f799b49d",
-                "distill_steps": "a3e772c399", "tl_slopes": "5de2ebebb8",
-                "distill_slopes": "3409fc191d", "tl_gaps": "8d7afc317a",
-                "distill_gaps": "9116f32021"},
-    "bfloat16": {"rl_flat": "46a29bab88", "tl_incline": "81be54e93c",
-                 "distill_incline": "0bd580425d", "tl_steps": "9e5592e6f0",
-                 "distill_steps": "e7db2c7dce", "tl_slopes": "3b4f526be1",
-                 "distill_slopes": "31da3fef70", "tl_gaps": "111ba86e81",
-                 "distill_gaps": "c1c9754983"},
+    "float32": {"rl_flat": "24573d10fb", "tl_incline": "3aefb9e1e8",
+                "distill_incline": "c07b421add", "tl_steps": "37482fe41d",
+                "distill_steps": "a4a2e6257f", "tl_slopes": "f234a631f8",
+                "distill_slopes": "d5d965de33", "tl_gaps": "8e721b9ee7",
+                "distill_gaps": "cc017696c7"},
+    "bfloat16": {"rl_flat": "b2273a5980", "tl_incline": "c3edca6dbb",
+                 "distill_incline": "cf734cf855", "tl_steps": "5a619bb1fa",
+                 "distill_steps": "68e5ce15ec", "tl_slopes": "735459318c",
+                 "distill_slopes": "129dd05cc7", "tl_gaps": "c89b9167eb",
+                 "distill_gaps": "9ac257f480"},
 }
 
 
@@ -242,8 +243,8 @@ RUN_6 = Path(__file__).with_name("run6.yaml")
 
 
 def test_a_ground_of_boxes_or_another_stop_rule_is_another_computation(tmp_path):
-    # run 6's preset (docs/RESULTS.md) at the neutral values of fields added since: a value
-    # off neutral changes every key
+    # run 6's preset (docs/RESULTS.md, and written the way plaid named its fields then) at the
+    # neutral values of fields added since: a value off neutral changes every key
     config = load_experiment(RUN_6)
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, config, tmp_path)}
     boxes = from_dict(ExperimentConfig, {**to_dict(config),

@@ -12,6 +12,7 @@ from plaid.envs.vector import BipedVectorEnv
 from plaid.physics.biped import BODIES, NUM_JOINTS
 from plaid.task import observations as obs_layout
 from plaid.task.levels import CurriculumConfig, next_levels, stalled, sunk
+from plaid.task.shaping import TrainingShaping
 
 CURRICULUM = CurriculumConfig(enabled=True, start=0.5, step=0.1, up_fraction=0.8,
                               down_fraction=0.4)
@@ -66,13 +67,13 @@ def test_bad_curriculum_configs_name_the_field(bad):
 
 def test_bad_stall_settings_are_rejected():
     with pytest.raises(ValueError, match="stall_seconds"):
-        EnvConfig(stall_seconds=-1.0)
-    with pytest.raises(ValueError, match="stall_seconds"):
-        EnvConfig(stall_seconds=0.001)  # less than one control step
+        TrainingShaping(stall_seconds=-1.0)
+    with pytest.raises(ValueError, match="training.stall_seconds"):
+        EnvConfig(training=TrainingShaping(stall_seconds=0.001))  # less than one control step
     with pytest.raises(ValueError, match="stall_distance"):
-        EnvConfig(stall_distance=-0.1)
+        TrainingShaping(stall_distance=-0.1)
     with pytest.raises(ValueError, match="sink_depth"):
-        EnvConfig(sink_depth=-0.05)
+        TrainingShaping(sink_depth=-0.05)
 
 
 def _run(env: BipedVectorEnv, steps: int, actions=None):
@@ -88,8 +89,8 @@ def _run(env: BipedVectorEnv, steps: int, actions=None):
 def test_stall_termination_fires_on_a_biped_held_in_place():
     # the clip's pose tracked in place with no forward push: the root advances only by the
     # initial velocity, far less than 5 m in the first 0.5 s window
-    config = EnvConfig(action_mode="residual", stall_seconds=0.5, stall_distance=5.0,
-                       episode_seconds=10.0)
+    config = EnvConfig(action_mode="residual", episode_seconds=10.0,
+                       training=TrainingShaping(stall_seconds=0.5, stall_distance=5.0))
     env = BipedVectorEnv(2, config, num_threads=1, seed=0)
     env.reset(seed=0)
     infos = _run(env, 15)
@@ -101,8 +102,8 @@ def test_stall_termination_fires_on_a_biped_held_in_place():
 
 def test_stall_termination_does_not_fire_on_a_biped_that_advances():
     # the same 15 steps: at 1 m/s the root covers ~0.5 m, more than the 0.1 m asked
-    config = EnvConfig(action_mode="residual", stall_seconds=0.5, stall_distance=0.1,
-                       episode_seconds=10.0)
+    config = EnvConfig(action_mode="residual", episode_seconds=10.0,
+                       training=TrainingShaping(stall_seconds=0.5, stall_distance=0.1))
     env = BipedVectorEnv(2, config, num_threads=1, seed=0)
     env.reset(seed=0)
     infos = _run(env, 15)
@@ -130,23 +131,24 @@ def _lowered_into_a_gap(config: EnvConfig) -> BipedVectorEnv:
 
 
 def test_sink_termination_ends_the_episode_of_a_foot_in_a_gap_at_once():
-    config = EnvConfig(terrain="gaps", action_mode="residual", sink_depth=0.05,
-                       episode_seconds=10.0)
+    config = EnvConfig(terrain="gaps", action_mode="residual", episode_seconds=10.0,
+                       training=TrainingShaping(sink_depth=0.05))
     *_, (terminated, _, info) = _run(_lowered_into_a_gap(config), 1)
     assert terminated.tolist() == [True, False]
     assert info["sunk"].tolist() == [True, False] and not info["fallen"].any()
     # without the rule the same biped is still falling into the gap, not yet fallen
-    off = _lowered_into_a_gap(dataclasses.replace(config, sink_depth=0.0))
+    off = _lowered_into_a_gap(dataclasses.replace(config, training=TrainingShaping()))
     *_, (terminated, _, info) = _run(off, 1)
     assert not terminated.any() and not info["sunk"].any()
 
 
 def test_sink_termination_never_fires_on_flat_ground_or_in_evaluation():
-    config = EnvConfig(action_mode="residual", sink_depth=0.02, episode_seconds=10.0)
+    config = EnvConfig(action_mode="residual", episode_seconds=10.0,
+                       training=TrainingShaping(sink_depth=0.02))
     env = BipedVectorEnv(2, config, num_threads=1, seed=0)
     env.reset(seed=0)
     assert not any(info["sunk"].any() for *_, info in _run(env, 30))
-    assert config.for_evaluation().sink_depth == 0.0
+    assert config.for_evaluation().training.sink_depth == 0.0
 
 
 def _rise_deg(profile) -> float:
@@ -155,7 +157,8 @@ def _rise_deg(profile) -> float:
 
 def test_curriculum_levels_set_the_terrain():
     # at level 0.5 the incline has half its angle: 10-12.5 degrees
-    config = EnvConfig(terrain="incline", curriculum=CurriculumConfig(enabled=True, start=0.5))
+    config = EnvConfig(terrain="incline", training=TrainingShaping(
+        curriculum=CurriculumConfig(enabled=True, start=0.5)))
     env = BipedVectorEnv(3, config, num_threads=1, seed=1)
     env.reset(seed=1)
     np.testing.assert_array_equal(env.levels, [0.5, 0.5, 0.5])
@@ -168,7 +171,7 @@ def test_curriculum_levels_move_with_the_outcome():
     curriculum = CurriculumConfig(enabled=True, start=0.0, step=0.25, up_fraction=0.6,
                                   down_fraction=0.4)
     config = EnvConfig(terrain="incline", action_mode="residual", episode_seconds=0.5,
-                       curriculum=curriculum)
+                       training=TrainingShaping(curriculum=curriculum))
     env = BipedVectorEnv(2, config, num_threads=1, seed=1)
     env.reset(seed=1)
     assert all(abs(_rise_deg(p)) < 1e-9 for p in env.profiles)
@@ -181,7 +184,8 @@ def test_curriculum_levels_move_with_the_outcome():
     assert all(5.0 - 1e-6 <= _rise_deg(p) <= 6.25 + 1e-6 for p in env.profiles)
     # an env that falls goes down: collapse every joint
     config = EnvConfig(terrain="incline", action_mode="residual", episode_seconds=10.0,
-                       curriculum=CurriculumConfig(enabled=True, start=0.5, step=0.25))
+                       training=TrainingShaping(
+                           curriculum=CurriculumConfig(enabled=True, start=0.5, step=0.25)))
     env2 = BipedVectorEnv(1, config, num_threads=1, seed=1)
     env2.reset(seed=1)
     for *_, info in _run(env2, 300, actions=np.full((1, NUM_JOINTS), -1.0)):
@@ -200,7 +204,8 @@ def test_without_a_curriculum_every_level_is_the_full_range():
 
 def test_levels_survive_get_state_and_set_state():
     config = EnvConfig(terrain="steps", action_mode="residual", episode_seconds=0.5,
-                       curriculum=CurriculumConfig(enabled=True, start=0.3))
+                       training=TrainingShaping(
+                           curriculum=CurriculumConfig(enabled=True, start=0.3)))
     env = BipedVectorEnv(2, config, num_threads=1, seed=2)
     env.reset(seed=2)
     _run(env, 20)

@@ -7,6 +7,7 @@ import pytest
 
 from plaid.task.reward import (JOINT_WEIGHTS, TERMS, RewardConfig, RewardScales, RewardWeights,
                                hanging_soles, reward_terms, total_reward)
+from plaid.task.shaping import TrainingShaping
 
 
 def call(config=RewardConfig(), **changes):
@@ -95,25 +96,28 @@ def test_training_weights_replace_the_weights_by_hand():
     terms = {k: np.ones(2) for k in TERMS}
     terms["pose"], terms["velocity"] = np.full(2, 0.5), np.zeros(2)
     np.testing.assert_allclose(total_reward(RewardConfig(), terms), 0.45 * 0.5 + 0.35)
-    trained = RewardConfig(train_weights=RewardWeights(pose=0.35, velocity=0.3))
-    np.testing.assert_allclose(total_reward(trained, terms), 0.35 * 0.5 + 0.35)
+    trained = RewardWeights(pose=0.35, velocity=0.3)
+    np.testing.assert_allclose(total_reward(RewardConfig(), terms, weights=trained),
+                               0.35 * 0.5 + 0.35)
     with pytest.raises(ValueError, match="sum to 1"):
-        RewardConfig(train_weights=RewardWeights(velocity=0.3))
+        TrainingShaping(reward_weights=RewardWeights(velocity=0.3))
 
 
 def test_speed_gate_pays_for_progress_by_hand():
     # perfect imitation (sum 1) at 0, 0.5, 1 and 2 m/s, and backwards
     terms = {k: np.ones(5) for k in TERMS}
     v = np.array([0.0, 0.5, 1.0, 2.0, -1.0])
-    np.testing.assert_allclose(total_reward(RewardConfig(), terms, v), 1.0)  # no gate
-    full = RewardConfig(speed_gate=1.0)
-    np.testing.assert_allclose(total_reward(full, terms, v), [0.0, 0.5, 1.0, 1.0, 0.0])
-    half = RewardConfig(speed_gate=0.5)
-    np.testing.assert_allclose(total_reward(half, terms, v), [0.5, 0.75, 1.0, 1.0, 0.5])
+    reward = RewardConfig()
+    np.testing.assert_allclose(total_reward(reward, terms, v), 1.0)  # no gate
+    np.testing.assert_allclose(total_reward(reward, terms, v, speed_gate=1.0),
+                               [0.0, 0.5, 1.0, 1.0, 0.0])
+    np.testing.assert_allclose(total_reward(reward, terms, v, speed_gate=0.5),
+                               [0.5, 0.75, 1.0, 1.0, 0.5])
+    # the gate's progress is against the target speed: 1 at 2 m/s of a 2 m/s target
+    np.testing.assert_allclose(total_reward(RewardConfig(target_speed=2.0), terms, v,
+                                            speed_gate=1.0), [0.0, 0.25, 0.5, 1.0, 0.0])
     with pytest.raises(ValueError, match="velocity"):
-        total_reward(full, terms)
-    with pytest.raises(ValueError, match="speed_gate"):
-        RewardConfig(speed_gate=1.5)
+        total_reward(reward, terms, speed_gate=1.0)
 
 
 def test_hanging_soles_by_hand():
@@ -137,10 +141,7 @@ def test_foothold_takes_a_share_of_the_reward_per_hanging_sole_by_hand():
     terms = {k: np.full(4, 0.8) for k in TERMS}  # a reward of 0.8 before the foothold
     hanging = np.array([0, 1, 2, 5])
     np.testing.assert_allclose(total_reward(RewardConfig(), terms, hanging=hanging), 0.8)
-    shaped = RewardConfig(foothold=0.25)
-    np.testing.assert_allclose(total_reward(shaped, terms, hanging=hanging),
-                               [0.8, 0.6, 0.4, 0.0])
+    np.testing.assert_allclose(total_reward(RewardConfig(), terms, hanging=hanging,
+                                            foothold=0.25), [0.8, 0.6, 0.4, 0.0])
     with pytest.raises(ValueError, match="hanging"):
-        total_reward(shaped, terms)
-    with pytest.raises(ValueError, match="foothold"):
-        RewardConfig(foothold=-0.1)
+        total_reward(RewardConfig(), terms, foothold=0.25)

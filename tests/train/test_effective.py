@@ -30,7 +30,7 @@ def test_runtime_fields_and_neutral_fields_are_left_out():
     for name in ("torch_threads", "physics_threads", "checkpoint_seconds", "stop_rule"):
         assert name not in data
     assert "policy_average" not in data["ppo"]
-    assert "foothold" not in data["env"]["reward"]
+    assert "foothold" not in data["env"]["training"]
     assert "ground" not in data["env"] and "ground_boxes" not in data["env"]
     assert "clip_init_epochs" not in data  # no clip fit: its epochs mean nothing
     assert data["seed"] == 0 and data["ppo"]["epochs"] == 3  # what it computes stays

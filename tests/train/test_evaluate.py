@@ -9,6 +9,7 @@ import pytest
 
 from plaid.envs.config import EnvConfig
 from plaid.task.levels import CurriculumConfig
+from plaid.task.shaping import TrainingShaping
 from plaid.train.evaluate import Evaluator, better, locomotion_measures, wilson_interval
 
 EVAL_ENV = EnvConfig(episode_seconds=15.0, action_mode="residual")
@@ -82,12 +83,13 @@ def test_the_evaluator_reports_success_from_its_own_episodes():
 
 def test_the_evaluator_uses_the_full_ranges_and_no_stall_termination():
     # trained with a curriculum at level 0 and a stall rule no biped can meet...
-    trained = dataclasses.replace(EVAL_ENV, stall_seconds=0.5, stall_distance=50.0,
-                                  curriculum=CurriculumConfig(enabled=True, start=0.0))
+    trained = dataclasses.replace(EVAL_ENV, training=TrainingShaping(
+        stall_seconds=0.5, stall_distance=50.0,
+        curriculum=CurriculumConfig(enabled=True, start=0.0)))
     evaluator = Evaluator(trained, "incline", 2, 1.0, seed=4, num_threads=1)
     # ...it is measured on the paper's 20-25 degree inclines, and nothing stalls
     assert evaluator.env.levels.tolist() == [1.0, 1.0]
-    assert evaluator.env.config.stall_seconds == 0.0
+    assert evaluator.env.config.training == TrainingShaping()
     result = evaluator(zeros)
     assert result["fall_rate"] == 0.0 and result["seconds"] == pytest.approx(1.0)
 

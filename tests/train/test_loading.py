@@ -101,12 +101,13 @@ def test_another_terrain_reward_shaping_and_physics_load_and_a_blind_init_turns_
         tmp_path):
     trained = dataclasses.replace(
         RUN, task="incline", env=dataclasses.replace(
-            RUN.env, terrain="incline", terrain_params={"angle_deg": [10, 15]},
-            train_terrains={"incline": {"ramp_length": [6, 10]}}, substeps=12, ground="boxes",
-            stall_seconds=2.0, sink_depth=0.1, episode_seconds=10.0, max_joint_speed=150.0,
-            reward=dataclasses.replace(RUN.env.reward, target_speed=1.2,
-                                      train_weights={"velocity": 0.4}),
-            curriculum=dataclasses.replace(RUN.env.curriculum, enabled=True),
+            RUN.env, terrain="incline", terrain_params={"angle_deg": [10, 15]}, substeps=12,
+            ground="boxes", episode_seconds=10.0, max_joint_speed=150.0,
+            reward=dataclasses.replace(RUN.env.reward, target_speed=1.2),
+            training=dataclasses.replace(
+                RUN.env.training, terrains={"incline": {"ramp_length": [6, 10]}},
+                stall_seconds=2.0, sink_depth=0.1, reward_weights={"velocity": 0.4},
+                curriculum=dataclasses.replace(RUN.env.training.curriculum, enabled=True)),
             random_start_phase=False))
     init = write_checkpoint(tmp_path / "init.pt", trained)
     sighted = dataclasses.replace(RUN, init=str(init), net=dataclasses.replace(NET, kind="sighted"))

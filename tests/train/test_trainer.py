@@ -757,11 +757,11 @@ def test_an_auto_update_dtype_is_resolved_and_written_as_the_dtype_used(native, 
 
 
 def test_a_run_with_foothold_shaping_logs_its_hanging_soles(tmp_path, tiny_run):
-    from plaid.task.reward import RewardConfig
+    from plaid.task.shaping import TrainingShaping
 
     shaped = dataclasses.replace(TINY, task="gaps", total_steps=STEPS_PER_UPDATE * 2,
                                  eval_every=0, env=dataclasses.replace(
-                                     TINY.env, reward=RewardConfig(foothold=0.25)))
+                                     TINY.env, training=TrainingShaping(foothold=0.25)))
     train(shaped, tmp_path / "shaped")
     rows = read_csv(tmp_path / "shaped" / "progress.csv")
     assert all(0 <= float(r["hanging_soles"]) <= 4 for r in rows)

@@ -27,7 +27,7 @@
 # neither (the `plaid` preset needs both to get the biped up the 20-25 degree incline: without
 # them its PPO experts stood at the foot of the slope, so this one may well too). No stopping
 # rule either: every stage trains to its budget, as in the paper. And the paper's inclines:
-# the `plaid` preset's training inclines end (`env.train_terrains`), these do not.
+# the `plaid` preset's training inclines end (`env.training.terrains`), these do not.
 tasks: [flat, incline, steps, slopes, gaps]
 blind_tasks: [flat, incline]  # the paper's: blind nets for flat and incline (section 8.1),
                               # terrain inputs injected at the first distillation
@@ -91,7 +91,7 @@ train:
                 root_height: 0.1, torque: 0.0}
       scales: {pose: 2.0, joint_velocity: 0.005, velocity: 1.0, end_effector: 40.0,
                root_height: 10.0}
-      speed_gate: 0.5
+    training: {speed_gate: 0.5}
 stages:
   rl_flat:                    # the one fresh policy starts at the clip: its mean fitted to the
     clip_init_steps: 32768    # clip's PD targets (MSE 0.25 -> 0.0002); so fitted, absolute

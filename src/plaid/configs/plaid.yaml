@@ -17,9 +17,10 @@ stages:                       # some skills get other budgets; a transfer stage 
   rl_flat: {eval_episodes: 0, stop_success: 0}  # its budget is one evaluation: scoring is it
   tl_incline:                 # it has learned (stop_success below)
     total_steps: 2000000      # 20-25 degrees: only a terrain curriculum gets the biped up it
-    env.stall_seconds: 2.0    # and it may not stand still on the way: 0.5 m every 2 s
-    env.curriculum.enabled: true
-    env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # speed paid twice the paper's in
+    env.training:             # and it may not stand still on the way: 0.5 m every 2 s
+      stall_seconds: 2.0
+      curriculum: {enabled: true}
+      reward_weights: {velocity: 0.4, pose: 0.25}  # speed paid twice the paper's in
                               # training (scored on the paper's): 70.3 m per 100 s, not 61.3
     success_fraction: 0.6     # learned = 60 m per 100 s without a fall, the incline's bar (the
     eval_every: 204800        # 80 m of a crossing came only at 2M): on boxes it stopped at
@@ -35,12 +36,13 @@ stages:                       # some skills get other budgets; a transfer stage 
     total_steps: 3276800      # it was a 0.70 expert), exploring as a flat expert does: the
     init_min_std: 0.33        # distilled student's std (0.14) made a 0.78 gaps expert, 0.33 a
                               # 0.92 one (60 episodes, docs/DECISIONS.md, "Gaps");
-    env.reward.train_weights: {velocity: 0.4, pose: 0.25}  # and trained, as the incline, on
-                              # speed over the clip's pose (one seed: RESULTS.md, run 5)
     ppo.policy_average: 0.95  # the expert it keeps is the average of its last ~20 updates,
                               # not the last one (DECISIONS.md, "The gaps expert's settings,
                               # and an averaged PPO policy")
-    env.reward.foothold: 0.25 # and a heel or toe at the ground's level over a gap costs a
+    env.training:
+      reward_weights: {velocity: 0.4, pose: 0.25}  # trained, as the incline, on speed over
+                              # the clip's pose (one seed: RESULTS.md, run 5)
+      foothold: 0.25          # and a heel or toe at the ground's level over a gap costs a
                               # quarter of the step's reward, in training only: on seeds 0-2
                               # the final policy crossed 1.00, 1.00, 0.97 of the gaps against
                               # 0.83, 0.97, 0.90 (DECISIONS.md, "Feet clear of a gap's edges")
@@ -69,8 +71,9 @@ train:
                               # not `stop_rule: pooled`, which stopped seed 1's gaps expert at
                               # 0.8 (DECISIONS.md, "A stop rule that pools ...")
   env:                        # training inclines end (6-10 m, then 2-5 m level), as mixed
-    train_terrains:           # terrain's do; scoring keeps the paper's (DECISIONS.md,
-      incline: {ramp_length: [6, 10]}  # "Inclines that end")
+    training:                 # terrain's do; scoring keeps the paper's (DECISIONS.md,
+      terrains:               # "Inclines that end")
+        incline: {ramp_length: [6, 10]}
     ground: boxes             # 1.2x the env's speed of the height field, and the same skills
                               # (DECISIONS.md, "The ground as boxes")
     substeps: 12              # 2.78 ms physics steps, not 16 of 2.08: 29.0 minutes against 37.6

@@ -51,14 +51,14 @@ class Termination:
         """This step's ends: root ``x``, body positions ``pos`` ``(n, bodies, 2)``, ``steps``
         of each episode so far, the terrains' ``surface``, which envs ``fallen`` and ``failed``
         and which were stepped (``active``). A stall window that ends here starts the next."""
-        config = self.config
+        config, training = self.config, self.config.training
         stall = stalled(x, self.stall_x, steps, config.stall_steps,
-                        config.stall_distance) & ~fallen & ~failed
+                        training.stall_distance) & ~fallen & ~failed
         if config.stall_steps:
             window_end = steps % config.stall_steps == 0
             self.stall_x[window_end] = x[window_end]
         grid = config.grid
-        sink = sunk(pos[:, self._feet], surface, grid.x_min, grid.dx, config.sink_depth) \
+        sink = sunk(pos[:, self._feet], surface, grid.x_min, grid.dx, training.sink_depth) \
             & ~fallen & ~failed & ~stall
         terminated = (fallen | failed | stall | sink) & active
         end_of_terrain = x > grid.length - obs_layout.TERRAIN_AHEAD - 1.0

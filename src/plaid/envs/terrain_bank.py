@@ -44,7 +44,7 @@ class TerrainBank:
         """The ground boxes, laid along each env's terrain near its biped (``ground: boxes``)."""
         self.heights = np.zeros((num_envs, grid.num_points))
         self.surface = np.zeros((num_envs, grid.num_points))  # the sink rule's, foothold's
-        self.uses_surface = bool(config.sink_depth or config.reward.foothold)
+        self.uses_surface = bool(config.training.sink_depth or config.training.foothold)
         self.profiles: list[TerrainProfile] = [TerrainProfile.flat(grid)] * num_envs
         if self.boxes is not None:
             for i in range(num_envs):
@@ -57,7 +57,7 @@ class TerrainBank:
     @property
     def start_level(self) -> float:
         """A new env's level: the curriculum's start, or 1 (full ranges) without it."""
-        curriculum = self.config.curriculum
+        curriculum = self.config.training.curriculum
         return curriculum.start if curriculum.enabled else 1.0
 
     def seed(self, seed: int | None, ids: Sequence[int] | None = None) -> None:
@@ -122,11 +122,11 @@ class TerrainBank:
         """The next episode's level of each env whose episode is ``done`` (with the
         curriculum): up or down by the outcome (``failed``, ``distance`` walked in
         ``seconds``)."""
-        if not self.config.curriculum.enabled:
+        if not self.config.training.curriculum.enabled:
             return
         ids = np.flatnonzero(done)
-        self.levels[ids] = next_levels(self.config.curriculum, self.levels[ids], failed[ids],
-                                       distance[ids], seconds[ids],
+        self.levels[ids] = next_levels(self.config.training.curriculum, self.levels[ids],
+                                       failed[ids], distance[ids], seconds[ids],
                                        self.config.reward.target_speed)
 
     def check_state(self, state: dict[str, Any]) -> None:

@@ -268,14 +268,13 @@ class BipedVectorEnv(VectorEnv):
                 ) -> tuple[np.ndarray, np.ndarray | None]:
         """Every env's reward (0 when terminated or not stepped) and, with foothold shaping,
         its soles that hang over nothing."""
-        hanging = None
-        if self.config.reward.foothold:
-            grid = self.config.grid
+        hanging, shaping, grid = None, self.config.training, self.config.grid
+        if shaping.foothold:
             hanging = hanging_soles(self.physics.sole_points(), self.index.sole_radius,
                                     self.bank.heights, self.bank.surface, grid.x_min, grid.dx)
-        reward = np.where(terminated | ~active, 0.0,
-                          total_reward(self.config.reward, terms, com_forward, hanging))
-        return reward, hanging
+        total = total_reward(self.config.reward, terms, com_forward, hanging,
+                             shaping.reward_weights, shaping.speed_gate, shaping.foothold)
+        return np.where(terminated | ~active, 0.0, total), hanging
 
     def _info(self, terms: dict[str, np.ndarray], ends: Ends, hanging: np.ndarray | None,
               x: np.ndarray) -> dict[str, Any]:

@@ -17,7 +17,8 @@ a fall is charged to the step that caused it:
   target speed covers in the episode's time), and down a step if it fell or stalled, or walked
   less than ``down_fraction`` of that distance.
 
-Evaluation and scoring never use any of them: they run the full ranges, and a stall there is
+Each is a field of ``env.training`` (:mod:`plaid.task.shaping`). Evaluation and scoring never
+use any of them: they run the full ranges, and a stall there is
 no fall (``plaid.train.evaluate``).
 """
 

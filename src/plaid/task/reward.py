@@ -80,32 +80,15 @@ class RewardScales:
 
 @dataclass(frozen=True)
 class RewardConfig:
+    """The imitation reward as it is scored; what shapes training only (the speed gate, other
+    weights, foothold shaping) is ``env.training`` (``plaid.task.shaping``)."""
+
     weights: RewardWeights = RewardWeights()
     scales: RewardScales = RewardScales()
     target_speed: float = 1.0
     """Forward speed the velocity term rewards (m/s)."""
-    speed_gate: float = 0.0
-    """Progress shaping: the weighted sum is multiplied by ``1 - g + g * clip(v / target, 0,
-    1)`` for the forward centre-of-mass speed v, so that with g = 1 standing pays nothing and
-    imitation pays in proportion to progress; 0 (the default, and the paper's): no gate."""
-    train_weights: RewardWeights | None = None
-    """Weights of the training reward, when set; every score and evaluation stays on
-    ``weights`` (``EnvConfig.for_evaluation`` drops these), so that a stage trained on other
-    weights is scored on the same reward as every other. None (the default, and the paper's):
-    training is on ``weights``. The main job's incline expert pays speed more (docs/DECISIONS.md,
-    "A faster climb")."""
-    foothold: float = 0.0
-    """Foothold shaping (training only, as ``train_weights``): each heel or toe sphere that
-    bears on nothing, at the ground's level over a gap (:func:`hanging_soles`), costs this
-    share of the step's reward, down to 0. It asks for feet placed clear of a gap's edges,
-    after Extreme Parkour's feet-edge reward (Cheng et al., 2023); 0 (the default, and the
-    paper's): none."""
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.speed_gate <= 1.0:
-            raise ValueError(f"reward.speed_gate must be in [0, 1], got {self.speed_gate!r}")
-        if not 0.0 <= self.foothold <= 1.0:
-            raise ValueError(f"reward.foothold must be in [0, 1], got {self.foothold!r}")
         if not self.target_speed > 0:
             raise ValueError(f"reward.target_speed must be > 0, got {self.target_speed!r}")
 
@@ -188,21 +171,23 @@ def hanging_soles(soles: np.ndarray, radius: float, heights: np.ndarray, surface
 
 
 def total_reward(config: RewardConfig, terms: dict[str, np.ndarray],
-                 com_velocity: np.ndarray | None = None,
-                 hanging: np.ndarray | None = None) -> np.ndarray:
-    """The weighted sum of the terms (by ``RewardConfig.train_weights`` where set, else
-    ``weights``), times the speed gate (``RewardConfig.speed_gate``) of the forward
-    centre-of-mass velocity when the gate is on, times ``1 - foothold x hanging`` (at least 0)
-    for the count of ``hanging`` soles (:func:`hanging_soles`) when ``foothold`` is set."""
-    w = config.train_weights or config.weights
+                 com_velocity: np.ndarray | None = None, hanging: np.ndarray | None = None,
+                 weights: RewardWeights | None = None, speed_gate: float = 0.0,
+                 foothold: float = 0.0) -> np.ndarray:
+    """The weighted sum of the terms, by ``weights`` where given, else ``config.weights``;
+    times the speed gate ``1 - g + g * clip(v / target_speed, 0, 1)`` of the forward
+    centre-of-mass velocity v when ``speed_gate`` g is on; and times ``1 - foothold x
+    hanging`` (at least 0) for the count of ``hanging`` soles (:func:`hanging_soles`) when
+    ``foothold`` is set. The last three are training's (``plaid.task.shaping``)."""
+    w = weights or config.weights
     total = sum(getattr(w, name) * value for name, value in terms.items())
-    if config.speed_gate:
+    if speed_gate:
         if com_velocity is None:
-            raise ValueError("reward.speed_gate needs the forward centre-of-mass velocity")
+            raise ValueError("training.speed_gate needs the forward centre-of-mass velocity")
         progress = np.clip(com_velocity / config.target_speed, 0.0, 1.0)
-        total = total * (1.0 - config.speed_gate + config.speed_gate * progress)
-    if config.foothold:
+        total = total * (1.0 - speed_gate + speed_gate * progress)
+    if foothold:
         if hanging is None:
-            raise ValueError("reward.foothold needs the count of hanging soles")
-        total = total * np.clip(1.0 - config.foothold * hanging, 0.0, 1.0)
+            raise ValueError("training.foothold needs the count of hanging soles")
+        total = total * np.clip(1.0 - foothold * hanging, 0.0, 1.0)
     return total

@@ -28,7 +28,7 @@ LEARNER_SECTION: dict[str, str] = {"ppo": "ppo", "ptd": "ptd", "distill": "disti
 NEUTRAL: dict[str, Any] = {
     "stop_rule": "streak",
     "ppo.policy_average": 0.0,
-    "env.reward.foothold": 0.0,
+    "env.training.foothold": 0.0,
     "env.ground": "heightfield",
 }
 """Dotted field -> the value at which it computes what plaid computed before the field existed.

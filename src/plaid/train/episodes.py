@@ -20,7 +20,7 @@ class EpisodeStats:
         self.falls = 0
         self.stalls = 0
         self.sinks = 0
-        self.hanging = None  # counted where the reward charges hanging soles (reward.foothold)
+        self.hanging = None  # counted where the reward charges hanging soles (training.foothold)
         self.errors = 0
         self.level = 0.0
         self.episodes = 0

@@ -56,7 +56,7 @@ def register_terrain(name: str, generate: Generator, config: type,
     dataclass ``config`` (its defaults are the terrain's defaults). ``at_level(config, level)``,
     if given, returns the config of difficulty ``level`` in [0, 1]: level 1 is ``config`` itself
     (the full ranges, used for evaluation), level 0 the gentlest version the terrain curriculum
-    starts from (``EnvConfig.curriculum``).
+    starts from (``EnvConfig.training.curriculum``).
     """
     if not name or not name.replace("_", "").isalnum():
         raise ValueError(f"terrain name must be alphanumeric (underscores allowed), got {name!r}")
