@@ -133,3 +133,26 @@ def test_an_experiment_written_the_old_way_plans_the_same_stages(tmp_path):
         assert incline.config.env.training.stall_seconds == 2.0
         assert incline.config.env.training.terrains == {"incline": {"ramp_length": [6, 10]}}
     assert keys["old"] == keys["new"] and len(keys["new"]) == 3
+
+
+def test_an_env_state_of_an_older_plaid_restores_the_same_env():
+    # older plaids saved the terrain of each env's current profile as "kinds"
+    import numpy as np
+
+    from plaid.envs.config import EnvConfig
+    from plaid.envs.vector import BipedVectorEnv
+
+    config = EnvConfig(terrain="steps", action_mode="residual", episode_seconds=1.0)
+    env = BipedVectorEnv(2, config, num_threads=1, seed=3)
+    env.reset(seed=3)
+    zeros = np.zeros((2, 11))
+    obs, *_ = env.step(zeros)
+    state = env.get_state()
+    want = env.step(zeros)[0]
+    old = {("kinds" if k == "profile_terrains" else k): v for k, v in state.items()}
+    for saved in (state, old):
+        other = BipedVectorEnv(2, config, num_threads=1, seed=99)
+        other.reset(seed=99)
+        np.testing.assert_array_equal(other.set_state(saved), obs)
+        assert [p.terrain for p in other.profiles] == ["steps", "steps"]
+        np.testing.assert_array_equal(other.step(zeros)[0], want)

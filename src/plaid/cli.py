@@ -63,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     render = commands.add_parser(
         "render", help="render the reference walk on a terrain (GIF/MP4 and a gait strip)",
-        description="Render the reference walk on a terrain of kind --task: an animation "
+        description="Render the reference walk on the terrain --task: an animation "
                     "(reference_<task>.<format>) and a gait strip (reference_<task>_strip.png).",
     )
     render.add_argument("source", nargs="?", default=None, metavar="RUN_OR_CHECKPOINT",

@@ -39,20 +39,20 @@ def add_no_progress(parser: argparse.ArgumentParser) -> None:
                         help="no progress bars (for logs and scripts)")
 
 
-def finite_positive(kind: type):
-    """An argparse type: a number of ``kind`` (int or float) that is finite and > 0."""
+def finite_positive(number: type):
+    """An argparse type: a ``number`` (int or float) that is finite and > 0."""
 
     def parse(text: str):
         try:
-            value = kind(text)
+            value = number(text)
         except ValueError:
-            what = "an integer" if kind is int else "a number"
+            what = "an integer" if number is int else "a number"
             raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
         if not math.isfinite(value) or value <= 0:
             raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
         return value
 
-    parse.__name__ = kind.__name__  # argparse names the type in its messages
+    parse.__name__ = number.__name__  # argparse names the type in its messages
     return parse
 
 

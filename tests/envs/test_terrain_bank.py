@@ -16,7 +16,7 @@ def test_each_env_has_its_own_terrain_and_a_new_one_every_episode():
     env = BipedVectorEnv(2, EnvConfig(episode_seconds=0.1), terrains_per_env=["flat", "gaps"],
                          seed=0)
     env.reset(seed=0)
-    assert env.profiles[0].kind == "flat" and env.profiles[1].kind == "gaps"
+    assert env.profiles[0].terrain == "flat" and env.profiles[1].terrain == "gaps"
     assert env.profiles[1].heights.min() < -0.8
     first = env.profiles[1].heights.copy()
     data = env.models[1].hfield_data

@@ -18,6 +18,7 @@ from plaid.experiment.manifest import load_grid
 from plaid.experiment.measures import summary
 from plaid.experiment.scheduler import run_grid
 from plaid.experiment.stage import missing_scores, read_result
+from plaid.provenance import cpu_model
 
 STEPS = 4 * 16  # env steps per update of the tiny config
 
@@ -66,6 +67,13 @@ def test_a_grid_runs_every_distinct_stage_once_and_writes_its_manifest(tmp_path)
             assert result["stage"] == entry["name"]
             assert set(result["scores"]) == {"flat", "incline", "mixed"}
             assert all(0 <= s["score"] <= 1 for s in result["scores"].values())
+            # trained in one session, and where: this machine, the learner's dtype
+            assert result["resumed"] is False
+            assert result["provenance"]["cpu"] == cpu_model()
+            assert result["provenance"]["update_dtype"] == "float32"
+            # strict JSON: no NaN or Infinity
+            text = (tmp_path / entry["dir"] / "result.json").read_text()
+            json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in result.json"))
     assert any("[7/7]" in line and "7 done, 0 running, 0 failed, 0 waiting" in line
                for line in logs)
     # the same command again recomputes nothing
@@ -137,6 +145,8 @@ def test_a_killed_grid_resumes_with_nothing_lost_or_recomputed(tmp_path):
     summary = json.loads(resumed.stdout.strip().splitlines()[-1])
     assert summary["stages_already_done"] == 1 and summary["stages_run"] == 2
     assert (first / "result.json").stat().st_mtime_ns == first_done
+    # the stage that was killed says so; the one that finished before did not resume
+    assert read_result(second)["resumed"] is True and read_result(first)["resumed"] is False
 
     clean = tmp_path / "clean"
     subprocess.run(command + ["--out", str(clean)], check=True, capture_output=True,
@@ -304,3 +314,22 @@ def test_a_stage_runs_on_its_configs_threads_capped_at_its_share(own, share, exp
     config = TrainConfig(torch_threads=own[0], physics_threads=own[1])
     got = stage_threads(config, *share)
     assert (got.torch_threads, got.physics_threads) == expected
+
+
+def test_a_stage_records_the_dtype_its_learner_updates_in(monkeypatch):
+    import dataclasses
+
+    from plaid.algos import base
+    from plaid.experiment.stage import update_dtype
+    from plaid.train.config import TrainConfig
+
+    config = TrainConfig()
+    assert update_dtype(config) == "float32"
+    bf16 = dataclasses.replace(config, ppo=dataclasses.replace(config.ppo,
+                                                               update_dtype="bfloat16"))
+    assert update_dtype(bf16) == "bfloat16"
+    assert update_dtype(dataclasses.replace(bf16, algo="ptd")) == "float32"  # PTD: float32
+    auto = dataclasses.replace(config, ppo=dataclasses.replace(config.ppo, update_dtype="auto"))
+    for native, dtype in ((True, "bfloat16"), (False, "float32")):
+        monkeypatch.setattr(base, "native_bfloat16", lambda n=native: n)
+        assert update_dtype(auto) == dtype

@@ -56,7 +56,7 @@ def test_flat_behind_and_up_to_flat_start(name):
     for seed in range(3):
         p = _profile(name, seed)
         x = p.grid.x
-        assert p.kind == name
+        assert p.terrain == name
         assert np.all(np.isfinite(p.heights))
         np.testing.assert_array_equal(p.heights[x <= GRID.flat_start + 1e-9], 0.0)
         if name not in ("flat", "mixed"):  # mixed may begin with a flat piece
@@ -349,9 +349,13 @@ def test_mixed_contains_several_kinds():
     assert union == {"flat", "incline", "steps", "slopes", "gaps"}
 
 
-def test_mixed_custom_kinds():
-    cfg = make_config("mixed", {"kinds": ["gaps", "flat"], "segment_length": [6.0, 8.0]})
-    assert cfg.kinds == ("gaps", "flat")
+def test_mixed_custom_terrains():
+    cfg = make_config("mixed", {"terrains": ["gaps", "flat"], "segment_length": [6.0, 8.0]})
+    assert cfg.terrains == ("gaps", "flat")
+    # an older plaid's name for the field reads as the new one; both at once are refused
+    assert make_config("mixed", {"kinds": ["gaps", "flat"], "segment_length": [6.0, 8.0]}) == cfg
+    with pytest.raises(ValueError, match="mixed.kinds and mixed.terrains are both given"):
+        make_config("mixed", {"kinds": ["gaps"], "terrains": ["flat"]})
     for seed in range(3):
         p = generate("mixed", np.random.default_rng(seed), GRID, cfg)
         x, z = _features(p)

@@ -58,8 +58,8 @@ def test_unknown_override_field_is_named():
         ("slopes", {"max_slope_deg": 90.0}, "max_slope_deg"),
         ("gaps", {"gap_width": (0.3, 0.25)}, "gap_width"),
         ("gaps", {"depth": (-1.0, 0.5)}, "depth"),
-        ("mixed", {"kinds": ("mixed",)}, "kinds"),
-        ("mixed", {"kinds": ()}, "kinds"),
+        ("mixed", {"terrains": ("mixed",)}, "mixed.terrains"),
+        ("mixed", {"terrains": ()}, "mixed.terrains"),
     ],
 )
 def test_out_of_range_config_names_the_field(name, overrides, field):
@@ -108,7 +108,7 @@ def test_register_terrain_makes_a_usable_terrain():
         cfg = make_config("wave", {"amplitude": 0.3})
         assert cfg == _WaveConfig(amplitude=0.3)
         p = generate("wave", np.random.default_rng(5), GRID, cfg)
-        assert p.kind == "wave"
+        assert p.terrain == "wave"
         # the same as calling the generator on the samples past the flat start
         s = start_index()
         expected = _wave(np.random.default_rng(5), GRID.x[s:], cfg)
@@ -122,7 +122,7 @@ def test_register_terrain_makes_a_usable_terrain():
         with pytest.raises(ValueError, match="wave"):
             generate("nope", np.random.default_rng(0))
         # mixed can draw from it
-        mixed = make_config("mixed", {"kinds": ("wave",)})
+        mixed = make_config("mixed", {"terrains": ("wave",)})
         m = generate("mixed", np.random.default_rng(1), GRID, mixed)
         assert np.abs(np.diff(m.heights)).max() < 0.3 * 2 * np.pi / 2.0 * DX + 1e-9
         assert np.ptp(m.heights) > 0.3

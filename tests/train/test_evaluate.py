@@ -154,6 +154,6 @@ def test_the_trainings_own_terrain_params_apply_to_its_task_only():
     incline, steps = ev.env.profiles
     rise = np.degrees(np.arctan(np.diff(incline.heights)[-1] / incline.grid.dx))
     assert rise == pytest.approx(30.0)
-    assert steps.kind == "steps"
+    assert steps.terrain == "steps"
     with pytest.raises(ValueError, match="evaluate"):
         ev(zeros)

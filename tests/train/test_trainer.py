@@ -182,9 +182,9 @@ def _interrupted_run(out: Path, monkeypatch, config: TrainConfig = TINY, after: 
     """``config`` trained into ``out`` until it dies right after logging update ``after``."""
     real_log = runner.RunLogger.log
 
-    def log_then_die(self, row, kind="train"):
-        real_log(self, row, kind)
-        if kind == "train" and row["updates"] == after:
+    def log_then_die(self, row, stream="train"):
+        real_log(self, row, stream)
+        if stream == "train" and row["updates"] == after:
             raise _Killed
 
     monkeypatch.setattr(runner.RunLogger, "log", log_then_die)
@@ -754,6 +754,14 @@ def test_an_auto_update_dtype_is_resolved_and_written_as_the_dtype_used(native, 
     assert trainer.config.distill.update_dtype == "float32"  # not auto: as it was
     written = parse_yaml((tmp_path / "run" / "config.yaml").read_text())
     assert written["ppo"]["update_dtype"] == want
+
+
+def test_a_run_without_evaluations_has_no_best_yet(tmp_path):
+    # None, not the state's -inf, which strict JSON cannot hold
+    summary = train(dataclasses.replace(TINY, total_steps=STEPS_PER_UPDATE, eval_every=0,
+                                        eval_episodes=0), tmp_path / "run")
+    assert summary["best_success"] is None and summary["best_score"] is None
+    json.dumps(summary, allow_nan=False)
 
 
 def test_a_run_with_foothold_shaping_logs_its_hanging_soles(tmp_path, tiny_run):

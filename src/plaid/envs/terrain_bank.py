@@ -1,6 +1,6 @@
 """What a vector env holds per env about its terrain, and its writing into the env's model.
 
-Env i has a terrain kind, a profile (its heights, and the surface that the sink rule and
+Env i has a terrain, a profile (its heights, and the surface that the sink rule and
 foothold shaping read), a difficulty level (the terrain curriculum, ``plaid.task.levels``) and
 its own seeded generator, from which it draws its terrains and its episodes' start phases. A
 new terrain is written into env i's own ``MjModel``: its height field, or the ground boxes
@@ -24,18 +24,18 @@ from plaid.task.levels import next_levels
 
 
 class TerrainBank:
-    """The terrains of ``physics``' envs: env i's kind is ``kinds[i]``, its generator the child
+    """The terrains of ``physics``' envs: env i's terrain is ``terrains[i]``, its generator the child
     ``seed_keys[i]`` of a seed (:meth:`seed`). Every env starts on flat ground at the start
     level; :meth:`draw` gives envs their episodes' terrains."""
 
-    def __init__(self, config: EnvConfig, kinds: Sequence[str], physics: BatchPhysics,
+    def __init__(self, config: EnvConfig, terrains: Sequence[str], physics: BatchPhysics,
                  seed_keys: Sequence[int]):
         grid = config.grid
-        num_envs = len(kinds)
+        num_envs = len(terrains)
         self.config = config
-        self.kinds = tuple(kinds)
+        self.terrains = tuple(terrains)
         self.physics = physics
-        self._configs = {k: config.terrain_config(k) for k in set(self.kinds)}
+        self._configs = {k: config.terrain_config(k) for k in set(self.terrains)}
         self._seed_keys = tuple(seed_keys)
         """Env i draws from ``SeedSequence(seed).spawn(...)``'s child ``seed_keys[i]``: envs
         with the same key and seed get the same terrains and starts in any batch."""
@@ -65,8 +65,8 @@ class TerrainBank:
         ``seed_keys[i]``."""
         root = np.random.SeedSequence(seed)  # its spawn(n)[k] is the child of spawn key (k,)
         if not self.rngs:
-            self.rngs = [None] * len(self.kinds)  # type: ignore[list-item]
-        for i in range(len(self.kinds)) if ids is None else ids:
+            self.rngs = [None] * len(self.terrains)  # type: ignore[list-item]
+        for i in range(len(self.terrains)) if ids is None else ids:
             self.rngs[i] = np.random.default_rng(
                 np.random.SeedSequence(root.entropy, spawn_key=(self._seed_keys[i],)))
 
@@ -82,10 +82,10 @@ class TerrainBank:
         grid = self.config.grid
         changed = False
         for i in ids:
-            kind = self.kinds[i]
-            if kind != "flat" or self.profiles[i].kind != "flat":
-                cfg = terrains.config_at_level(kind, self._configs[kind], float(self.levels[i]))
-                profile = terrains.generate(kind, self.rngs[i], grid, cfg)
+            name = self.terrains[i]
+            if name != "flat" or self.profiles[i].terrain != "flat":
+                cfg = terrains.config_at_level(name, self._configs[name], float(self.levels[i]))
+                profile = terrains.generate(name, self.rngs[i], grid, cfg)
                 self.write(i, profile)
                 self.profiles[i] = profile
                 self.heights[i] = profile.heights
@@ -148,8 +148,8 @@ class TerrainBank:
         self.heights[:] = heights
         if self.uses_surface:
             self.surface[:] = terrains.surface(heights, grid.dx)
-        for i, kind in enumerate(state["kinds"]):
-            self.profiles[i] = TerrainProfile(grid, self.heights[i].copy(), kind)
+        for i, name in enumerate(state["profile_terrains"]):
+            self.profiles[i] = TerrainProfile(grid, self.heights[i].copy(), name)
             self.write(i, self.profiles[i], float(centres[i]))
         self.physics.update_models()
         self.levels[:] = state["levels"].numpy()

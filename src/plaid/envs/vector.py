@@ -45,7 +45,7 @@ class BipedVectorEnv(VectorEnv):
     """``num_envs`` bipeds on the terrain(s) of ``config``, stepped in parallel.
 
     - ``config``: the task (terrain, action mode, reward, episode rules; docs/MODEL.md).
-    - ``terrains_per_env``: a terrain kind for each env (a multi-task batch), instead of
+    - ``terrains_per_env``: a terrain for each env (a multi-task batch), instead of
       ``config.terrain`` for all; ``config.terrain_params`` apply to ``config.terrain`` only.
     - ``num_threads``: the physics' threads (0: every core).
     - ``seed``, ``seed_keys``: env i draws its terrains and starts from ``SeedSequence(seed)``'s
@@ -78,10 +78,10 @@ class BipedVectorEnv(VectorEnv):
             self.metadata = {**self.metadata, "autoreset_mode": AutoresetMode.DISABLED}
         self._ended = np.zeros(self.num_envs, dtype=bool)
         self.config = config
-        kinds = list(terrains_per_env) if terrains_per_env is not None else [config.terrain]
-        if terrains_per_env is not None and len(kinds) != num_envs:
-            raise ValueError(f"terrains_per_env has {len(kinds)} entries for {num_envs} envs")
-        self.terrains = tuple(kinds) if terrains_per_env is not None else tuple(kinds) * num_envs
+        names = list(terrains_per_env) if terrains_per_env is not None else [config.terrain]
+        if terrains_per_env is not None and len(names) != num_envs:
+            raise ValueError(f"terrains_per_env has {len(names)} entries for {num_envs} envs")
+        self.terrains = tuple(names) if terrains_per_env is not None else tuple(names) * num_envs
 
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_layout.OBS_SIZE,),
                                                        np.float32)
@@ -329,7 +329,7 @@ class BipedVectorEnv(VectorEnv):
             "levels": torch.from_numpy(self.levels.copy()),
             "heights": torch.from_numpy(self.bank.heights.copy()),
             "obs": torch.from_numpy(self._obs.copy()),
-            "kinds": [p.kind for p in self.profiles],
+            "profile_terrains": [p.terrain for p in self.profiles],
             "rngs": [r.bit_generator.state for r in self.bank.rngs],
             "physics_errors": self.physics_errors,
             "ended": torch.from_numpy(self._ended.copy()),

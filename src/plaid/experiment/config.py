@@ -1,4 +1,4 @@
-"""The experiment config: the task order, the budget of every kind of stage, the base training
+"""The experiment config: the task order, the budget of each role of stage, the base training
 config every stage starts from, and how each stage's policy is scored.
 
     config = load_experiment("plaid")            # a preset shipped in plaid/configs/

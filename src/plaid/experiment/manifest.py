@@ -11,7 +11,7 @@ and reads ``grid.json``.
 :class:`StageEntry` chains. These differ from the types that plan and run the grid,
 :class:`plaid.experiment.plan.Stage` and :class:`plaid.experiment.grid.Grid`, on purpose: those
 hold the experiment's config and every stage's training config, while a ``grid.json`` holds
-only what the report needs (each stage's name, kind, tasks, new task and directory), so that a
+only what the report needs (each stage's name, role, tasks, new task and directory), so that a
 report can be made from an experiment directory alone, without its config and without planning
 anything. The runner reads the file as it was written (:func:`read_manifest`), to compare it
 with a new run's chains and to find a chain's final stage.
@@ -38,7 +38,7 @@ CONFIG = "experiment.yaml"
 
 ROLES = ("rl", "tl", "multitask", "distill")
 """What a stage's ``role`` may be (``plaid.experiment.plan.Stage.role``)."""
-"""The kinds of stage that :func:`plaid.experiment.plan.plan` makes: from scratch, transfer
+"""The roles of stage that :func:`plaid.experiment.plan.plan` makes: from scratch, transfer
 learning, one RL run over several tasks, DAgger."""
 
 
@@ -87,12 +87,12 @@ def _read_json(path: Path) -> Any:
         raise ValueError(f"{path}: cannot read it as JSON: {e}") from e
 
 
-def _require(mapping: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
-    """``mapping[key]``, which must be a ``kind``; else a ValueError that says where."""
+def _require(mapping: Any, key: str, types: type | tuple[type, ...], where: str) -> Any:
+    """``mapping[key]``, which must be one of ``types``; else a ValueError that says where."""
     if not isinstance(mapping, dict) or key not in mapping:
         raise ValueError(f"{where}: missing {key!r}")
-    if not isinstance(mapping[key], kind):
-        names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+    if not isinstance(mapping[key], types):
+        names = " or ".join(t.__name__ for t in (types if isinstance(types, tuple) else (types,)))
         raise ValueError(f"{where}: {key!r} must be a {names}, got {mapping[key]!r}")
     return mapping[key]
 

@@ -25,7 +25,9 @@ from typing import Any
 from plaid.experiment.config import StageEval
 from plaid.experiment.plan import StageJob
 from plaid.io import atomic_write_text
+from plaid.provenance import machine
 from plaid.train.evaluate import Evaluator
+from plaid.train.effective import LEARNER_SECTION, canonical_algo, resolved
 from plaid.train.runner import TrainConfig, Trainer, load_policy
 
 RESULT = "result.json"
@@ -198,9 +200,20 @@ def run_stage(job: StageJob, evaluation: StageEval, progress: bool = True,
         "total_minutes": round(summary["minutes"] + summary["eval_minutes"] + score_minutes, 3),
         # this session's share
         "wall_minutes": round((time.perf_counter() - start) / 60.0, 3),
+        # trained over more than one session: its minutes are not one uninterrupted run's
+        "resumed": resume,
+        "provenance": {**machine(), "update_dtype": update_dtype(config)},
     }
     _write_result(job.dir, result)
     return result
+
+
+def update_dtype(config: TrainConfig) -> str:
+    """The dtype of ``config``'s updates: its learner's ``update_dtype`` (``auto`` resolved on
+    this CPU); positive-TD updates in float32."""
+    config = resolved(config)
+    section = getattr(config, LEARNER_SECTION[canonical_algo(config.algo)])
+    return getattr(section, "update_dtype", "float32")
 
 
 def score_stages(jobs, evaluation: StageEval, num_threads: int = 0) -> dict[Path, dict]:
@@ -246,4 +259,6 @@ def _fault_hook(job: StageJob):
 
 
 def _write_result(stage_dir: Path, result: dict) -> None:
-    atomic_write_text(Path(stage_dir) / RESULT, json.dumps(result, indent=1) + "\n")
+    # strict JSON: a NaN or an infinity is a bug here, not a number for other tools to parse
+    atomic_write_text(Path(stage_dir) / RESULT, json.dumps(result, indent=1, allow_nan=False)
+                      + "\n")

@@ -61,13 +61,13 @@ class RunLogger:
             purge = None if resume_step is None else resume_step + 1
             self.tb = SummaryWriter(str(out_dir / "tb"), purge_step=purge)
 
-    def log(self, row: dict[str, Any], kind: str = "train") -> None:
-        (self.progress if kind == "train" else self.evals).write(row)
+    def log(self, row: dict[str, Any], stream: str = "train") -> None:
+        (self.progress if stream == "train" else self.evals).write(row)
         if self.tb is not None:
             step = int(row["steps"])
             for k, v in row.items():
                 if k != "steps" and isinstance(v, (int, float)):
-                    self.tb.add_scalar(f"{kind}/{k}", v, step)
+                    self.tb.add_scalar(f"{stream}/{k}", v, step)
 
     def close(self) -> None:
         if self.tb is not None:

@@ -244,7 +244,7 @@ class Trainer:
             s.last_eval = result
         row = {k: v for k, v in result.items() if isinstance(v, (int, float))}
         row.update({f"term_{k}": v for k, v in result["terms"].items()})
-        self.logger.log(row, kind="eval")
+        self.logger.log(row, stream="eval")
         return result
 
     # --- persistence ---------------------------------------------------------------------------
@@ -278,8 +278,9 @@ class Trainer:
             "distance": ev.get("distance"),
             "fall_rate": ev.get("fall_rate"),
             "score": ev.get("score"),
-            "best_success": s.best_success,
-            "best_score": s.best_score,
+            # None before any evaluation (the state's -inf, which JSON cannot hold)
+            "best_success": s.best_success if math.isfinite(s.best_success) else None,
+            "best_score": s.best_score if math.isfinite(s.best_score) else None,
             "stopped": "learned" if self.learned else "budget",
             "run": str(self.out_dir),
             **self.clip_fit(),

@@ -153,7 +153,7 @@ def _draw_biped(ax, model: mujoco.MjModel, data: mujoco.MjData, parts: list[Part
         style = dict(facecolor=lighten(part_color(part), fade),
                      edgecolor=lighten(EDGE_COLOR, fade), linewidth=linewidth,
                      zorder=zorder + i * 1e-3)
-        if part.kind == "sphere":
+        if part.shape == "sphere":
             ax.add_patch(Circle(tuple(shape[0]), shape[1, 0], **style))
         else:
             ax.add_patch(Polygon(shape, closed=True, joinstyle="round", **style))
@@ -164,7 +164,7 @@ def _body_extent(model: mujoco.MjModel, data: mujoco.MjData, parts: list[Part]) 
     pts = []
     for part in parts:
         shape = outline(model, data, part)
-        if part.kind == "sphere":
+        if part.shape == "sphere":
             c, r = shape[0], shape[1, 0]
             shape = np.array([c - r, c + r])
         pts.append(shape)
@@ -227,9 +227,9 @@ def _pose_model() -> mujoco.MjModel:
 
 
 def terrain_gallery(path: str | os.PathLike, seed: int = 0, length: float = 12.0,
-                    kinds: Sequence[str] = terrains.PAPER_TERRAINS) -> Path:
+                    names: Sequence[str] = terrains.PAPER_TERRAINS) -> Path:
     """One PNG with a panel per terrain (the paper's six by default): the first ``length``
-    metres of ``terrain.generate(kind, default_rng(seed), TerrainGrid())`` with the biped
+    metres of ``terrain.generate(name, default_rng(seed), TerrainGrid())`` for each of ``names`` with the biped
     standing at x = 0 in the reference pose at phase 0; equal aspect, labelled."""
     grid = TerrainGrid()
     model = _pose_model()
@@ -238,14 +238,14 @@ def terrain_gallery(path: str | os.PathLike, seed: int = 0, length: float = 12.0
     gait = ReferenceGait()
     x0, x1 = -1.0, float(length)
     panels = []
-    for kind in kinds:
-        profile = terrains.generate(kind, np.random.default_rng(seed), grid)
+    for name in names:
+        profile = terrains.generate(name, np.random.default_rng(seed), grid)
         qpos = gait.qpos(0.0, x0=0.0, ground=float(profile.height_at(0.0)))[0]
         qpos[1] -= rest_height(model)
         xs = np.linspace(x0, x1, 400)
         z = profile.height_at(xs)
         z0, z1 = min(z.min(), 0.0) - 0.4, max(z.max(), qpos[1] + rest_height(model) + 0.9) + 0.4
-        panels.append((kind, profile, qpos, z0, z1))
+        panels.append((name, profile, qpos, z0, z1))
 
     cols = 2 if len(panels) > 1 else 1
     rows = -(-len(panels) // cols)
@@ -265,7 +265,7 @@ def terrain_gallery(path: str | os.PathLike, seed: int = 0, length: float = 12.0
             i = r * cols + c
             if i >= len(panels):
                 break
-            kind, profile, qpos, z0, z1 = panels[i]
+            name, profile, qpos, z0, z1 = panels[i]
             left = (c * panel_w + 0.02 * panel_w) / width_in
             ax = fig.add_axes((left, (top - h_in) / height_in, 0.96 * panel_w / width_in,
                                h_in / height_in))
@@ -282,7 +282,7 @@ def terrain_gallery(path: str | os.PathLike, seed: int = 0, length: float = 12.0
             _draw_terrain(ax, profile, x0, x1, z0 - pad - 1.0)
             set_pose(model, data, qpos)
             _draw_biped(ax, model, data, parts, linewidth=0.4)
-            ax.set_title(f"{kind}", loc="left", fontsize=12, pad=4)
+            ax.set_title(name, loc="left", fontsize=12, pad=4)
         top -= h_in
     return _save_figure(fig, path)
 
@@ -290,7 +290,7 @@ def terrain_gallery(path: str | os.PathLike, seed: int = 0, length: float = 12.0
 def render_reference(task: str, out_dir: str | os.PathLike, seconds: float = 4.0,
                      fmt: str = "gif", seed: int = 0, width: int = 480, height: int | None = None,
                      strip_poses: int = 8) -> dict[str, Path]:
-    """Play the reference walk on a terrain of kind ``task`` (generated from ``seed``) and write
+    """Play the reference walk on the terrain ``task`` (generated from ``seed``) and write
     ``<out_dir>/reference_<task>.<fmt>`` and the strip ``<out_dir>/reference_<task>_strip.png``.
 
     Returns ``{"animation": path, "strip": path}``. ``height`` defaults to 9/16 of ``width``.

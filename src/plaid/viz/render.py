@@ -94,7 +94,7 @@ class Part:
     """A drawable body geom of the biped."""
 
     geom: int
-    kind: str  # "box", "capsule" or "sphere"
+    shape: str  # "box", "capsule" or "sphere"
     layer: int  # 0 far side, 1 trunk, 2 near side
 
 
@@ -102,7 +102,7 @@ def body_parts(model: mujoco.MjModel) -> list[Part]:
     """The drawable body geoms, ordered back to front."""
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    kinds = {
+    shapes = {
         int(mujoco.mjtGeom.mjGEOM_BOX): "box",
         int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
         int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
@@ -110,14 +110,14 @@ def body_parts(model: mujoco.MjModel) -> list[Part]:
     parts = []
     for g in range(model.ngeom):
         body = int(model.geom_bodyid[g])
-        kind = kinds.get(int(model.geom_type[g]))
-        if body == 0 or kind is None:
+        shape = shapes.get(int(model.geom_type[g]))
+        if body == 0 or shape is None:
             continue  # the terrain and anything else on the world body
-        if kind == "sphere" and model.geom_size[g][0] < _MIN_SPHERE_RADIUS:
+        if shape == "sphere" and model.geom_size[g][0] < _MIN_SPHERE_RADIUS:
             continue
         y = data.xpos[body][1]
         layer = 0 if y > 1e-6 else (2 if y < -1e-6 else 1)
-        parts.append(Part(g, kind, layer))
+        parts.append(Part(g, shape, layer))
     return sorted(parts, key=lambda p: p.layer)  # stable: tree order within a layer
 
 
@@ -130,9 +130,9 @@ def outline(model: mujoco.MjModel, data: mujoco.MjData, part: Part) -> np.ndarra
     pos = data.geom_xpos[g][[0, 2]]
     rot = data.geom_xmat[g].reshape(3, 3)[np.ix_([0, 2], [0, 1, 2])]
     size = model.geom_size[g]
-    if part.kind == "sphere":
+    if part.shape == "sphere":
         return np.array([pos, [size[0], size[0]]])
-    if part.kind == "box":
+    if part.shape == "box":
         sx, sz = size[0], size[2]
         local = np.array([[-sx, 0, -sz], [sx, 0, -sz], [sx, 0, sz], [-sx, 0, sz]])
         return pos + local @ rot.T
@@ -233,7 +233,7 @@ class SideView:
         for i, part in enumerate(self._parts):
             style = dict(facecolor=part_color(part), edgecolor=EDGE_COLOR, linewidth=edge,
                          zorder=2 + i)
-            if part.kind == "sphere":
+            if part.shape == "sphere":
                 artist = Circle((0.0, 0.0), 0.1, **style)
             else:
                 artist = Polygon(np.zeros((3, 2)), closed=True, joinstyle="round", **style)
@@ -273,7 +273,7 @@ class SideView:
         self._ticks.set_segments(distance_ticks(profile, x0, x1))
         for part, artist in zip(self._parts, self._artists):
             shape = outline(self.model, self.data, part)
-            if part.kind == "sphere":
+            if part.shape == "sphere":
                 artist.set_center(shape[0])
                 artist.set_radius(shape[1, 0])
             else:

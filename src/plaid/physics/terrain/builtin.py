@@ -7,6 +7,7 @@ import dataclasses
 import functools
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -96,14 +97,17 @@ class GapsConfig:
 class MixedConfig:
     """Segments of other terrains, each chosen at random."""
 
-    kinds: tuple[str, ...] = ("flat", "incline", "steps", "slopes", "gaps")
+    moved_fields: ClassVar[dict[str, str]] = {"kinds": "terrains"}
+    """Fields an older plaid named otherwise (``plaid.compat``): ``kinds`` is ``terrains``."""
+
+    terrains: tuple[str, ...] = ("flat", "incline", "steps", "slopes", "gaps")
     """The terrains to draw segments from (each with its own default config)."""
     segment_length: Range = (6.0, 10.0)
     """Length of each segment (m)."""
 
     def __post_init__(self) -> None:
-        _check(len(self.kinds) > 0 and "mixed" not in self.kinds, "mixed.kinds", self.kinds,
-               "a non-empty list of terrains other than mixed")
+        _check(len(self.terrains) > 0 and "mixed" not in self.terrains, "mixed.terrains",
+               self.terrains, "a non-empty list of terrains other than mixed")
         _check_range("mixed.segment_length", self.segment_length, 0.1)
 
 
@@ -197,8 +201,7 @@ def _mixed(rng: np.random.Generator, x: np.ndarray, cfg: MixedConfig) -> np.ndar
         stop = min(len(x), start + int(round(length / dx)) + 1)
         if len(x) - stop < 2:  # a last piece too short to be a terrain joins this one
             stop = len(x)
-        kind = cfg.kinds[rng.integers(len(cfg.kinds))]
-        spec = terrain_spec(kind)
+        spec = terrain_spec(cfg.terrains[rng.integers(len(cfg.terrains))])
         piece = spec.generate(rng, x[start:stop], _default_config(spec.config))
         base = z[start - 1] if start > 0 else 0.0
         z[start:stop] = base + piece

@@ -58,7 +58,8 @@ class TerrainProfile:
 
     grid: TerrainGrid
     heights: np.ndarray
-    kind: str = "flat"
+    terrain: str = "flat"
+    """The registered terrain that generated it (``plaid.physics.terrain``)."""
 
     @classmethod
     def flat(cls, grid: TerrainGrid) -> "TerrainProfile":

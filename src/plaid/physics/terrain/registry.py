@@ -13,6 +13,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from plaid.compat import move_fields
 from plaid.physics.terrain.profile import Range, TerrainGrid, TerrainProfile
 
 
@@ -95,7 +96,8 @@ def terrain_spec(name: str) -> TerrainSpec:
 def make_config(name: str, overrides: dict | None = None) -> object:
     """The config of terrain ``name`` with ``overrides`` (a dict of field -> value) applied."""
     spec = terrain_spec(name)
-    overrides = dict(overrides or {})
+    moved = getattr(spec.config, "moved_fields", None)
+    overrides = move_fields(dict(overrides or {}), moved, name) if moved else dict(overrides or {})
     fields = {f.name: f for f in dataclasses.fields(spec.config)}
     for key, value in overrides.items():
         if key not in fields:
@@ -144,7 +146,7 @@ def generate(
     grid: TerrainGrid = TerrainGrid(),
     config: object | None = None,
 ) -> TerrainProfile:
-    """A new terrain of kind ``name``: flat behind and up to ``grid.flat_start``, then features."""
+    """A new terrain ``name``: flat behind and up to ``grid.flat_start``, then features."""
     spec = terrain_spec(name)
     if config is None:
         config = spec.config()
