@@ -63,6 +63,22 @@ def add_commands(commands) -> None:
                         help="report folder (default: EXPERIMENT_DIR/report)")
     report.set_defaults(handler=_report)
 
+    publish = commands.add_parser(
+        "publish", help="an experiment's results as data, without checkpoints",
+        description="Copy what a report is made of (grid.json, experiment.yaml, and per stage "
+                    "result.json, config.yaml and logs; no checkpoint) from EXPERIMENT_DIR "
+                    "into --dest, with summary.json: per finished (method, seed) chain, the "
+                    "final policy's success, distance and falls per task, each expert's "
+                    "success, env steps, minutes, CPU, update dtype, commit and whether it "
+                    "resumed. `plaid report DEST` then rebuilds the report from it.",
+    )
+    publish.add_argument("out", type=Path, metavar="EXPERIMENT_DIR")
+    publish.add_argument("--dest", type=out_dir, required=True,
+                         help="a new folder, or one that publish wrote before")
+    publish.add_argument("--methods", default=None,
+                         help="comma-separated methods (default: every method of the grid)")
+    publish.set_defaults(handler=_publish)
+
     add_skill = commands.add_parser(
         "add-skill", help="add one more skill to a finished PLAiD run",
         description="Transfer-learn TASK from the final PLAiD policy of EXPERIMENT_DIR, then "
@@ -198,6 +214,18 @@ def _report(args: argparse.Namespace) -> int:
         path = write_report(args.out, dest, extra_images=extra or None)
     except (ValueError, OSError) as err:
         return _fail("report", str(err))
+    print(path)
+    return 0
+
+
+def _publish(args: argparse.Namespace) -> int:
+    from plaid.experiment.publish import publish
+
+    methods = args.methods.split(",") if args.methods else None
+    try:
+        path = publish(args.out, args.dest, methods)
+    except (ValueError, OSError) as err:
+        return _fail("publish", str(err))
     print(path)
     return 0
 

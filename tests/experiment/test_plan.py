@@ -211,32 +211,25 @@ def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
     assert sorted(before.count(t) for t in ("flat", "incline", "steps", "slopes")) == [16] * 4
 
 
-MAIN_JOB_KEYS = {
-    "float32": {"rl_flat": "24573d10fb", "tl_incline": "3aefb9e1e8",
-                "distill_incline": "c07b421add", "tl_steps": "37482fe41d",
-                "distill_steps": "a4a2e6257f", "tl_slopes": "f234a631f8",
-                "distill_slopes": "d5d965de33", "tl_gaps": "8e721b9ee7",
-                "distill_gaps": "cc017696c7"},
-    "bfloat16": {"rl_flat": "b2273a5980", "tl_incline": "c3edca6dbb",
-                 "distill_incline": "cf734cf855", "tl_steps": "5a619bb1fa",
-                 "distill_steps": "68e5ce15ec", "tl_slopes": "735459318c",
-                 "distill_slopes": "129dd05cc7", "tl_gaps": "c89b9167eb",
-                 "distill_gaps": "9ac257f480"},
-}
+MAIN_JOB_KEYS = {"rl_flat": "24573d10fb", "tl_incline": "3aefb9e1e8",
+                 "distill_incline": "c07b421add", "tl_steps": "37482fe41d",
+                 "distill_steps": "a4a2e6257f", "tl_slopes": "f234a631f8",
+                 "distill_slopes": "d5d965de33", "tl_gaps": "8e721b9ee7",
+                 "distill_gaps": "cc017696c7"}
 
 
-@pytest.mark.parametrize("dtype", ["float32", "bfloat16"])
-def test_the_main_jobs_keys_are_fixed(dtype, monkeypatch, tmp_path):
+@pytest.mark.parametrize("native", [False, True])
+def test_the_main_jobs_keys_are_fixed(native, monkeypatch, tmp_path):
     # `make run` computes run 18 (docs/RESULTS.md), under the effective-config keys of
-    # plaid 0.2 (CHANGELOG.md): one set on a CPU that updates in float32, another where
-    # `update_dtype: auto` means bfloat16. A change to what the preset computes must change
-    # this test, and the docs must say what it measured
+    # plaid 0.2 (CHANGELOG.md), in float32 on every CPU: the same keys where bfloat16 is
+    # native. A change to what the preset computes must change this test, and the docs must
+    # say what it measured
     from plaid.algos import base
 
-    monkeypatch.setattr(base, "native_bfloat16", lambda: dtype == "bfloat16")
+    monkeypatch.setattr(base, "native_bfloat16", lambda: native)
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, load_experiment("plaid"),
                                                      tmp_path)}
-    assert keys == MAIN_JOB_KEYS[dtype]
+    assert keys == MAIN_JOB_KEYS
 
 
 RUN_6 = Path(__file__).with_name("run6.yaml")
@@ -297,7 +290,10 @@ def test_cacla_and_ptd_are_one_computation():
 def test_auto_is_planned_as_this_cpus_dtype_and_keyed_by_it(native, monkeypatch):
     from plaid.algos import base
 
-    config = load_experiment("plaid")  # ppo and distill update_dtype: auto
+    config = load_experiment("plaid")
+    config = from_dict(ExperimentConfig, {**to_dict(config), "train": {
+        **to_dict(config.train), "ppo": {"update_dtype": "auto"},
+        "distill": {**to_dict(config.train.distill), "update_dtype": "auto"}}})
     monkeypatch.setattr(base, "native_bfloat16", lambda: native)
     jobs = chain_jobs("plaid", 0, config, Path("/x"))
     want = "bfloat16" if native else "float32"

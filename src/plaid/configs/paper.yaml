@@ -42,7 +42,7 @@ train:
   num_envs: 64
   eval_every: 409600          # 400 PTD updates
   eval_episodes: 5
-  distill: {anneal_updates: 15, update_dtype: auto}
+  distill: {anneal_updates: 15, update_dtype: float32}  # as the plaid preset's, every CPU
   # The PTD settings are PTDConfig's defaults: the released code's batch (32), replay (20,000),
   # gamma (0.95) and critic rate (1e-3); the paper's SGD with momentum 0.9 and epsilon-greedy
   # exploration (0.2 -> 0.1 over 100,000 gradient steps); plaid's actor rate 1e-3, gradient

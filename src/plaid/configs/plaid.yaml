@@ -2,8 +2,8 @@
 # sized for a 2-core laptop (25.8 minutes on a CPU with AVX2 only, run 22; 33.3 and 37.0 for
 # the same numbers on days 1.16x and 1.28x slower than run 17's, whose 30.7 still distilled
 # distill_gaps' critic; 28 with AMX on run 3's height field and budgets). Budgets are env
-# steps, fixed before the run, so a run computes the same on any machine of one kind (its
-# updates in bfloat16 where the CPU has it natively, else float32: `update_dtype: auto`);
+# steps, fixed before the run, and every update is in float32 on every CPU, so a run computes
+# the same kind of numbers on any machine (DECISIONS.md, "One update dtype on every CPU");
 # docs/RESULTS.md has what each stage took. One update is 64 envs x 128 steps = 8,192 env steps.
 tasks: [flat, incline, steps, slopes, gaps]
 blind_tasks: [flat]           # the paper learns incline blind too; ours sees (docs/DECISIONS.md)
@@ -64,8 +64,8 @@ stages:                       # some skills get other budgets; a transfer stage 
                               # (DECISIONS.md, "The last distillation keeps its start's critic")
 train:
   num_envs: 64
-  ppo: {update_dtype: auto}   # the update's products in bfloat16 on a CPU with native bfloat16
-                              # (AVX-512 BF16, AMX), float32 elsewhere (docs/DECISIONS.md)
+  ppo: {update_dtype: float32}  # on every CPU, not bfloat16 where it is native: with it one
+                              # seed's gaps fell to 0.87 (DECISIONS.md, "One update dtype ...")
   stop_success: 0.9           # learned: two training evaluations in a row cross 0.9 of theirs,
                               # each on its own terrains (eval_terrains: fresh, the default);
                               # not `stop_rule: pooled`, which stopped seed 1's gaps expert at
@@ -81,7 +81,7 @@ train:
                               # about 0.01 lower (DECISIONS.md, "Physics timestep")
   eval_every: 409600
   eval_episodes: 5
-  distill: {anneal_updates: 15, update_dtype: auto}
+  distill: {anneal_updates: 15, update_dtype: float32}
 # each expert scored on its own task (20 episodes), the final policy on all six and mixed (30):
 # the cells of the forgetting table and the bars. Forgetting pairs the two on the expert's
 # terrains: on 10, one fall of the final policy's moved gaps' score by -5.5 % (run 13), on 20

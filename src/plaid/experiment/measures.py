@@ -116,6 +116,24 @@ def task_columns(by_seed: dict[int, dict[str, float]], tasks: Sequence[str]
     return columns
 
 
+T_975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+         2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+"""Student's t at 0.975 for 1 to 30 degrees of freedom (1.96 beyond): the half-width of a 95 %
+interval of a mean over n seeds is ``T_975[n - 2] * std / sqrt(n)``."""
+
+
+def mean_interval(values: Sequence[float]) -> tuple[float, float] | None:
+    """The 95 % interval of the mean of ``values`` (seeds), by Student's t; None for fewer
+    than two values."""
+    a = np.asarray(values, dtype=float)
+    if a.size < 2:
+        return None
+    t = T_975[a.size - 2] if a.size - 1 <= len(T_975) else 1.96
+    half = t * float(a.std(ddof=1)) / np.sqrt(a.size)
+    return float(a.mean()) - half, float(a.mean()) + half
+
+
 def final_scores(grid: GridView, method: str) -> dict[str, list[float]]:
     """Table 2: each curriculum task's score of the method's final policy, one value per finished
     seed, and ``"average"``: each seed's mean over the tasks."""

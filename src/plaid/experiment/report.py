@@ -67,8 +67,8 @@ from plaid.experiment.html_page import MIME, image_line, markdown_to_html
 from plaid.experiment.manifest import GridView, StageEntry, load_grid
 from plaid.experiment.measures import (AVERAGE, MISSING, final_scores, forgetting, matrix,
                                        method_label, summary)
-from plaid.experiment.tables import (behaviour_table, matrix_table, status_table, success_table,
-                                     table1, table2)
+from plaid.experiment.tables import (behaviour_table, matrix_table, seeds_table, status_table,
+                                     success_table, table1, table2)
 from plaid.io import atomic_write_text
 
 __all__ = ["AVERAGE", "FIGURE7", "MISSING", "GridView", "StageEntry", "final_scores", "forgetting",
@@ -168,6 +168,16 @@ def _markdown(grid: GridView, report_dir: Path, figures: dict[str, Path | None],
         f"Falls and distance walked per evaluation episode ({_episode_length(grid)}), mean "
         "over seeds.", "",
         *behaviour_table(grid), "",
+        "## Seed by seed", "",
+        "The final policy of each seed on every evaluation task, then the mean over the "
+        "seeds and its 95 % interval (Student's t; none with one seed).", "",
+    ]
+    for method in grid.methods:
+        for measure, what in (("success", "success"), ("distance", "distance walked (m)"),
+                              ("fall_rate", "falls (fraction of episodes)")):
+            lines += [f"### {method_label(method)}: {what}", "",
+                      *seeds_table(grid, method, measure), ""]
+    lines += [
         "## The task x stage matrix", "",
         "Each stage's policy on every evaluation task, mean over the seeds where it "
         "finished: success, then the paper's score.", "",

@@ -1,6 +1,6 @@
 """The report's Markdown tables, each a list of lines: the paper's Table 2 and Table 1, the
-success table, what the final policy does, a method's task x stage matrix and the status of every
-stage. :mod:`~plaid.experiment.report` assembles them into the page, and its docstring defines
+success table, what the final policy does, seed by seed, a method's task x stage matrix and the
+status of every stage. :mod:`~plaid.experiment.report` assembles them into the page, and its docstring defines
 what each measures.
 
 A cell is the mean ± sample standard deviation over seeds, ``[n=k]`` where it has fewer seeds
@@ -17,7 +17,8 @@ import numpy as np
 
 from plaid.experiment.manifest import GridView, StageEntry
 from plaid.experiment.measures import (AVERAGE, MISSING, final_by_seed, forgetting_by_seed,
-                                       matrix_values, method_label, task_columns)
+                                       matrix_values, mean_interval, method_label,
+                                       task_columns)
 from plaid.experiment.paper import PAPER_CURRICULUM, TABLE1_RELATIVE_CHANGE, TABLE2_FINAL_SCORE
 from plaid.viz.plots import read_csv
 
@@ -132,6 +133,22 @@ def behaviour_table(grid: GridView) -> list[str]:
             cells.append(text)
         rows.append([method_label(method), *cells])
     return _table(["method", *grid.eval_tasks], rows)
+
+
+def seeds_table(grid: GridView, method: str, measure: str) -> list[str]:
+    """The final policy's ``measure`` (success, distance or fall_rate) seed by seed on every
+    evaluation task, then the mean and its 95 % interval over the seeds (Student's t)."""
+    by_seed = final_by_seed(grid, method, measure)
+    fmt = "{:.1f}" if measure == "distance" else "{:.3f}"
+    rows = [[f"seed {seed}", *(fmt.format(v[t]) if t in v else MISSING
+                               for t in grid.eval_tasks)] for seed, v in by_seed.items()]
+    columns = [[v[t] for v in by_seed.values() if t in v] for t in grid.eval_tasks]
+    rows.append(["mean", *(fmt.format(float(np.mean(c))) if c else MISSING for c in columns)])
+    intervals = [mean_interval(c) for c in columns]
+    rows.append(["95 % interval", *(MISSING if i is None else
+                                    f"{fmt.format(i[0])} to {fmt.format(i[1])}"
+                                    for i in intervals)])
+    return _table([method_label(method), *grid.eval_tasks], rows)
 
 
 def matrix_table(grid: GridView, method: str, measure: str = "score") -> list[str]:
