@@ -81,15 +81,25 @@ def add_commands(commands) -> None:
 
     add_skill = commands.add_parser(
         "add-skill", help="add one more skill to a finished PLAiD run",
-        description="Transfer-learn TASK from the final PLAiD policy of EXPERIMENT_DIR, then "
-                    "distil the old skills and the new one into one policy; prints what the "
-                    "old skills lost (relative change against the previous final policy).",
+        description="Transfer-learn TASK from the final PLAiD policy of EXPERIMENT_DIR (with "
+                    "--config and --set), then distil the old skills and the new one into one "
+                    "policy with the experiment's last distillation's settings; prints, per "
+                    "seed, the final policy's success, distance and falls on every task after "
+                    "and before, and the new skill's expert.",
     )
     add_skill.add_argument("out", type=Path, metavar="EXPERIMENT_DIR")
     add_skill.add_argument("--task", required=True, help="the new skill's terrain (registered "
                                                          "terrains included)")
     add_skill.add_argument("--seeds", default=None,
                            help="which PLAiD seeds to extend (default: all in the experiment)")
+    add_skill.add_argument("--config", type=Path, default=None, metavar="FILE",
+                           help="YAML of training-config fields for the new skill's transfer "
+                                "stage (its budget, shaping, terrain levels ...)")
+    add_skill.add_argument("--set", dest="overrides", action="append", default=[],
+                           metavar="KEY=VALUE",
+                           help="a field of the new skill's transfer stage, over --config, "
+                                "e.g. --set total_steps=2000000 --set "
+                                "env.training.curriculum.enabled=true (repeatable)")
     add_no_progress(add_skill)
     add_skill.set_defaults(handler=_add_skill)
 
@@ -278,11 +288,12 @@ def _run(args: argparse.Namespace) -> int:
 
 def _add_skill(args: argparse.Namespace) -> int:
     """TL + distillation of one more task; a stopped add-skill resumes when run again."""
-    from plaid.experiment.add_skill import plan_addition
+    from plaid.experiment.add_skill import new_stage_settings, plan_addition
     from plaid.experiment.scheduler import run_grid
 
     try:
-        addition = plan_addition(args.out, args.task, args.seeds)
+        settings = new_stage_settings(args.config, args.overrides)
+        addition = plan_addition(args.out, args.task, args.seeds, settings)
     except (ConfigError, ValueError, OSError) as err:
         return _fail("add-skill", str(err))
     note = addition.start()

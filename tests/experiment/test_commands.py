@@ -143,11 +143,33 @@ def test_add_skill_extends_a_finished_plaid_run_with_a_registered_terrain(tmp_pa
                  "--no-progress"]) == 0
     capsys.readouterr()
     register_terrain("pavement", lambda rng, x, cfg: 0.0 * x, FlatConfig)
+    settings = tmp_path / "pavement.yaml"
+    settings.write_text("eval_every: 64\nppo: {lr: 0.0002}\n")
     try:
-        assert main(["add-skill", str(out), "--task", "pavement", "--no-progress"]) == 0
+        assert main(["add-skill", str(out), "--task", "pavement", "--no-progress",
+                     "--config", str(settings), "--set", "ppo.lr=0.0003",
+                     "--set", "env.training.stall_seconds=2.0"]) == 0
         captured = capsys.readouterr()
         summary, err = json.loads(captured.out.strip().splitlines()[-1]), captured.err
         assert summary["task"] == "pavement"
+        # the new stage trained with the settings (--set over --config), recorded in its
+        # config, the experiment's and its key
+        tl = out / next(s["dir"] for s in json.loads((out / "grid.json").read_text())[
+            "chains"]["plaid"]["0"] if s["name"] == "tl_pavement")
+        trained = yaml.safe_load((tl / "config.yaml").read_text())
+        assert trained["ppo"]["lr"] == 0.0003 and trained["eval_every"] == 64
+        assert trained["env"]["training"]["stall_seconds"] == 2.0
+        assert yaml.safe_load((out / "experiment.yaml").read_text())["stages"][
+            "tl_pavement"] == {"eval_every": 64, "ppo.lr": 0.0003,
+                               "env.training.stall_seconds": 2.0}
+        # success, distance and falls after and before, per seed, and the new skill's expert
+        seed = summary["seeds"]["0"]
+        assert set(seed["after"]) == {"flat", "pavement", "mixed"}
+        assert set(seed["before"]) == {"flat", "mixed"} and set(seed["success_change"]) == {"flat"}
+        assert set(seed["after"]["pavement"]) == {"success", "distance", "fall_rate", "score"}
+        assert seed["success_change"]["flat"] == pytest.approx(
+            seed["after"]["flat"]["success"] - seed["before"]["flat"]["success"], abs=1e-4)
+        assert set(seed["expert"]) == {"success", "distance", "fall_rate", "score"}
         # TL-Only's chain leaves the report, and says so; the report it was in is kept
         assert summary["left_out"] == ["tl-only seed 0"] and "tl-only seed 0" in err
         assert summary["before"] == {"grid": str(out / "grid-before-pavement.json"),
@@ -188,6 +210,30 @@ def test_a_terrain_the_workers_cannot_receive_fails_before_any_work(tmp_path, ca
 def test_add_skill_needs_an_experiment(tmp_path, capsys):
     assert main(["add-skill", str(tmp_path), "--task", "steps"]) == 2
     assert "not an experiment directory" in capsys.readouterr().err
+    assert main(["add-skill", str(tmp_path), "--task", "steps", "--set", "lr"]) == 2
+    assert "--set 'lr' must look like field.path=value" in capsys.readouterr().err
+    (tmp_path / "list.yaml").write_text("[1, 2]\n")
+    assert main(["add-skill", str(tmp_path), "--task", "steps", "--config",
+                 str(tmp_path / "list.yaml")]) == 2
+    assert "expected a mapping of training-config fields" in capsys.readouterr().err
+
+
+def test_the_new_skills_distillation_is_the_last_distillations_recipe():
+    from plaid.experiment.add_skill import addition_config
+    from plaid.experiment.config import load_experiment
+
+    register_terrain("pavement", lambda rng, x, cfg: 0.0 * x, FlatConfig)
+    try:
+        config = load_experiment("plaid")
+        new = addition_config(config, "pavement", {"total_steps": 123})
+    finally:
+        TERRAINS.pop("pavement")
+    assert new.tasks == config.tasks + ("pavement",) and new.methods == ("plaid",)
+    assert new.stages["distill_pavement"] == config.stages["distill_gaps"]
+    assert new.stages["distill_pavement"]["distill.epochs"] == 10
+    assert new.stages["tl_pavement"] == {"total_steps": 123}
+    # every stage before keeps its overrides, and so its key
+    assert {k: v for k, v in new.stages.items() if not k.endswith("pavement")} == config.stages
 
 
 def test_a_changed_config_in_an_experiment_directory_is_refused_and_names_the_fields(
