@@ -65,7 +65,7 @@ def test_the_import_graph_has_no_cycle():
 FLOORS = {"config": 0, "io": 0, "compat": 0, "runtime": 0, "provenance": 0, "physics": 1, "motion": 2,
           "task": 3, "envs": 4, "networks": 5, "algos": 6, "train": 7, "viz": 8,
           "experiment": 9, "configs": 9, "policy": 10, "cli": 10, "cli_common": 10,
-          "cli_train": 10, "cli_experiment": 10, "__main__": 10}
+          "cli_train": 10, "cli_experiment": 10, "export": 10, "__main__": 10}
 """The package's floors, low to high: a module imports only from its own floor and below."""
 
 

@@ -166,6 +166,23 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--title", default=None, help="figure title (default: none)")
     plot.set_defaults(handler=_plot)
 
+    export = commands.add_parser(
+        "export", help="a trained policy as an ONNX or TorchScript file that runs without plaid",
+        description="Write the policy's mean action, with its observation normaliser, as a "
+                    "file of one input 'obs' (n, 104) float32 and one output 'action' (n, "
+                    "11); its metadata names the action mode, control rate and tasks. ONNX "
+                    "runs in onnxruntime, TorchScript in torch.jit.load.",
+    )
+    export.add_argument("source", metavar="RUN_OR_CHECKPOINT",
+                        help="a training run directory or a checkpoint file")
+    export.add_argument("--format", choices=["onnx", "torchscript"], default="onnx",
+                        help="file format (default: %(default)s)")
+    export.add_argument("--out", type=Path, required=True, help="the file to write")
+    export.add_argument("--which", choices=["best", "latest"], default="best",
+                        help="checkpoint of a run directory (default: %(default)s)")
+    export.add_argument("--force", action="store_true", help="replace an existing --out")
+    export.set_defaults(handler=_export)
+
     from plaid.cli_experiment import add_commands
 
     add_commands(commands)
@@ -285,6 +302,20 @@ def _render(args: argparse.Namespace) -> int:
     for name, path in written.items():
         print(f"{name:>9}: {path}")
     print(f"rendered in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from plaid.export import export_policy
+    from plaid.train.checkpoint import CheckpointError
+
+    try:
+        path = export_policy(args.source, args.out, args.format, args.which, args.force)
+    except ModuleNotFoundError as err:
+        return fail("export", f"{err.name} is not installed: pip install 'plaid[export]'")
+    except (CheckpointError, ValueError, OSError) as err:
+        return fail("export", str(err))
+    print(path)
     return 0
 
 
