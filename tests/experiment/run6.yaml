@@ -1,4 +1,4 @@
-# The plaid preset of run 6 (docs/RESULTS.md), whose stage keys tests/experiment/test_plan.py holds
+# The plaid preset of 2026-12-17 (`git show 128719a:docs/RESULTS.md`, run 6), as written then
 tasks: [flat, incline, steps, slopes, gaps]
 blind_tasks: [flat]
 methods: [plaid]

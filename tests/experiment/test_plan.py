@@ -220,7 +220,7 @@ MAIN_JOB_KEYS = {"rl_flat": "24573d10fb", "tl_incline": "3aefb9e1e8",
 
 @pytest.mark.parametrize("native", [False, True])
 def test_the_main_jobs_keys_are_fixed(native, monkeypatch, tmp_path):
-    # `make run` computes run 18 (docs/RESULTS.md), under the effective-config keys of
+    # `make run` computes the main job (docs/RESULTS.md), under the effective-config keys of
     # plaid 0.2 (CHANGELOG.md), in float32 on every CPU: the same keys where bfloat16 is
     # native. A change to what the preset computes must change this test, and the docs must
     # say what it measured
@@ -236,7 +236,7 @@ RUN_6 = Path(__file__).with_name("run6.yaml")
 
 
 def test_a_ground_of_boxes_or_another_stop_rule_is_another_computation(tmp_path):
-    # run 6's preset (docs/RESULTS.md, and written the way plaid named its fields then) at the
+    # the preset of 2026-12-17 (written the way plaid named its fields then) at the
     # neutral values of fields added since: a value off neutral changes every key
     config = load_experiment(RUN_6)
     keys = {j.stage.name: j.key for j in chain_jobs("plaid", 0, config, tmp_path)}

@@ -41,7 +41,7 @@ stages:                       # some skills get other budgets; a transfer stage 
                               # and an averaged PPO policy")
     env.training:
       reward_weights: {velocity: 0.4, pose: 0.25}  # trained, as the incline, on speed over
-                              # the clip's pose (one seed: RESULTS.md, run 5)
+                              # the clip's pose (one seed, an anecdote: DECISIONS.md, "Gaps")
       foothold: 0.25          # and a heel or toe at the ground's level over a gap costs a
                               # quarter of the step's reward, in training only: on seeds 0-2
                               # the final policy crossed 1.00, 1.00, 0.97 of the gaps against
