@@ -9,7 +9,7 @@ from plaid.experiment.grid import build_grid
 from plaid.experiment.plan import chain_jobs
 from plaid.train.config import TrainConfig
 
-# The released code's reward (FACTS.md, "Reward", "Code (DeepMimic-style ...)"):
+# The released code's reward (TerrainRLSim's cScenarioExpImitate::CalcReward, DeepMimic-style):
 # 0.5 exp(-2 e_pose) + 0.05 exp(-0.005 e_vel) + 0.15 exp(-40 e_end_effector)
 # + 0.1 exp(-10 e_root_height) + 0.2 exp(-1 |dv_com|^2), no torque term; in plaid's fields
 CODE_WEIGHTS = {"pose": 0.5, "joint_velocity": 0.05, "velocity": 0.2, "end_effector": 0.15,

@@ -1,5 +1,5 @@
 """The authored reference walk: periodic, mirrored, within the joint limits, feet planted, and
-close to normative human walking (FACTS.md "Reference walk clip")."""
+close to normative human walking (the biomechanics literature's sagittal-plane ranges)."""
 
 from __future__ import annotations
 
@@ -131,7 +131,7 @@ def test_knee_and_hip_are_normative(gait):
     "or toe-off) and the min-jerk swing keeps the foot 0.367 m from the hip at early/late swing, "
     "so hip_height (0.856 m, set by that reach) leaves the stance knee bent 32-47 deg (35 at mid-stance) and the "
     "ankle dorsiflexed up to 42 deg; normative walking has ~15-20 deg early-stance knee flexion, "
-    "~5-10 deg at mid-stance, ankle about +-15 deg (FACTS.md)",
+    "~5-10 deg at mid-stance, ankle about +-15 deg (the biomechanics literature)",
 )
 def test_stance_knee_and_ankle_are_normative(gait):
     phase = np.linspace(0.0, 1.0, 1000, endpoint=False)

@@ -1,4 +1,4 @@
-"""The pd-biped model against the specification (FACTS.md "The character", paper section 8.5)."""
+"""The pd-biped model against the specification (the released code's pd-biped character, paper section 8.5)."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ from plaid.physics.terrain import TerrainGrid, TerrainProfile, generate
 
 GRID = TerrainGrid()
 
-#: FACTS.md joint limits (rad), by joint kind.
+#: The released character's joint limits (rad), by joint kind.
 LIMITS = {
     "hip": (-0.5, 2.57),
     "knee": (-3.0, 0.0),

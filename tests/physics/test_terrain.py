@@ -1,4 +1,4 @@
-"""Terrain generators against the paper's ranges (section 8.5, FACTS.md "Terrain").
+"""Terrain generators against the paper's ranges (section 8.5, and the released code's values).
 
 Every statistic is measured from the generated heights only (not from the generators' internals),
 so a generator that draws from the wrong range, or always returns a midpoint, fails.

@@ -53,8 +53,8 @@ train:
     # either way).
     episode_seconds: 15.0
     action_mode: absolute
-    # The released code's reward (TerrainRLSim's cScenarioExpImitate::CalcReward; FACTS.md,
-    # "Reward", "Code (DeepMimic-style ...)"):
+    # The released code's reward (TerrainRLSim's cScenarioExpImitate::CalcReward, DeepMimic-
+    # style, each term in [0, 1]):
     #   0.5 exp(-2 e_pose) + 0.05 exp(-0.005 e_vel) + 0.15 exp(-40 e_end_effector)
     #   + 0.1 exp(-10 e_root_height) + 0.2 exp(-1 |dv_com|^2)
     # with no torque term. Same weights and scales here; plaid's errors (plaid.task.reward)
