@@ -46,7 +46,8 @@ stages:                       # some skills get other budgets; a transfer stage 
                               # quarter of the step's reward, in training only: on seeds 0-2
                               # the final policy crossed 1.00, 1.00, 0.97 of the gaps against
                               # 0.83, 0.97, 0.90 (DECISIONS.md, "Feet clear of a gap's edges")
-  # a distillation is scored right after it ends: an evaluation while it trains chooses nothing
+  # a distillation's policy is scored (at the end, with every stage): an evaluation while it
+  # trains would choose nothing
   distill_incline: {eval_episodes: 0, stop_success: 0}
   distill_steps: {eval_episodes: 0, stop_success: 0}
   distill_slopes: {eval_episodes: 0, stop_success: 0}

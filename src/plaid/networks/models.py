@@ -98,7 +98,7 @@ class GaussianPolicy(NormalizedModule):
         obs_dim)`` -> float32 ``(n, action_dim)``, on a copy of the weights and normaliser as
         they are now (later updates do not reach it): for evaluation. The same products as
         ``self(obs)``, so the same numbers (tested), without the modules' dispatch, autograd
-        and checks, which were half the time of a small batch's call (docs/DECISIONS.md)."""
+        and checks, which weigh most in the small batches of evaluation."""
         with torch.no_grad():
             mean, scale = (t.clone() for t in self.normalizer._affine(torch.float32))
         clip, dim, net = self.normalizer.clip, self.obs_dim, self.net.as_function()
