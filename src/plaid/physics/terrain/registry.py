@@ -73,7 +73,7 @@ def _load_entry_points() -> None:
 
     for ep in entry_points(group="plaid.terrains"):
         if ep.name not in TERRAINS:
-            # (generator, config) or (generator, config, at_level)
+            # (generator, config[, at_level[, span]]): register_terrain's arguments
             register_terrain(ep.name, *ep.load())
 
 
