@@ -17,7 +17,7 @@ def bench(benchmark_script):
 def test_the_trainer_measured_is_the_main_jobs_stage_or_the_defaults(bench):
     name, config = bench.base_config("plaid", None)
     assert name == "rl_flat" and config.task == "flat" and config.net.kind == "blind"
-    assert config.ppo.update_dtype == "auto" and not config.init  # the preset's, no start
+    assert config.ppo.update_dtype == "float32" and not config.init  # the preset's, no start
     name, config = bench.base_config("plaid", "tl_steps")
     assert config.task == "steps" and config.net.kind == "sighted" and not config.init
     assert bench.base_config("none", None)[0] == "defaults"
