@@ -239,3 +239,17 @@ def test_a_malformed_experiment_file(tmp_path, capsys, text, match, command):
     assert len(err) == 1 and err[0].startswith(f"plaid {command}: error: ")
     assert match in err[0] and "bad.yaml" in err[0]
     assert not out.exists()
+
+
+def test_a_stopped_command_exits_as_a_shell_says_its_signal():
+    import signal
+
+    from plaid.cli import signal_exit_code
+    from plaid.train.runner import Interrupted
+
+    assert signal_exit_code(KeyboardInterrupt()) == 130  # Ctrl-C
+    assert signal_exit_code(KeyboardInterrupt("SIGTERM")) == 128 + signal.SIGTERM == 143
+    assert signal_exit_code(Interrupted("SIGTERM", 64, Path("run"))) == 143
+    assert signal_exit_code(Interrupted("SIGINT", 64, Path("run"))) == 130
+    assert signal_exit_code(KeyboardInterrupt("SIGNOPE")) == 130
+    assert signal_exit_code(KeyboardInterrupt(5)) == 130

@@ -349,7 +349,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.handler(args))
     except KeyboardInterrupt as err:  # SIGINT or SIGTERM: the trainer saved where it stopped
         print(f"plaid {args.command}: {_interrupted(args, err)}", file=sys.stderr, flush=True)
-        return 130
+        return signal_exit_code(err)
+
+
+def signal_exit_code(err: KeyboardInterrupt) -> int:
+    """The shell's code for a command stopped by a signal, 128 + its number: 130 for SIGINT
+    (Ctrl-C, or a KeyboardInterrupt that names none), 143 for SIGTERM."""
+    import signal
+
+    name = getattr(err, "signal_name", None)
+    if name is None and err.args and isinstance(err.args[0], str):
+        name = err.args[0]
+    number = getattr(signal, str(name), None) if str(name).startswith("SIG") else None
+    return 128 + int(number if isinstance(number, signal.Signals) else signal.SIGINT)
 
 
 def _interrupted(args: argparse.Namespace, err: KeyboardInterrupt) -> str:

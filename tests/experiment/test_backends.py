@@ -141,7 +141,7 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(
     """The signal goes to the grid's process alone (as ``kill`` sends it) or to its process
     group (a terminal's Ctrl-C): the grid passes it to its workers, each stage stops at the
     end of its update with a checkpoint (its log's last update, nothing lost), the command
-    says how to resume and exits 130, and no worker is left running."""
+    says how to resume and exits 128 + the signal's number, and no worker is left running."""
     out = tmp_path / "out"
     proc = _long_grid(tmp_path, out)
     workers: set[int] = set()
@@ -158,7 +158,7 @@ def test_a_signal_to_a_grid_of_two_workers_stops_both_stages_with_checkpoints(
             proc.send_signal(sig)
 
     err = signal_when(proc, ready, send, wait=90, ready_within=180)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 128 + sig, err  # 130 for SIGINT, 143 for SIGTERM
     assert err.splitlines()[-1] == (f"plaid experiment: stopped by {signal.Signals(sig).name}; "
                                     f"finished stages are kept, and a stopped one continues "
                                     f"from its checkpoint; resume with the same command again")

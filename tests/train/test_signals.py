@@ -1,5 +1,6 @@
 """SIGINT and SIGTERM during training: a checkpoint at the end of the update in progress, one
-line naming the resume command, exit 130, and a resume that gives the uninterrupted result."""
+line naming the resume command, exit 128 + the signal's number (130, 143), and a resume that
+gives the uninterrupted result."""
 
 from __future__ import annotations
 
@@ -36,7 +37,7 @@ def test_a_signal_saves_the_run_and_a_resume_matches_the_uninterrupted_run(
     progress = out / "progress.csv"
     err = signal_when(proc, lambda: len(_logged_updates(progress)) >= 3,
                       lambda: proc.send_signal(sig))
-    assert proc.returncode == 130
+    assert proc.returncode == 128 + sig  # 130 for SIGINT, 143 for SIGTERM, as a shell says
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1, lines
     assert lines[0].startswith("plaid train: stopped by " + signal.Signals(sig).name)

@@ -299,6 +299,7 @@ class Interrupted(KeyboardInterrupt):
     (the experiment grid) lets it through and stops."""
 
     def __init__(self, signal_name: str, steps: int, out_dir: Path):
+        self.signal_name = signal_name
         super().__init__(f"stopped by {signal_name} at {steps:,} env steps; the latest "
                          f"checkpoint in {out_dir} holds everything to continue from there")
         self.signal_name, self.steps, self.out_dir = signal_name, steps, out_dir
