@@ -9,14 +9,15 @@ import pytest
 
 from plaid.cli import main
 from plaid.io import set_aside
+from plaid.outputs import RECORD
 from plaid.physics.terrain import TERRAINS
 
 
 def test_render_writes_animation_and_strip(tmp_path, capsys):
     assert main(["render", "--task", "steps", "--seconds", "1", "--out", str(tmp_path)]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["reference_steps.gif", "reference_steps_strip.png"]
-    assert all((tmp_path / n).stat().st_size > 1000 for n in names)
+    assert names == [RECORD, "reference_steps.gif", "reference_steps_strip.png"]
+    assert all((tmp_path / n).stat().st_size > 1000 for n in names[1:])
     out = capsys.readouterr().out
     assert str(tmp_path / "reference_steps.gif") in out
 
@@ -26,7 +27,7 @@ def test_render_mp4_and_gallery(tmp_path):
             "--gallery", "--out", str(tmp_path)]
     assert main(args) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "reference_gaps.mp4", "reference_gaps_strip.png", "terrains.png"]
+        RECORD, "reference_gaps.mp4", "reference_gaps_strip.png", "terrains.png"]
 
 
 def test_unknown_task_names_the_allowed_ones(tmp_path, capsys):
@@ -82,7 +83,8 @@ def test_demo_writes_the_gallery_and_the_reference_walks(tmp_path, capsys):
     for path in outputs.values():
         assert Path(path).is_file() and Path(path).parent == tmp_path
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
-        Path(p).name for p in outputs.values())
+        [RECORD, *(Path(p).name for p in outputs.values())])
+    assert main(["demo", "--out", str(tmp_path), "--train-steps", "0"]) == 0  # its own files
     assert any("terrain gallery" in line for line in lines)
 
 

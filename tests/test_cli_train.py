@@ -9,6 +9,7 @@ import json
 import pytest
 
 from plaid.cli import main
+from plaid.outputs import RECORD
 
 TINY_SETS = [
     "--set", "num_envs=4", "--set", "ppo.num_steps=16", "--set", "ppo.epochs=1",
@@ -89,7 +90,7 @@ def test_render_run_writes_animation_and_strip(run, tmp_path, capsys):
     dest = tmp_path / "render"
     assert main(["render", str(run[0]), "--seconds", "0.5", "--width", "160",
                  "--out", str(dest)]) == 0
-    names = sorted(p.name for p in dest.iterdir())
+    names = sorted(p.name for p in dest.iterdir() if p.name != RECORD)
     assert names == ["policy_flat.gif", "policy_flat_strip.png"]
     assert all((dest / n).stat().st_size > 500 for n in names)
     assert str(dest / "policy_flat.gif") in capsys.readouterr().out

@@ -17,6 +17,7 @@ from plaid.algos.ppo import PPOConfig
 from plaid.cli import main
 from plaid.export import export_policy
 from plaid.networks import NetConfig
+from plaid.outputs import RECORD
 from plaid.train.runner import TrainConfig, Trainer
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -71,16 +72,17 @@ def test_the_torchscript_file_acts_as_plaid_does(run, tmp_path):
     assert json.loads(extra["plaid.json"])["action_mode"] == "residual"
 
 
-def test_the_command_writes_a_new_file_only(run, tmp_path, capsys):
+def test_the_command_writes_a_new_file_or_its_own_only(run, tmp_path, capsys):
     out = tmp_path / "policy.onnx"
     assert main(["export", str(run), "--which", "latest", "--out", str(out)]) == 0
     assert capsys.readouterr().out.strip() == str(out)
-    before = out.read_bytes()
+    assert main(["export", str(run), "--which", "latest", "--out", str(out)]) == 0  # its own
+    out.write_bytes(b"a user's file")
     assert main(["export", str(run), "--which", "latest", "--out", str(out)]) == 2
-    assert "exists" in capsys.readouterr().err and out.read_bytes() == before
+    assert "did not write" in capsys.readouterr().err and out.read_bytes() == b"a user's file"
     assert main(["export", str(run), "--which", "latest", "--out", str(out), "--force"]) == 0
     assert main(["export", str(run), "--which", "latest", "--out", str(tmp_path)]) == 2
     assert "is a directory" in capsys.readouterr().err
     assert main(["export", str(tmp_path / "nothing"), "--out", str(tmp_path / "x.onnx")]) == 2
     assert not (tmp_path / "x.onnx").exists()
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == [RECORD]

@@ -58,14 +58,15 @@ def test_the_cycle_finder_finds_one():
 
 def test_the_import_graph_has_no_cycle():
     graph = _graph()
-    assert graph["plaid.cli"] >= {"plaid.cli_experiment", "plaid.viz.policy"}
+    assert graph["plaid.cli"] >= {"plaid.cli_experiment", "plaid.cli_files"}
+    assert "plaid.viz.policy" in graph["plaid.cli_files"]
     assert _cycle(graph) is None, " -> ".join(_cycle(graph))
 
 
-FLOORS = {"config": 0, "io": 0, "compat": 0, "runtime": 0, "provenance": 0, "physics": 1, "motion": 2,
-          "task": 3, "envs": 4, "networks": 5, "algos": 6, "train": 7, "viz": 8,
+FLOORS = {"config": 0, "io": 0, "compat": 0, "runtime": 0, "provenance": 0, "limits": 0,
+          "outputs": 0, "physics": 1, "motion": 2, "task": 3, "envs": 4, "networks": 5, "algos": 6, "train": 7, "viz": 8,
           "experiment": 9, "configs": 9, "policy": 10, "cli": 10, "cli_common": 10,
-          "cli_train": 10, "cli_experiment": 10, "export": 10, "__main__": 10}
+          "cli_train": 10, "cli_files": 10, "cli_experiment": 10, "export": 10, "__main__": 10}
 """The package's floors, low to high: a module imports only from its own floor and below."""
 
 

@@ -50,7 +50,7 @@ def test_load_gives_the_checkpoints_policy_and_config(run):
 
 def test_bad_observations_and_sources_are_clear_errors(run, tmp_path):
     policy = plaid.Policy.load(run, "latest")
-    with pytest.raises(ValueError, match=r"\(obs_dim,\) or \(n, obs_dim\)"):
+    with pytest.raises(ValueError, match=r"\(104,\) or \(n, 104\)"):
         policy.predict(np.zeros((1, 2, 104)))
     with pytest.raises(CheckpointError):
         plaid.Policy.load(tmp_path / "nothing")

@@ -29,11 +29,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 from typing import Sequence
 
-from plaid.cli_common import Parser, add_no_progress, fail, finite_positive, out_dir
+from plaid.cli_common import Parser, add_no_progress, fail, finite_positive, out_dir, seed_number
+from plaid.limits import MAX_EPISODE_SECONDS, MAX_EPISODES, MAX_RENDER_WIDTH, MAX_TOTAL_STEPS
+from plaid.cli_files import demo_command, export_command, plot_command, render_command
 from plaid.cli_train import train as train_command
 from plaid.physics.terrain import terrain_names
 
@@ -72,20 +73,23 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--task", choices=terrains, default=None,
                         help="terrain to walk on (default: the run's task for a policy, flat "
                              "for the reference walk)")
-    render.add_argument("--seconds", type=finite_positive(float), default=4.0,
+    render.add_argument("--seconds", type=finite_positive(float, MAX_EPISODE_SECONDS),
+                        default=4.0,
                         help="length of the animation in seconds (default: %(default)s)")
     render.add_argument("--format", dest="fmt", choices=FORMATS, default="gif",
                         help="animation format (default: %(default)s)")
     render.add_argument("--out", type=out_dir, default=Path("out/render"),
                         help="output folder (default: %(default)s)")
-    render.add_argument("--seed", type=int, default=0,
+    render.add_argument("--seed", type=seed_number, default=0,
                         help="seed of the terrain (default: %(default)s)")
-    render.add_argument("--width", type=finite_positive(int), default=480,
+    render.add_argument("--width", type=finite_positive(int, MAX_RENDER_WIDTH), default=480,
                         help="animation width in pixels; the height is 9/16 of it "
                              "(default: %(default)s)")
     render.add_argument("--gallery", action="store_true",
                         help="also write the terrain gallery (terrains.png)")
-    render.set_defaults(handler=_render)
+    render.add_argument("--force", action="store_true",
+                        help="write over files in --out that plaid did not write")
+    render.set_defaults(handler=render_command)
 
     train = commands.add_parser(
         "train", help="learn a task (PPO or the paper's positive-TD learner)",
@@ -97,11 +101,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="terrain to learn (default: flat)")
     train.add_argument("--algo", choices=["ppo", "ptd", "cacla", "distill"], default=None,
                        help="learner (default: ppo)")
-    train.add_argument("--seed", type=int, default=None, help="random seed (default: 0)")
+    train.add_argument("--seed", type=seed_number, default=None, help="random seed (default: 0)")
     train.add_argument("--out", type=out_dir, required=True,
                        help="run directory; one that already holds a run needs --resume or "
                             "--force")
-    train.add_argument("--steps", type=finite_positive(int), default=None,
+    train.add_argument("--steps", type=finite_positive(int, MAX_TOTAL_STEPS), default=None,
                        help="budget in env steps (default: the config's total_steps)")
     train.add_argument("--minutes", type=finite_positive(float), default=None,
                        help="budget in minutes of training")
@@ -135,12 +139,13 @@ def build_parser() -> argparse.ArgumentParser:
                           help="a training run directory or a checkpoint file")
     evaluate.add_argument("--task", choices=terrains, default=None,
                           help="terrain (default: the task it was trained on)")
-    evaluate.add_argument("--episodes", type=finite_positive(int), default=10,
+    evaluate.add_argument("--episodes", type=finite_positive(int, MAX_EPISODES), default=10,
                           help="episodes, each on its own terrain (default: %(default)s)")
-    evaluate.add_argument("--seconds", type=finite_positive(float), default=100.0,
+    evaluate.add_argument("--seconds", type=finite_positive(float, MAX_EPISODE_SECONDS),
+                          default=100.0,
                           help="length of each episode in seconds; the paper's is 100 "
                                "(default: %(default)s)")
-    evaluate.add_argument("--seed", type=int, default=1000,
+    evaluate.add_argument("--seed", type=seed_number, default=1000,
                           help="seed of the terrains and starts (default: %(default)s)")
     evaluate.add_argument("--which", choices=["best", "latest"], default="best",
                           help="checkpoint of a run directory (default: %(default)s)")
@@ -157,14 +162,18 @@ def build_parser() -> argparse.ArgumentParser:
                     "steps, one line per run.",
     )
     plot.add_argument("runs", nargs="+", metavar="RUN", help="training run directories")
-    plot.add_argument("--out", type=Path, required=True, help="PNG file to write")
+    plot.add_argument("--out", type=Path, required=True,
+                      help="PNG file to write: a new one, or one that plaid wrote")
+    plot.add_argument("--force", action="store_true",
+                      help="write over an existing file that plaid did not write (never over "
+                           "a run's own files)")
     plot.add_argument("--labels", nargs="+", default=None,
                       help="legend label of each run, in order (default: the directory names)")
     plot.add_argument("--x", choices=["minutes", "steps"], default="minutes",
                       help="horizontal axis: training minutes or env steps "
                            "(default: %(default)s)")
     plot.add_argument("--title", default=None, help="figure title (default: none)")
-    plot.set_defaults(handler=_plot)
+    plot.set_defaults(handler=plot_command)
 
     export = commands.add_parser(
         "export", help="a trained policy as an ONNX or TorchScript file that runs without plaid",
@@ -181,7 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--which", choices=["best", "latest"], default="best",
                         help="checkpoint of a run directory (default: %(default)s)")
     export.add_argument("--force", action="store_true", help="replace an existing --out")
-    export.set_defaults(handler=_export)
+    export.set_defaults(handler=export_command)
 
     from plaid.cli_experiment import add_commands
 
@@ -195,13 +204,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--out", type=out_dir, default=Path("out/demo"),
                      help="output folder (default: %(default)s)")
-    run.add_argument("--seed", type=int, default=0,
+    run.add_argument("--seed", type=seed_number, default=0,
                      help="seed of the terrains and of the training (default: %(default)s)")
-    run.add_argument("--train-steps", type=int, default=307_200,
+    run.add_argument("--train-steps", type=finite_positive(int, MAX_TOTAL_STEPS, zero=True),
+                     default=307_200,
                      help="train PPO on flat for this many env steps (about 2 minutes on 2 "
                           "cores), then score and render the learned walk (0 to skip; "
                           "default: %(default)s)")
-    run.set_defaults(handler=_demo)
+    run.add_argument("--force", action="store_true",
+                     help="write over files in --out that plaid did not write")
+    run.set_defaults(handler=demo_command)
 
     listing = commands.add_parser(
         "list", help="list the terrains, experiment presets or methods, one name a line",
@@ -269,76 +281,6 @@ def _eval(args: argparse.Namespace) -> int:
               f"{result['distance']:.1f} m at {result['speed']:.2f} m/s; paper's score "
               f"{result['score']:.3f} +- {result['score_std']:.3f}", file=sys.stderr)
     print(json.dumps(result), flush=True)
-    return 0
-
-
-def _render_policy(args: argparse.Namespace) -> int:
-    from plaid.train.checkpoint import CheckpointError
-    from plaid.viz.policy import render_policy
-
-    start = time.perf_counter()
-    try:
-        rendered = render_policy(args.source, args.task, args.out, args.seconds, args.fmt,
-                                 args.seed, args.width)
-    except CheckpointError as err:
-        return fail("render", str(err))
-    for name, path in rendered["written"].items():
-        print(f"{name:>9}: {path}")
-    print(f"{rendered['task']}: score {rendered['score']:.3f}, fell: {rendered['fell']}, "
-          f"rendered in {time.perf_counter() - start:.1f} s")
-    return 0
-
-
-def _render(args: argparse.Namespace) -> int:
-    if args.source is not None:
-        return _render_policy(args)
-    from plaid.viz.files import render_reference, terrain_gallery
-
-    start = time.perf_counter()
-    written = render_reference(args.task or "flat", args.out, seconds=args.seconds, fmt=args.fmt,
-                               seed=args.seed, width=args.width)
-    if args.gallery:
-        written["gallery"] = terrain_gallery(args.out / "terrains.png", seed=args.seed)
-    for name, path in written.items():
-        print(f"{name:>9}: {path}")
-    print(f"rendered in {time.perf_counter() - start:.1f} s")
-    return 0
-
-
-def _export(args: argparse.Namespace) -> int:
-    from plaid.export import export_policy
-    from plaid.train.checkpoint import CheckpointError
-
-    try:
-        path = export_policy(args.source, args.out, args.format, args.which, args.force)
-    except ModuleNotFoundError as err:
-        return fail("export", f"{err.name} is not installed: pip install 'plaid[export]'")
-    except (CheckpointError, ValueError, OSError) as err:
-        return fail("export", str(err))
-    print(path)
-    return 0
-
-
-def _plot(args: argparse.Namespace) -> int:
-    from plaid.viz.plots import learning_curves
-
-    missing = [r for r in args.runs if not (Path(r) / "eval.csv").is_file()
-               and not (Path(r) / "progress.csv").is_file()]
-    if missing:
-        return fail("plot", f"not run directories (no eval.csv or progress.csv): "
-                             f"{', '.join(missing)}")
-    try:
-        path = learning_curves(args.runs, args.out, args.labels, args.x, args.title)
-    except ValueError as err:
-        return fail("plot", str(err))
-    print(path)
-    return 0
-
-
-def _demo(args: argparse.Namespace) -> int:
-    from plaid.experiment.demo import demo
-
-    print(json.dumps(demo(args.out, args.seed, args.train_steps)), flush=True)
     return 0
 
 

@@ -16,6 +16,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from plaid.limits import MAX_SEED
+
 
 class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line, pointing at ``--help`` for the usage."""
@@ -39,8 +41,9 @@ def add_no_progress(parser: argparse.ArgumentParser) -> None:
                         help="no progress bars (for logs and scripts)")
 
 
-def finite_positive(number: type):
-    """An argparse type: a ``number`` (int or float) that is finite and > 0."""
+def finite_positive(number: type, at_most: float | None = None, zero: bool = False):
+    """An argparse type: a ``number`` (int or float) that is finite and > 0 (>= 0 with
+    ``zero``), and at most ``at_most`` where given (a bound of :mod:`plaid.limits`)."""
 
     def parse(text: str):
         try:
@@ -48,12 +51,31 @@ def finite_positive(number: type):
         except ValueError:
             what = "an integer" if number is int else "a number"
             raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
-        if not math.isfinite(value) or value <= 0:
-            raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+        if not math.isfinite(value) or value < 0 or (value == 0 and not zero):
+            raise argparse.ArgumentTypeError(
+                f"must be a finite number {'>=' if zero else '>'} 0, got {text!r}")
+        if at_most is not None and value > at_most:
+            raise argparse.ArgumentTypeError(f"must be at most {at_most:,} (plaid's bound, "
+                                             f"docs/LIMITS.md), got {text!r}")
         return value
 
     parse.__name__ = number.__name__  # argparse names the type in its messages
     return parse
+
+
+def seed_number(text: str) -> int:
+    """An argparse type for ``--seed``: an integer in [0, :data:`plaid.limits.MAX_SEED`]."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"a seed must be an integer in [0, {MAX_SEED}], "
+                                         f"got {text!r}")
+    return value
+
+
+seed_number.__name__ = "seed"
 
 
 def out_dir_problem(path: Path) -> str | None:
@@ -80,7 +102,10 @@ def out_dir_problem(path: Path) -> str | None:
 
 
 def out_dir(text: str) -> Path:
-    """An argparse type for ``--out DIR``: a directory that exists or can be made, writable."""
+    """An argparse type for ``--out DIR``: a directory that exists or can be made, writable
+    (not the empty string, which would mean the current directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("is empty; name a directory (. for this one)")
     problem = out_dir_problem(Path(text))
     if problem:
         raise argparse.ArgumentTypeError(problem)

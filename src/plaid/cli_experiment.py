@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from plaid.cli_common import add_no_progress, out_dir
+from plaid.cli_common import add_no_progress, out_dir, seed_number
 from plaid.cli_common import fail as _fail
 from plaid.config import ConfigError
 
@@ -61,6 +61,8 @@ def add_commands(commands) -> None:
     report.add_argument("out", type=Path, metavar="EXPERIMENT_DIR")
     report.add_argument("--dest", type=Path, default=None,
                         help="report folder (default: EXPERIMENT_DIR/report)")
+    report.add_argument("--force", action="store_true",
+                        help="write over files in --dest that plaid did not write")
     report.set_defaults(handler=_report)
 
     publish = commands.add_parser(
@@ -116,7 +118,7 @@ def add_commands(commands) -> None:
                      help="preset name or YAML file (default: %(default)s)")
     run.add_argument("--out", type=out_dir, default=None,
                      help="experiment directory (default: out/<preset>)")
-    run.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
+    run.add_argument("--seed", type=seed_number, default=0, help="seed (default: %(default)s)")
     _add_merge_flags(run)
     add_no_progress(run)
     run.set_defaults(handler=_run)
@@ -221,7 +223,7 @@ def _report(args: argparse.Namespace) -> int:
     if dest.resolve() != (args.out / "report").resolve():
         extra = {p.name: p for p in (args.out / "report").glob(f"{FINAL_MIXED}*")}
     try:
-        path = write_report(args.out, dest, extra_images=extra or None)
+        path = write_report(args.out, dest, extra_images=extra or None, force=args.force)
     except (ValueError, OSError) as err:
         return _fail("report", str(err))
     print(path)
@@ -246,7 +248,7 @@ def _render_final(out: Path, seed: int) -> None:
     from plaid.viz.policy import render_policy
 
     render_policy(final_stage(out, "plaid", seed), "mixed", out / "report", seconds=12.0,
-                  seed=seed, width=560, stem=FINAL_MIXED)
+                  seed=seed, width=560, stem=FINAL_MIXED, force=True)  # the run's own report
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -78,7 +78,8 @@ def train_config(args: argparse.Namespace):
         raise ConfigError("--set env.terrain: a run's terrain is its task; use --task")
     if not args.resume:
         base = load(args.config, "--config") if args.config is not None else TrainConfig()
-        return apply_overrides(base, args.overrides, flags)
+        config = apply_overrides(base, args.overrides, flags)
+        return with_init_architecture(config, args) if config.init else config
     saved_path = args.out / "config.yaml"
     if not saved_path.is_file():
         raise ConfigError(f"--resume: {args.out} has no config.yaml (not a run)")
@@ -95,6 +96,32 @@ def train_config(args: argparse.Namespace):
                           f"{' and '.join(RUNTIME_FIELDS)} may change), or train a new run "
                           f"into another --out")
     return config
+
+
+def with_init_architecture(config, args: argparse.Namespace):
+    """``config`` with the architecture of its init's policy (hidden sizes, activation, a
+    sighted init's terrain layers) where neither ``--config`` nor ``--set`` names the field, so
+    that the run's config.yaml says what it trains; a named field that differs is refused when
+    the init is loaded (:func:`plaid.train.loading.load_networks`)."""
+    import dataclasses
+
+    from plaid.config import read_yaml
+    from plaid.train.checkpoint import load_checkpoint, resolve
+    from plaid.train.loading import architecture_differences
+
+    named = {o.partition("=")[0].strip() for o in args.overrides}
+    if args.config is not None:
+        section = read_yaml(args.config).get("net")
+        named |= {f"net.{k}" for k in section} if isinstance(section, dict) else set()
+    spec = load_checkpoint(resolve(config.init), require=("policy_spec",))["policy_spec"]
+    if not isinstance(spec, dict):
+        return config  # refused, with the reason, when the init is loaded
+    found = {name.split(".", 1)[1]: have for name, have, _ in
+             architecture_differences(spec, config.net) if name not in named}
+    if "hidden" in found:
+        found["hidden"] = tuple(found["hidden"])
+    return dataclasses.replace(config, net=dataclasses.replace(config.net, **found)) \
+        if found else config
 
 
 def changing_options(args: argparse.Namespace, flags: dict, changed: list[str]) -> list[str]:

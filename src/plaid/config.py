@@ -28,6 +28,7 @@ from ruamel.yaml import YAML
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
 from plaid.compat import ENV_FIELDS_MOVED, MovedFieldError, move_fields, moved_path
+from plaid.limits import MAX_SEED
 
 T = TypeVar("T")
 
@@ -270,9 +271,10 @@ def differences(a: dict, b: dict, prefix: str = "") -> list[str]:
 
 
 def check_seed(seed, where: str) -> None:
-    """A seed is an integer >= 0 (what NumPy's ``SeedSequence`` takes)."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"{where}: a seed must be an integer >= 0, got {seed!r}")
+    """A seed is an integer in [0, :data:`plaid.limits.MAX_SEED`] (what every random source
+    takes)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"{where}: a seed must be an integer in [0, {MAX_SEED}], got {seed!r}")
 
 
 def _new_path(cls: type, parts: list[str]) -> list[str]:

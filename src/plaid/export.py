@@ -17,13 +17,12 @@ the control rate and the tasks; an env clips them to [-1, 1]. PyTorch deprecates
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import warnings
 from pathlib import Path
 
 import torch
 
+from plaid.outputs import check_outputs, output_path
 from plaid.task.observations import OBS_SIZE
 from plaid.train.loading import load_policy_module
 
@@ -65,34 +64,25 @@ def export_policy(source: str | Path, out: str | Path, format: str = "onnx",
                   which: str = "best", force: bool = False) -> Path:
     """Write the policy of ``source`` (a run directory, its ``checkpoints/<which>.pt``, or a
     checkpoint file) to ``out`` as ``format`` (onnx or torchscript), atomically; an existing
-    ``out`` is replaced only with ``force``. Returns ``out``."""
+    ``out`` is replaced only where plaid wrote it, or with ``force``, and never a run's own
+    file (:func:`plaid.outputs.check_outputs`). Returns ``out``."""
     if format not in FORMATS:
         raise ValueError(f"--format must be one of {', '.join(FORMATS)}, got {format!r}")
     out = Path(out)
-    if out.is_dir():
-        raise ValueError(f"--out {out} is a directory; give the file to write")
-    if out.exists() and not force:
-        raise ValueError(f"--out {out} exists; give another path, or --force to replace it")
+    check_outputs([out], force)
     policy, config = load_policy_module(source, which)
     module = MeanAction(policy).eval()
     example = torch.zeros(2, OBS_SIZE)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, temporary = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent)
-    os.close(fd)
-    try:
-        with torch.no_grad():
-            if format == "onnx":
-                _write_onnx(module, example, Path(temporary), metadata(config, source))
-            else:  # torch.jit, which PyTorch deprecates in favour of torch.export
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", DeprecationWarning)
-                    traced = torch.jit.trace(module, example)
-                    torch.jit.save(traced, temporary, _extra_files={
-                        "plaid.json": json.dumps(metadata(config, source))})
-        os.replace(temporary, out)
-    finally:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
+    with output_path(out) as temporary, torch.no_grad():
+        if format == "onnx":
+            _write_onnx(module, example, Path(temporary), metadata(config, source))
+        else:  # torch.jit, which PyTorch deprecates in favour of torch.export
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)
+                traced = torch.jit.trace(module, example)
+                torch.jit.save(traced, str(temporary), _extra_files={
+                    "plaid.json": json.dumps(metadata(config, source))})
     return out
 
 

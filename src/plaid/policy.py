@@ -26,6 +26,7 @@ import numpy as np
 
 from plaid.envs.config import EnvConfig
 from plaid.envs.vector import BipedVectorEnv, make_vector_env
+from plaid.task.observations import OBS_SIZE
 from plaid.train.runner import TrainConfig, load_policy
 
 
@@ -64,14 +65,19 @@ class Policy:
 
     def predict(self, obs: np.ndarray) -> np.ndarray:
         """The mean action, float32: ``(11,)`` for one observation ``(104,)``, ``(n, 11)`` for
-        a batch ``(n, 104)``. A blind policy reads the first 54 numbers of each."""
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.ndim == 1:
-            return self._act(obs[None])[0]
-        if obs.ndim != 2:
-            raise ValueError(f"observations must be (obs_dim,) or (n, obs_dim), got shape "
+        a batch ``(n, 104)``. A blind policy reads the first 54 numbers of each. Observations
+        that are not finite numbers (NaN, inf, or anything that is not a number) are an
+        error."""
+        try:
+            obs = np.asarray(obs, dtype=np.float32)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"observations must be numbers: {err}") from None
+        if obs.ndim not in (1, 2) or obs.shape[-1] != OBS_SIZE:
+            raise ValueError(f"observations must be ({OBS_SIZE},) or (n, {OBS_SIZE}), got shape "
                              f"{obs.shape}")
-        return self._act(obs)
+        if not np.isfinite(obs).all():
+            raise ValueError("observations must be finite numbers; got NaN or inf")
+        return self._act(obs[None])[0] if obs.ndim == 1 else self._act(obs)
 
     __call__ = predict
 

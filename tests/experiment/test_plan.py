@@ -168,15 +168,15 @@ def test_seeds_parse_ranges_and_lists():
             parse_seeds(bad)
     with pytest.raises(ValueError, match="the range 3-1 runs backwards; write 1-3"):
         parse_seeds("0,3-1")
-    with pytest.raises(ValueError, match="a seed must be an integer >= 0, got -1"):
+    with pytest.raises(ValueError, match="a seed must be an integer in \\[0, \\d+\\], got -1"):
         parse_seeds("-1")
 
 
 @pytest.mark.parametrize("field, value, match", [
-    ("seeds", [0, -1], "seeds: a seed must be an integer >= 0, got -1"),
-    ("evaluation", {"seed": -5}, "seed: a seed must be an integer >= 0, got -5"),
-    ("train", {"seed": -2}, "seed: a seed must be an integer >= 0, got -2"),
-    ("train", {"eval_seed": -1}, "eval_seed: a seed must be an integer >= 0, got -1"),
+    ("seeds", [0, -1], "seeds: a seed must be an integer in \\[0, \\d+\\], got -1"),
+    ("evaluation", {"seed": -5}, "seed: a seed must be an integer in \\[0, \\d+\\], got -5"),
+    ("train", {"seed": -2}, "seed: a seed must be an integer in \\[0, \\d+\\], got -2"),
+    ("train", {"eval_seed": -1}, "eval_seed: a seed must be an integer in \\[0, \\d+\\], got -1"),
 ])
 def test_negative_seeds_are_refused_before_any_work(field, value, match):
     with pytest.raises(ValueError, match=match):

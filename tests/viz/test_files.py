@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from plaid.outputs import RECORD
 from plaid.physics import terrain as terrains
 from plaid.physics.terrain import TerrainGrid
 from plaid.viz import files
@@ -28,7 +29,7 @@ def test_save_gif_reads_back(tmp_path, model, gait, flat):
     assert path == tmp_path / "walk.gif"
     back = imageio.mimread(path)
     assert len(back) == 10 and back[0].shape[:2] == (90, 160)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.gif"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [RECORD, "walk.gif"]
 
 
 def test_gif_keeps_a_few_colours_exactly(tmp_path):
@@ -73,7 +74,7 @@ def test_save_mp4_reads_back(tmp_path, model, gait, flat):
         assert reader.get_data(0).shape[:2] == (92, 162)
     finally:
         reader.close()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.mp4"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [RECORD, "walk.mp4"]
 
 
 def test_save_animation_rejects_bad_input(tmp_path):
@@ -101,7 +102,7 @@ def test_writes_are_atomic(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         save_animation([frame] * 3, path)
     assert path.read_bytes() == before  # the old file is untouched
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.gif"]  # no temp file left
+    assert sorted(p.name for p in tmp_path.iterdir()) == [RECORD, "walk.gif"]  # no temp file left
 
 
 def _png(path):
@@ -122,7 +123,7 @@ def test_gait_strip(tmp_path, model, gait):
     assert img.shape[1] > 1.5 * img.shape[0]  # a strip: wider than tall
     assert _near(img, GROUND_COLOR).sum() > 1000
     assert _near(img, BODY_COLOR).sum() > 100  # the last pose at full colour
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["strip.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [RECORD, "strip.png"]
 
 
 def test_terrain_gallery(tmp_path):
@@ -130,7 +131,7 @@ def test_terrain_gallery(tmp_path):
     img = _png(path)
     assert _near(img, GROUND_COLOR).sum() > 10000
     assert _near(img, BODY_COLOR).sum() > 6 * 20  # a biped in each panel
-    assert sorted(p.name for p in path.parent.iterdir()) == ["terrains.png"]
+    assert sorted(p.name for p in path.parent.iterdir()) == [RECORD, "terrains.png"]
 
 
 def test_render_reference(tmp_path):

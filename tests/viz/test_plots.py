@@ -8,6 +8,7 @@ import matplotlib.image  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
+from plaid.outputs import RECORD  # noqa: E402
 from plaid.viz.plots import read_csv, save_png  # noqa: E402
 
 
@@ -17,7 +18,7 @@ def test_save_png_writes_the_figure_in_place_and_closes_it(tmp_path):
     path = save_png(fig, tmp_path / "sub" / "line.png", dpi=50)
     assert path == tmp_path / "sub" / "line.png"
     assert matplotlib.image.imread(path).shape[:2] == (50, 100)  # 1 x 2 in at 50 dpi
-    assert [p.name for p in path.parent.iterdir()] == ["line.png"]  # no temp file left
+    assert sorted(p.name for p in path.parent.iterdir()) == [RECORD, "line.png"]  # no temp file left
     assert not plt.fignum_exists(fig.number)
 
 

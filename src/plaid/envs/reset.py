@@ -45,6 +45,8 @@ def reset_ids(num_envs: int, seed: int | None,
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
         raise TypeError(f"seed must be an int or None (one seed for all envs; env i draws "
                         f"from its child seed_keys[i]), got {seed!r}")
+    if options is not None and not isinstance(options, dict):
+        raise TypeError(f"reset options must be a dict (or None), got {options!r}")
     unknown = sorted(set(options or {}) - {"reset_mask"})
     if unknown:
         raise ValueError(f"reset options {unknown} are not known; the only option is "

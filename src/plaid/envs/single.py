@@ -55,6 +55,9 @@ class BipedEnv(gym.Env):
             raise ValueError("episode_seconds: the single env's time limit is Gymnasium's "
                              "TimeLimit; use gym.make(id, max_episode_steps=N), N = seconds x "
                              f"control_hz (default {MAX_EPISODE_STEPS})")
+        if config is not None and not isinstance(config, EnvConfig):
+            raise TypeError(f"config must be a plaid.envs.EnvConfig (or None for the "
+                            f"defaults), got {type(config).__name__} {config!r}")
         config = config or EnvConfig()
         config = dataclasses.replace(config, terrain=terrain,
                                      episode_seconds=NO_TIME_LIMIT_SECONDS, **overrides)
@@ -88,6 +91,8 @@ class BipedEnv(gym.Env):
         return float(self._vec.levels[0])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"reset options must be a dict (or None), got {options!r}")
         if options:
             raise ValueError(f"BipedEnv.reset takes no options, got {sorted(options)}")
         super().reset(seed=seed)

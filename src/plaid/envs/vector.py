@@ -13,8 +13,7 @@ drawn from the env's own seeded generator at every reset. Episodes start at a ra
 the reference clip in the clip's pose and velocity (reference state initialisation), end on a
 fall (terminated), at the time limit or the end of the terrain (truncated). A physics failure
 (MuJoCo error or warning, non-finite state) ends that env's episode with
-``info["physics_error"]`` set and counts in :attr:`physics_errors`; the rest of the batch is
-untouched.
+``info["physics_error"]`` set and counts in :attr:`physics_errors`; the others go on.
 """
 
 from __future__ import annotations
@@ -31,6 +30,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from plaid.compat import upgrade_env_state
 from plaid.envs.config import EnvConfig
 from plaid.envs.reset import ReferenceStart, reset_ids, start_phases
+from plaid.limits import MAX_NUM_ENVS
 from plaid.envs.terrain_bank import TerrainBank
 from plaid.envs.termination import Ends, Termination
 from plaid.motion.reference import GaitTable, ReferenceGait
@@ -66,8 +66,9 @@ class BipedVectorEnv(VectorEnv):
         seed_keys: Sequence[int] | None = None,
         autoreset: bool = True,
     ):
-        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= MAX_NUM_ENVS:
+            raise ValueError(f"num_envs must be an integer in [1, {MAX_NUM_ENVS}], got "
+                             f"{num_envs!r}")
         self.num_envs = int(num_envs)
         if seed_keys is not None and len(seed_keys) != self.num_envs:
             raise ValueError(f"seed_keys has {len(seed_keys)} entries for {num_envs} envs")
@@ -210,8 +211,8 @@ class BipedVectorEnv(VectorEnv):
                        self._ctrl_high)
 
     def step(self, actions: np.ndarray):
-        """One control step of every env (``actions``: ``(num_envs, 11)`` in [-1, 1], clipped
-        to it): observations, rewards, terminated, truncated and info (module docstring; the
+        """One control step of every env (``actions``: ``(num_envs, 11)``, clipped to [-1, 1],
+        ``info["actions_clipped"]`` counting the clipped numbers per env): observations, rewards, terminated, truncated and info (module docstring; the
         keys in docs/MODEL.md)."""
         actions = self._checked(actions)
         physics = self.physics
@@ -235,7 +236,7 @@ class BipedVectorEnv(VectorEnv):
         done = ends.terminated | ends.truncated
         if done.any():
             self._end_episodes(done, ends.terminated, x, out_obs, info)
-        info["level"] = self.levels.copy()
+        info["level"], info["actions_clipped"] = self.levels.copy(), (abs(actions) > 1).sum(1)
         return out_obs, reward, ends.terminated, ends.truncated, info
 
     def _checked(self, actions: np.ndarray) -> np.ndarray:

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from plaid.config import ConfigError, check_seed, from_dict, load_yaml
+from plaid.config import ConfigError, check_seed, from_dict, load_yaml, read_yaml
+from plaid.limits import MAX_SEEDS, check_at_most
 from plaid.physics.terrain import terrain_spec
 from plaid.train.config import TrainConfig
 
@@ -216,15 +217,19 @@ def parse_seeds(text: str) -> tuple[int, ...]:
                 if hi < lo:
                     raise ValueError(f"--seeds {text!r}: the range {part} runs backwards; "
                                      f"write {hi}-{lo}")
+                if len(seeds) + hi - lo + 1 > MAX_SEEDS:
+                    raise ValueError(f"--seeds {text!r}: at most {MAX_SEEDS:,} seeds in one "
+                                     f"experiment (plaid's bound, docs/LIMITS.md)")
                 seeds += range(lo, hi + 1)
             else:
                 seeds.append(int(part))
     except ValueError as err:
-        if "backwards" in str(err):
+        if "backwards" in str(err) or "at most" in str(err):
             raise
         raise ValueError(f"--seeds {text!r}: expected seeds like 0-4 or 0,1,3") from None
     for seed in seeds:
         check_seed(seed, f"--seeds {text!r}")
+    check_at_most(f"--seeds {text!r}: the number of seeds", len(seeds), MAX_SEEDS)
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"--seeds {text!r} repeats a seed")
     return tuple(seeds)
@@ -247,6 +252,9 @@ def load_experiment(source: str | Path) -> ExperimentConfig:
             raise ConfigError(f"{source}: no such file, and not a preset ({', '.join(presets())})")
         path = Path(str(resources.files(PRESETS_PACKAGE) / f"{source}.yaml"))
     try:
+        if read_yaml(path) == {}:  # not the default experiment by accident: it runs for hours
+            raise ConfigError("the file sets no field; name a preset for a preset's "
+                              f"experiment ({', '.join(presets())})")
         return load_yaml(path, ExperimentConfig)
     except ConfigError as err:
         raise ConfigError(f"{path}: {err}") from None

@@ -34,16 +34,25 @@ def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str,
     print(f"    scored {summary['score']:.3f} over 10 episodes of 100 s "
           f"(fall rate {summary['fall_rate']:.1f}) after {summary['steps']:,} env steps",
           flush=True)
-    render_policy(run_dir, "flat", out, seconds=5.0, seed=seed)
+    render_policy(run_dir, "flat", out, seconds=5.0, seed=seed, force=True)  # checked by demo()
     return {"run": run_dir, "policy_animation": out / "policy_flat.gif",
             "policy_strip": out / "policy_flat_strip.png"}
 
 
-def demo(out: Path, seed: int = 0, train_steps: int = 307_200) -> dict:
-    """Write the demo's files into ``out``; ``train_steps`` 0 skips the training. Returns the
-    files written (``outputs``), the minutes taken and, when it trained, the learned walk's
-    scores (``trained``)."""
-    from plaid.viz.files import render_reference, terrain_gallery
+def demo(out: Path, seed: int = 0, train_steps: int = 307_200, force: bool = False) -> dict:
+    """Write the demo's files into ``out``; ``train_steps`` 0 skips the training. Existing files
+    are written over only where plaid wrote them, or with ``force``
+    (:func:`plaid.outputs.check_outputs`, before any work). Returns the files written
+    (``outputs``), the minutes taken and, when it trained, the learned walk's scores
+    (``trained``)."""
+    from plaid.outputs import check_outputs
+    from plaid.viz.files import animation_files, render_reference, terrain_gallery
+
+    walks = [f"reference_{task}" for task in ("flat", "mixed")] + ["policy_flat"] * (
+        train_steps > 0)
+    check_outputs([out / "terrains.png", *(p for stem in walks
+                                           for p in animation_files(out, stem, "gif").values())],
+                  force)
 
     start = time.perf_counter()
     outputs: dict[str, str] = {}
@@ -51,8 +60,9 @@ def demo(out: Path, seed: int = 0, train_steps: int = 307_200) -> dict:
     steps = [
         ("terrain gallery", lambda: {"gallery": terrain_gallery(out / "terrains.png",
                                                                 seed=seed)}),
-        ("reference walk on flat", lambda: render_reference("flat", out, seed=seed)),
-        ("reference walk on mixed", lambda: render_reference("mixed", out, seed=seed)),
+        ("reference walk on flat", lambda: render_reference("flat", out, seed=seed, force=True)),
+        ("reference walk on mixed", lambda: render_reference("mixed", out, seed=seed,
+                                                             force=True)),
     ]
     if train_steps > 0:
         steps.append((f"PPO on flat for {train_steps:,} env steps",

@@ -58,6 +58,9 @@ def check_directory(grid: Grid, mode: str = "new") -> list[str]:
     ``replace`` leaves unused (empty otherwise)."""
     if mode not in MERGE_MODES:
         raise ConfigError(f"mode {mode!r} is not one of {', '.join(MERGE_MODES)}")
+    if (grid.out / "config.yaml").is_file() and not (grid.out / CONFIG).is_file():
+        raise ConfigError(f"{grid.out} holds a training run (its config.yaml), not an "
+                          f"experiment; give an experiment another --out")
     changes = config_changes(grid)
     if changes and mode == "new":
         shown = ", ".join(changes[:8]) + (f" and {len(changes) - 8} more" if len(changes) > 8

@@ -62,14 +62,14 @@ import math
 import os
 from pathlib import Path
 
-from plaid.experiment.figures import draw_figures
+from plaid.experiment.figures import FILES, draw_figures
 from plaid.experiment.html_page import MIME, image_line, markdown_to_html
 from plaid.experiment.manifest import GridView, StageEntry, load_grid
 from plaid.experiment.measures import (AVERAGE, MISSING, final_scores, forgetting, matrix,
                                        method_label, summary)
 from plaid.experiment.tables import (behaviour_table, matrix_table, seeds_table, status_table,
                                      success_table, table1, table2)
-from plaid.io import atomic_write_text
+from plaid.outputs import check_outputs, write_output_text
 
 __all__ = ["AVERAGE", "FIGURE7", "MISSING", "GridView", "StageEntry", "final_scores", "forgetting",
            "load_grid", "matrix", "summary", "write_report"]
@@ -218,16 +218,20 @@ def _embeddable(path: Path, caption: str) -> Path:
 
 
 def write_report(out: str | os.PathLike, report_dir: str | os.PathLike | None = None,
-                 extra_images: dict[str, Path] | None = None) -> Path:
+                 extra_images: dict[str, Path] | None = None, force: bool = False) -> Path:
     """Write ``report.md``, ``report.html`` (self-contained) and ``img/*.png`` for the
     experiment in ``out``, into ``report_dir`` (default ``out/report``); a partly finished
     experiment gives a partial report. Figure 7 embeds ``final_mixed.gif`` and
     ``final_mixed_strip.png`` from ``report_dir`` where present, and ``extra_images``
-    (caption -> image path; PNG, GIF or JPEG) after them, each file once. Returns the path of
-    ``report.md``."""
+    (caption -> image path; PNG, GIF or JPEG) after them, each file once. In another folder
+    than ``out/report``, existing files are written over only where plaid wrote them, or with
+    ``force`` (:func:`plaid.outputs.check_outputs`). Returns the path of ``report.md``."""
     grid = load_grid(out)
     report_dir = Path(report_dir) if report_dir is not None else grid.out / "report"
     img = report_dir / "img"
+    if report_dir.resolve() != (grid.out / "report").resolve():
+        check_outputs([report_dir / "report.md", report_dir / "report.html",
+                       *(img / name for name in FILES.values())], force, "--dest")
     img.mkdir(parents=True, exist_ok=True)
     renders = {caption: report_dir / name for name, caption in FIGURE7.items()
                if (report_dir / name).is_file()}
@@ -237,6 +241,6 @@ def write_report(out: str | os.PathLike, report_dir: str | os.PathLike | None = 
             renders[caption] = Path(path)
     figures = draw_figures(grid, img)
     markdown = _markdown(grid, report_dir, figures, renders)
-    atomic_write_text(report_dir / "report.md", markdown + "\n")
-    atomic_write_text(report_dir / "report.html", markdown_to_html(markdown, report_dir))
+    write_output_text(report_dir / "report.md", markdown + "\n")
+    write_output_text(report_dir / "report.html", markdown_to_html(markdown, report_dir))
     return report_dir / "report.md"

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plaid.task.observations import TERRAIN_SAMPLES
+from plaid.limits import MAX_CONV_FILTERS, check_at_most, check_net_size
+from plaid.task.observations import OBS_SIZE, TERRAIN_SAMPLES
 
 NET_KINDS = ("blind", "sighted")
 ACTIVATION_NAMES = ("relu", "tanh", "elu")
@@ -61,6 +62,7 @@ class NetConfig:
         except ValueError:
             raise ValueError(f"NetConfig.hidden must be a non-empty list of positive integers; "
                              f"got {self.hidden!r}") from None
+        check_net_size("NetConfig.hidden", self.hidden, OBS_SIZE, 1)  # outputs: a few
         if self.activation not in ACTIVATION_NAMES:
             raise ValueError(f"NetConfig.activation must be one of "
                              f"{', '.join(map(repr, ACTIVATION_NAMES))}; got {self.activation!r}")
@@ -68,6 +70,7 @@ class NetConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"NetConfig.{name} must be a positive integer; got {v!r}")
+            check_at_most(f"NetConfig.{name}", v, MAX_CONV_FILTERS)
         if self.conv_width > TERRAIN_SAMPLES:
             raise ValueError(f"NetConfig.conv_width must be <= {TERRAIN_SAMPLES} (the terrain "
                              f"samples); got {self.conv_width}")

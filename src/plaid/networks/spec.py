@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from torch import nn
 
+from plaid.limits import MAX_HIDDEN_UNITS, check_at_most, check_net_size
 from plaid.networks.config import NET_KINDS
 from plaid.networks.models import GaussianPolicy, ValueFunction
 from plaid.networks.nets import BlindNet, Net, SightedNet
@@ -35,9 +36,28 @@ def _net_from_spec(spec: dict) -> Net:
         raise ValueError(f"spec 'kind' must be one of {', '.join(map(repr, NET_KINDS))}; "
                          f"got {kind!r}")
     _check_keys(spec, _NET_KEYS[kind], f"a {kind} net")
+    _check_sizes(spec, kind)
     args = {k: v for k, v in spec.items() if k != "kind"}
     return BlindNet(**args, orthogonal=False) if kind == "blind" \
         else SightedNet(**args, orthogonal=False)
+
+
+def _check_sizes(spec: dict, kind: str) -> None:
+    """Before any allocation: every size of ``spec`` a positive integer within plaid's bounds
+    (:mod:`plaid.limits`), so that a checkpoint cannot ask for any amount of memory."""
+    dims = [k for k in ("obs_dim", "char_dim", "terrain_dim", "out_dim", "conv_filters",
+                        "conv_width", "terrain_dense") if k in spec]
+    hidden = spec.get("hidden")
+    if not isinstance(hidden, (list, tuple)):
+        raise ValueError(f"spec 'hidden' of a {kind} net must be a list of layer sizes, "
+                         f"got {hidden!r}")
+    for key, value in [*((k, spec[k]) for k in dims), *(("hidden", h) for h in hidden)]:
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"spec {key!r} of a {kind} net must hold positive integers, "
+                             f"got {value!r}")
+        check_at_most(f"spec {key!r}", value, MAX_HIDDEN_UNITS)
+    inputs = spec.get("obs_dim") or spec["char_dim"] + spec["terrain_dense"]
+    check_net_size("spec 'hidden'", hidden, inputs, spec["out_dim"])
 
 
 def _check_keys(spec: dict, allowed: set[str], what: str) -> None:
@@ -68,6 +88,8 @@ def from_spec(spec: dict) -> nn.Module:
                          f"got {kind!r}")
     net_keys = _NET_KEYS[kind] - {"out_dim"}
     _check_keys(spec, _MODULE_KEYS[module] | net_keys, f"a {kind} {module}")
+    _check_sizes({**{k: spec[k] for k in net_keys}, "out_dim": 1, "obs_dim": spec["obs_dim"]},
+                 kind)
     out_dim = spec["action_dim"] if module == "gaussian_policy" else 1
     net = _net_from_spec({**{k: spec[k] for k in net_keys}, "out_dim": out_dim})
     if module == "gaussian_policy":

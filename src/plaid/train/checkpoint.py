@@ -60,11 +60,19 @@ def _one_line(err: BaseException) -> str:
     return f"{type(err).__name__}: {message}" if message else type(err).__name__
 
 
+WHICH = ("best", "latest")
+"""The checkpoints of a run directory: the best training evaluation's, and the last one."""
+
+
 def resolve(path: str | Path, which: str = "best") -> Path:
-    """A checkpoint file from a run directory (its ``best`` or ``latest``) or a file path."""
+    """A checkpoint file from a run directory (its ``best`` or ``latest``) or a file path.
+    ``best`` of a run that has none yet (stopped before its first evaluation) is its
+    ``latest``; ``latest`` is only ever ``latest``."""
+    if which not in WHICH:
+        raise CheckpointError(f"which must be one of {', '.join(WHICH)}, got {which!r}")
     path = Path(path)
     if path.is_dir():
-        for name in (which, "latest" if which == "best" else "best"):
+        for name in dict.fromkeys((which, "latest")):
             candidate = path / "checkpoints" / f"{name}.pt"
             if candidate.is_file():
                 return candidate

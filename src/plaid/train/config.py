@@ -12,6 +12,8 @@ import numpy as np
 
 from plaid.algos.config import DistillConfig, PPOConfig, PTDConfig
 from plaid.config import check_seed
+from plaid.limits import (MAX_EPISODE_SECONDS, MAX_EPISODES, MAX_NUM_ENVS, MAX_TOTAL_STEPS,
+                          check_at_most)
 from plaid.envs.config import EnvConfig
 from plaid.networks.config import NetConfig
 from plaid.physics.terrain import terrain_spec
@@ -165,6 +167,8 @@ class TrainConfig:
                      "stop_patience"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        check_at_most("num_envs", self.num_envs, MAX_NUM_ENVS)
+        check_at_most("total_steps", self.total_steps, MAX_TOTAL_STEPS)
         if isinstance(self.eval_episodes, bool) or not isinstance(self.eval_episodes, int) \
                 or self.eval_episodes < 0:
             raise ValueError(f"eval_episodes must be an integer >= 0 (0: no evaluation), got "
@@ -206,6 +210,32 @@ class TrainConfig:
         if not self.eval_seconds * self.env.control_hz >= 1:
             raise ValueError(f"eval_seconds must last at least one control step "
                              f"(1/{self.env.control_hz:g} s), got {self.eval_seconds}")
+        check_at_most("eval_seconds", self.eval_seconds, MAX_EPISODE_SECONDS)
+        check_at_most("eval_episodes", self.eval_episodes, MAX_EPISODES)
+
+    def check_budget(self) -> None:
+        """``ValueError`` unless ``total_steps`` reaches the learner's first update (a new run
+        checks it: one that would learn nothing is refused before any work)."""
+        if self.total_steps < self.first_update_steps:
+            raise ValueError(f"total_steps {self.total_steps:,} is less than the "
+                             f"{self.first_update_steps:,} env steps of {self.algo}'s first "
+                             f"update ({self._update_size()}): the run would learn nothing")
+
+    @property
+    def first_update_steps(self) -> int:
+        """Env steps (all envs together) that the run takes before its learner first updates."""
+        if self.algo in ("ptd", "cacla"):
+            return max(self.ptd.steps_per_update * self.num_envs, self.ptd.warmup_steps,
+                       self.ptd.batch_size)
+        section = self.distill if self.algo == "distill" else self.ppo
+        return section.num_steps * self.num_envs
+
+    def _update_size(self) -> str:
+        if self.algo in ("ptd", "cacla"):
+            return (f"num_envs x ptd.steps_per_update, at least ptd.warmup_steps and "
+                    f"ptd.batch_size")
+        return f"num_envs {self.num_envs} x {'distill' if self.algo == 'distill' else 'ppo'}" \
+               f".num_steps"
 
     @classmethod
     def prepare_dict(cls, data: dict) -> dict:

@@ -81,18 +81,63 @@ def _at(config: dict, dotted: str) -> Any:
     return config
 
 
-def load_networks(source: str | Path, kind: str | None = None, env: EnvConfig | None = None):
+def module_of(data: dict, spec: str, path: str | Path, state: str | None = None):
+    """The module that checkpoint ``data`` (read from ``path``) describes under ``spec``
+    (``policy_spec`` or ``value_spec``), with its weights from ``data["algo"][state]`` where
+    ``state`` is given; a spec or weights that plaid does not build raise
+    :class:`CheckpointError` naming the file (a spec names plain data only, never code, and
+    its sizes are bounded: :mod:`plaid.limits`)."""
+    try:
+        module = from_spec(data[spec])
+        if state is not None:
+            module.load_state_dict(data["algo"][state])
+    except (ValueError, TypeError, KeyError, RuntimeError) as err:
+        raise CheckpointError(f"{path}: its {spec} is not one plaid builds: "
+                              f"{str(err).splitlines()[0] if str(err) else type(err).__name__}"
+                              ) from None
+    return module
+
+
+ARCHITECTURE = ("hidden", "activation", "conv_filters", "conv_width", "terrain_dense")
+"""The :class:`plaid.networks.NetConfig` fields that a policy's spec fixes (the last three only
+for a sighted one): a run from an init keeps them."""
+
+
+def architecture_differences(policy_spec: dict, net) -> list[tuple[str, Any, Any]]:
+    """``(net.<field>, in the checkpoint, in net)`` for each :data:`ARCHITECTURE` field where the
+    checkpoint's ``policy_spec`` and the :class:`NetConfig` ``net`` differ."""
+    found = []
+    for name in ARCHITECTURE:
+        if name in policy_spec:
+            have, want = policy_spec[name], getattr(net, name)
+            if (list(have) if name == "hidden" else have) != \
+                    (list(want) if name == "hidden" else want):
+                found.append((f"net.{name}", have, want))
+    return found
+
+
+def load_networks(source: str | Path, kind: str | None = None, env: EnvConfig | None = None,
+                  net=None):
     """Policy and value function of a run or checkpoint, made sighted if ``kind`` asks. With
     ``env``, the env of the run that loads them, a checkpoint trained on observations or actions
-    of another meaning raises :class:`CheckpointError` (:func:`check_meaning`)."""
+    of another meaning raises :class:`CheckpointError` (:func:`check_meaning`); with ``net``,
+    the run's :class:`NetConfig`, so does one of another architecture
+    (:func:`architecture_differences`), which the run would keep while its config said
+    otherwise."""
     path = resolve(source)
     data = load_checkpoint(path, require=("policy_spec", "value_spec", "algo"))
     if env is not None:
         check_meaning(data, env, path)
-    policy = from_spec(data["policy_spec"])
-    value = from_spec(data["value_spec"])
-    policy.load_state_dict(data["algo"]["policy"])
-    value.load_state_dict(data["algo"]["value"])
+    if net is not None and isinstance(data["policy_spec"], dict):
+        found = architecture_differences(data["policy_spec"], net)
+        if found:
+            fields = "; ".join(f"{name} is {have!r} there and {want!r} in this run"
+                               for name, have, want in found)
+            raise CheckpointError(f"{path} has another architecture than this run's config "
+                                  f"says ({fields}); a run from an init keeps the init's "
+                                  f"networks: drop those settings or give the init's values")
+    policy = module_of(data, "policy_spec", path, "policy")
+    value = module_of(data, "value_spec", path, "value")
     have = data["policy_spec"]["kind"]
     if kind is not None and kind != have:
         if (have, kind) != ("blind", "sighted"):
@@ -108,10 +153,17 @@ def load_policy_module(source: str | Path, which: str = "best"):
     them, as a resume does)."""
     from plaid.config import from_dict
 
-    data = load_checkpoint(resolve(source, which), require=("policy_spec", "algo", "trainer"))
-    policy = from_spec(data["policy_spec"])
-    policy.load_state_dict(data["algo"]["policy"])
-    return policy.eval(), from_dict(TrainConfig, upgrade_train_config(data["trainer"]["config"]))
+    from plaid.config import ConfigError
+
+    path = resolve(source, which)
+    data = load_checkpoint(path, require=("policy_spec", "algo", "trainer"))
+    policy = module_of(data, "policy_spec", path, "policy")
+    try:
+        config = from_dict(TrainConfig, upgrade_train_config(data["trainer"]["config"]))
+    except (ConfigError, KeyError, TypeError, ValueError) as err:
+        raise CheckpointError(f"{path}: its training config is not one plaid reads: {err}"
+                              ) from None
+    return policy.eval(), config
 
 
 def load_policy(source: str | Path, which: str = "best"):

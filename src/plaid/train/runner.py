@@ -26,7 +26,7 @@ from plaid.compat import upgrade_train_config
 from plaid.config import differences, dump_yaml, to_dict
 from plaid.envs.vector import BipedVectorEnv
 from plaid.io import atomic_write_text, remove_stale_temps
-from plaid.networks import build_policy, build_value, from_spec
+from plaid.networks import build_policy, build_value
 from plaid.runtime import SignalGuard, torch_threads
 from plaid.task.reward import TERMS
 from plaid.train.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
@@ -36,7 +36,7 @@ from plaid.train.config import (ALGOS, RUNTIME_FIELDS, TrainConfig,  # noqa: F40
 from plaid.train.effective import resolved
 from plaid.train.episodes import EpisodeStats
 from plaid.train.evaluate import Evaluator
-from plaid.train.loading import (load_networks, load_policy,  # noqa: F401 (re-exported)
+from plaid.train.loading import (load_networks, load_policy, module_of,  # noqa: F401 (re-exported)
                                  load_policy_module)
 from plaid.train.learners import make_algorithm
 from plaid.train.logger import RunLogger
@@ -50,6 +50,8 @@ CLIP_FIT = "clip_fit.json"
 class Trainer:
     def __init__(self, config: TrainConfig, out_dir: str | Path, resume: bool = False):
         config = resolved(config)  # "auto" as this CPU's dtype, in config.yaml too
+        if not resume:
+            config.check_budget()  # a run that would learn nothing is refused before any work
         self.config = config
         self.out_dir = Path(out_dir)
         self.ckpt_dir = self.out_dir / "checkpoints"
@@ -66,9 +68,11 @@ class Trainer:
         data = load_checkpoint(latest, require=("trainer", "algo", "env", "rng",
                                                 "policy_spec", "value_spec")) if resume else None
         if data is not None:  # the weights come from the checkpoint: only the shapes matter
-            policy, value = from_spec(data["policy_spec"]), from_spec(data["value_spec"])
+            policy = module_of(data, "policy_spec", latest)
+            value = module_of(data, "value_spec", latest)
         elif config.init:
-            policy, value, _ = load_networks(config.init, config.net.kind, config.env)
+            policy, value, _ = load_networks(config.init, config.net.kind, config.env,
+                                             config.net)
             if config.init_min_std > 0 and hasattr(policy, "log_std"):
                 with torch.no_grad():  # explore at least this much from the start
                     policy.log_std.clamp_(min=math.log(config.init_min_std))

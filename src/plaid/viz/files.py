@@ -21,7 +21,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
-from plaid.io import atomic_path
+from plaid.outputs import check_outputs, output_path
+from plaid.limits import check_animation
 from plaid.motion.reference import ReferenceGait
 from plaid.physics import terrain as terrains
 from plaid.physics.terrain import TerrainGrid, TerrainProfile
@@ -126,14 +127,14 @@ def save_animation(frames: Sequence[np.ndarray], path: str | os.PathLike,
                 for f in _even(frames):
                     writer.append_data(f)
 
-    with atomic_path(path) as tmp:
+    with output_path(path) as tmp:
         write(tmp)
     return path
 
 
 def _save_figure(fig: Figure, path: str | os.PathLike) -> Path:
     FigureCanvasAgg(fig)
-    with atomic_path(path) as tmp:
+    with output_path(path) as tmp:
         fig.savefig(tmp, format="png", facecolor=fig.get_facecolor())
     return Path(path)
 
@@ -287,13 +288,22 @@ def terrain_gallery(path: str | os.PathLike, seed: int = 0, length: float = 12.0
     return _save_figure(fig, path)
 
 
+def animation_files(out_dir: str | os.PathLike, stem: str, fmt: str) -> dict[str, Path]:
+    """The files of one rendered walk: ``{"animation": <stem>.<fmt>, "strip":
+    <stem>_strip.png}`` in ``out_dir``."""
+    out_dir = Path(out_dir)
+    return {"animation": out_dir / f"{stem}.{fmt}", "strip": out_dir / f"{stem}_strip.png"}
+
+
 def render_reference(task: str, out_dir: str | os.PathLike, seconds: float = 4.0,
                      fmt: str = "gif", seed: int = 0, width: int = 480, height: int | None = None,
-                     strip_poses: int = 8) -> dict[str, Path]:
+                     strip_poses: int = 8, force: bool = False) -> dict[str, Path]:
     """Play the reference walk on the terrain ``task`` (generated from ``seed``) and write
     ``<out_dir>/reference_<task>.<fmt>`` and the strip ``<out_dir>/reference_<task>_strip.png``.
 
     Returns ``{"animation": path, "strip": path}``. ``height`` defaults to 9/16 of ``width``.
+    Existing files are written over only where plaid wrote them, or with ``force``
+    (:func:`plaid.outputs.check_outputs`).
     """
     from plaid.physics.biped import build_model
 
@@ -301,6 +311,9 @@ def render_reference(task: str, out_dir: str | os.PathLike, seconds: float = 4.0
     if fmt not in ("gif", "mp4"):
         raise ValueError(f"unknown format {fmt!r}; use gif or mp4")
     height = int(round(width * 9 / 16)) if height is None else height
+    check_animation(seconds, GIF_FPS if fmt == "gif" else MP4_FPS, width, height)
+    files = animation_files(out_dir, f"reference_{task}", fmt)
+    check_outputs(files.values(), force)
     grid = TerrainGrid()
     profile = terrains.generate(task, np.random.default_rng(seed), grid)
     model = build_model(grid, substeps=16)
@@ -311,9 +324,8 @@ def render_reference(task: str, out_dir: str | os.PathLike, seconds: float = 4.0
     frames = view.frames(qpos, profile)
     # strip poses 0.36 cycles apart cover the cycle (half a cycle apart they would look alike)
     gait_every = max(1, int(round(0.36 * gait.period * fps)))
-    out_dir = Path(out_dir)
     return {
-        "animation": save_animation(frames, out_dir / f"reference_{task}.{fmt}", fps=fps),
-        "strip": gait_strip(qpos, profile, model, out_dir / f"reference_{task}_strip.png",
-                            n=strip_poses, every=gait_every),
+        "animation": save_animation(frames, files["animation"], fps=fps),
+        "strip": gait_strip(qpos, profile, model, files["strip"], n=strip_poses,
+                            every=gait_every),
     }

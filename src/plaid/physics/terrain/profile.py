@@ -5,6 +5,7 @@ the terrains' configs share."""
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,5 +110,8 @@ def _check(ok: bool, name: str, value: object, allowed: str) -> None:
 
 
 def _check_range(name: str, r: Range, low: float = -math.inf, high: float = math.inf) -> None:
-    ok = len(r) == 2 and low <= r[0] <= r[1] <= high
-    _check(ok, name, r, f"(min, max) with {low} <= min <= max <= {high}")
+    ok = (isinstance(r, (list, tuple)) and len(r) == 2
+          and all(isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+                  for v in r)
+          and low <= r[0] <= r[1] <= high)
+    _check(ok, name, r, f"(min, max) of finite numbers with {low} <= min <= max <= {high}")
