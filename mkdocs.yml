@@ -46,6 +46,7 @@ nav:
   - "Tutorial: your own skill": tutorial-own-skill.md
   - Concepts: MODEL.md
   - Configuration reference: configuration.md
+  - Limits: LIMITS.md
   - API reference: api.md
   - Results: RESULTS.md
   - Benchmarks: BENCHMARKS.md

@@ -32,7 +32,7 @@ MAX_HIDDEN_UNITS = 8192
 MAX_HIDDEN_LAYERS = 16
 """Hidden layers of one net (the paper's have 2)."""
 MAX_NET_PARAMETERS = 50_000_000
-"""Weights of one net (the paper's policy has about 190 thousand)."""
+"""Weights of one net (the paper's blind policy has about 160 thousand)."""
 MAX_CONV_FILTERS = 1024
 """Filters or dense units of a sighted net's terrain branch (the defaults are 8 and 32)."""
 
