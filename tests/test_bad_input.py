@@ -109,6 +109,7 @@ CASES = {  # command -> [(arguments, a fragment of the error line)]
         (["--out", "{new}", "--steps", "4096"], "first update"),
         (["--out", "{new}", "--steps", "99999999999999999999999"], "at most"),
         (["--out", "{new}", "--steps", "nan"], "--steps"),
+        (["--out", "{new}", "--minutes", "1e30"], "--minutes"),
         (["--out", "{new}", "--seed", "99999999999999999999"], "seed"),
         (["--out", "{new}", "--seed", "-1"], "seed"),
         (["--out", "{new}", "--set", "net.hidden=[100000]"], "at most 8,192"),

@@ -33,7 +33,8 @@ from pathlib import Path
 from typing import Sequence
 
 from plaid.cli_common import Parser, add_no_progress, fail, finite_positive, out_dir, seed_number
-from plaid.limits import MAX_EPISODE_SECONDS, MAX_EPISODES, MAX_RENDER_WIDTH, MAX_TOTAL_STEPS
+from plaid.limits import (MAX_EPISODE_SECONDS, MAX_EPISODES, MAX_MINUTES, MAX_RENDER_WIDTH,
+                          MAX_TOTAL_STEPS)
 from plaid.cli_files import demo_command, export_command, plot_command, render_command
 from plaid.cli_train import train as train_command
 from plaid.physics.terrain import terrain_names
@@ -107,7 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
                             "--force")
     train.add_argument("--steps", type=finite_positive(int, MAX_TOTAL_STEPS), default=None,
                        help="budget in env steps (default: the config's total_steps)")
-    train.add_argument("--minutes", type=finite_positive(float), default=None,
+    train.add_argument("--minutes", type=finite_positive(float, MAX_MINUTES), default=None,
                        help="budget in minutes of training")
     train.add_argument("--init", default=None, metavar="RUN_OR_CHECKPOINT",
                        help="start from this policy (transfer learning); a blind policy is "

@@ -16,10 +16,14 @@ MAX_NUM_ENVS = 4096
 """Parallel envs of one training run (the presets use 64; each env holds a MuJoCo model)."""
 MAX_TOTAL_STEPS = 10**11
 """Env steps of one training run (the main job's longest stage is 3.3 M)."""
+MAX_MINUTES = 1e6
+"""Minutes of a training budget (``--minutes``), or that a stage's ``result.json`` may report:
+about two years, more is not a measurement."""
 MAX_SEEDS = 1000
 """Seeds of one experiment (the presets run 1 to 5)."""
-MAX_EPISODES = 10_000
-"""Episodes of one evaluation (``plaid eval --episodes``; the main job scores 30)."""
+MAX_EPISODES = MAX_NUM_ENVS
+"""Episodes of one evaluation (``plaid eval --episodes``; the main job scores 30): they run at
+once, one env each."""
 MAX_EPISODE_SECONDS = 3600.0
 """Seconds of one evaluation or rendered episode (the paper's are 100 s)."""
 MAX_RENDER_WIDTH = 3840

@@ -4,6 +4,8 @@ import json
 
 import pytest
 
+from plaid.outputs import RECORD
+
 
 @pytest.fixture(scope="module")
 def bench(benchmark_script):
@@ -57,7 +59,7 @@ def test_the_plot_is_a_png_of_a_bar_per_stage(bench, tmp_path):
     assert path == tmp_path / "img" / "minutes.png"
     image = matplotlib.image.imread(path)
     assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] == 800  # 8 in at 100 dpi
-    assert sorted(p.name for p in path.parent.iterdir()) == ["minutes.png"]  # no temp file left
+    assert sorted(p.name for p in path.parent.iterdir()) == [RECORD, "minutes.png"]  # no temp
 
 
 def test_the_command_draws_the_plot_and_refuses_other_formats(bench, tmp_path):

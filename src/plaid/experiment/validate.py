@@ -16,8 +16,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-MAX_MINUTES = 1e6
-"""Minutes a stage may report (about two years): more is not a measurement."""
+from plaid.limits import MAX_MINUTES
+
 FRACTIONS = ("success", "fall_rate")
 """Fields of a task's scores that are fractions of episodes, in [0, 1]."""
 NUMBERS = ("distance", "speed", "score", "score_std", "seconds")

@@ -12,8 +12,8 @@ import numpy as np
 
 from plaid.algos.config import DistillConfig, PPOConfig, PTDConfig
 from plaid.config import check_seed
-from plaid.limits import (MAX_EPISODE_SECONDS, MAX_EPISODES, MAX_NUM_ENVS, MAX_TOTAL_STEPS,
-                          check_at_most)
+from plaid.limits import (MAX_EPISODE_SECONDS, MAX_EPISODES, MAX_MINUTES, MAX_NUM_ENVS,
+                          MAX_TOTAL_STEPS, check_at_most)
 from plaid.envs.config import EnvConfig
 from plaid.networks.config import NetConfig
 from plaid.physics.terrain import terrain_spec
@@ -211,6 +211,7 @@ class TrainConfig:
             raise ValueError(f"eval_seconds must last at least one control step "
                              f"(1/{self.env.control_hz:g} s), got {self.eval_seconds}")
         check_at_most("eval_seconds", self.eval_seconds, MAX_EPISODE_SECONDS)
+        check_at_most("minutes", self.minutes, MAX_MINUTES)
         check_at_most("eval_episodes", self.eval_episodes, MAX_EPISODES)
 
     def check_budget(self) -> None:
