@@ -32,9 +32,8 @@ def _render_policy(args: argparse.Namespace) -> int:
 def render_command(args: argparse.Namespace) -> int:
     if args.source is not None:
         return _render_policy(args)
-    from plaid.viz.files import render_reference, terrain_gallery
-
     from plaid.outputs import check_outputs
+    from plaid.viz.files import render_reference, terrain_gallery
 
     start = time.perf_counter()
     try:
@@ -92,7 +91,6 @@ def plot_command(args: argparse.Namespace) -> int:
 
 def demo_command(args: argparse.Namespace) -> int:
     from plaid.experiment.demo import demo
-
     from plaid.outputs import OutputError
 
     try:

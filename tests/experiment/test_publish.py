@@ -17,7 +17,7 @@ from plaid.experiment.publish import publish, results_summary
 from plaid.experiment.report import write_report
 from plaid.experiment.tables import seeds_table
 
-from .experiment_dir import out, stage_dir  # noqa: F401 (out: a fixture)
+from .experiment_dir import CHAINS, out, stage_dir  # noqa: F401 (out: a fixture)
 
 # experiment_dir.py's scores: success is 1 where a score is at least 0.6, else 0.2; distance is
 # 100 x the score; every stage took 2000 env steps and 2.2 minutes (its wall_minutes)
@@ -37,6 +37,13 @@ PLAID_SEEDS = {
 }
 
 
+def without_stages(seeds: dict) -> dict:
+    """The per-seed records but their ``stages`` and ``steps_to_learn``, which
+    :func:`test_each_stage_s_scores_and_the_steps_to_learn` checks."""
+    return {seed: {k: v for k, v in record.items() if k not in ("stages", "steps_to_learn")}
+            for seed, record in seeds.items()}
+
+
 def rounded(value):
     """``value`` with every float rounded to 9 places (100 x 0.77 is 77.00000000000001)."""
     if isinstance(value, dict):
@@ -49,10 +56,21 @@ def test_the_summary_of_each_finished_chain_by_hand(out: Path) -> None:
     assert data["tasks"] == ["flat", "incline"]
     assert data["eval_tasks"] == ["flat", "incline", "mixed"]
     plaid = data["methods"]["plaid"]["seeds"]
-    assert rounded(plaid) == PLAID_SEEDS
+    assert rounded(without_stages(plaid)) == PLAID_SEEDS
     # the MultiTasker's seed 1 has not finished and the Parallel baseline never started
     assert list(data["methods"]["multitasker"]["seeds"]) == ["0"]
     assert data["methods"]["parallel"]["seeds"] == {}
+
+
+def test_each_stage_s_scores_and_the_steps_to_learn(out: Path) -> None:
+    seed0 = results_summary(load_grid(out))["methods"]["plaid"]["seeds"]["0"]
+    assert list(seed0["stages"]) == CHAINS["plaid"]
+    # tl_incline's scores of seed 0 in the fixture: 0.60, 0.70, 0.40 on flat, incline, mixed
+    assert rounded(seed0["stages"]["tl_incline"]["incline"]) == {
+        "success": 1.0, "distance": 70.0, "fall_rate": 0.0, "score": 0.7}
+    assert seed0["stages"]["tl_incline"]["mixed"]["success"] == 0.2
+    # the fixture's eval.csv has scores, no success column: incline is never "learned"
+    assert seed0["steps_to_learn"] == {"incline": None}
 
 
 def _set_provenance(out: Path, name: str, seed: int, **fields) -> None:
@@ -86,7 +104,8 @@ def test_published_data_rebuilds_the_same_report_numbers_without_a_checkpoint(
     dest = tmp_path_factory.mktemp("results") / "plaid"
     path = publish(out, dest, ["plaid"])
     assert path == dest / "summary.json"
-    assert rounded(json.loads(path.read_text())["methods"]["plaid"]["seeds"]) == PLAID_SEEDS
+    seeds = json.loads(path.read_text())["methods"]["plaid"]["seeds"]
+    assert rounded(without_stages(seeds)) == PLAID_SEEDS
     assert not list(dest.rglob("*.pt"))
     stage = dest / stage_dir("distill_incline", 0)
     assert sorted(p.name for p in stage.iterdir()) == ["eval.csv", "progress.csv", "result.json"]

@@ -1,5 +1,5 @@
 """The figures of an experiment's report, as PNG files: the task x stage matrices and the paper's
-Figures 2, 3 and 5 (what each shows: :mod:`plaid.experiment.report`).
+Figures 2, 3, 5 and 8 (what each shows: :mod:`plaid.experiment.report`).
 
     figures = draw_figures(grid, report_dir / "img")   # name -> PNG path, None where no data
 """
@@ -22,7 +22,8 @@ from plaid.experiment.measures import (MEASURES, MISSING, expert_stage, matrix, 
 from plaid.viz.plots import read_csv, save_png  # noqa: E402
 
 FILES = {"matrix": "matrix.png", "figure2": "figure2_learning.png",
-         "figure3": "figure3_distillation.png", "figure5": "figure5_tl_only.png"}
+         "figure3": "figure3_distillation.png", "figure5": "figure5_tl_only.png",
+         "figure8": "figure8_steps_to_learn.png"}
 """The figures' names and files."""
 
 
@@ -31,7 +32,7 @@ def draw_figures(grid: GridView, img_dir: Path) -> dict[str, Path | None]:
     has nothing to show yet."""
     img_dir.mkdir(parents=True, exist_ok=True)
     plots = {"matrix": plot_matrix, "figure2": plot_figure2, "figure3": plot_figure3,
-             "figure5": plot_figure5}
+             "figure5": plot_figure5, "figure8": plot_figure8}
     return {name: plot(grid, img_dir / FILES[name]) for name, plot in plots.items()}
 
 
@@ -244,4 +245,41 @@ def plot_figure5(grid: GridView, path: Path, method: str = "tl-only") -> Path | 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, title="scored on", title_fontsize=7, loc="center left",
               bbox_to_anchor=(1.0, 0.5))
+    return _save(fig, path)
+
+
+def plot_figure8(grid: GridView, path: Path) -> Path | None:
+    """Figure 8: env steps to learn each new skill against the number of skills so far, per
+    method that learns skills one by one (:mod:`plaid.experiment.learning`): each seed a dot,
+    the line through the mean of the seeds that learned it, and how many did."""
+    from plaid.experiment.learning import LEARNED, steps_by_seed
+
+    methods = [m for m in grid.methods if m != "tl-only-distill"]  # TL-Only's stages
+    drawn = False
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    for k, method in enumerate(methods):
+        color = _method_color(grid, method)
+        by_seed = steps_by_seed(grid, method)
+        means = []
+        for i, task in enumerate(grid.tasks[1:], start=2):
+            finished = [s[task] for s in by_seed.values() if task in s]
+            learned = [v for v in finished if v is not None]
+            x = i + 0.08 * (k - (len(methods) - 1) / 2)
+            ax.plot([x] * len(learned), learned, "o", ms=3, alpha=0.5, color=color)
+            means.append(float(np.mean(learned)) if learned else np.nan)
+            if learned:
+                ax.annotate(f"{len(learned)}/{len(finished)}", (x, means[-1]), fontsize=6,
+                            color=color, xytext=(3, 3), textcoords="offset points")
+        drawn |= not np.isnan(means).all()
+        ax.plot(range(2, len(grid.tasks) + 1), means, "-", marker="s", color=color,
+                label=method_label(method))
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_xticks(range(2, len(grid.tasks) + 1),
+                  [f"{i}: {t}" for i, t in enumerate(grid.tasks[1:], start=2)], fontsize=8)
+    ax.set(title=f"Env steps to a training evaluation at {LEARNED:.0%} success",
+           xlabel="skills so far: the new one", ylabel="env steps of its stage")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     return _save(fig, path)

@@ -9,12 +9,16 @@ checkpoint in it, and ``summary.json``, one record per finished (method, seed) c
 
     {"tasks": [...], "eval_tasks": [...], "methods": {"plaid": {"seeds": {"0": {
         "success": {TASK: x}, "distance": {TASK: m}, "fall_rate": {TASK: x},
-        "expert_success": {TASK: x}, "env_steps": N, "minutes": M, "cpu": "...",
-        "update_dtype": "...", "commit": "...", "resumed": false}}}}}
+        "expert_success": {TASK: x}, "stages": {STAGE: {TASK: {"success": x, "distance": m,
+        "fall_rate": x, "score": x}}}, "steps_to_learn": {TASK: N or null}, "env_steps": N,
+        "minutes": M, "cpu": "...", "update_dtype": "...", "commit": "...",
+        "resumed": false}}}}}
 
-Every number comes from the stages' own ``result.json``: the final policy's scores on every
-evaluation task, each expert's on its own task, the env steps and minutes summed over the
-chain's stages, and the provenance they recorded (``plaid.provenance``). A chain counts once
+Every number comes from the stages' own ``result.json`` and ``eval.csv``: the final policy's
+scores on every evaluation task, each expert's on its own task, every stage's scores where it
+was scored, each new skill's env steps to learn it (:mod:`plaid.experiment.learning`), the env
+steps and minutes summed over the chain's stages, and the provenance they recorded
+(``plaid.provenance``). A chain counts once
 all its stages are finished and scored; ``resumed`` is true where any of its stages was
 trained over more than one session. ``DIR`` must be new, or one that ``publish`` wrote before.
 """
@@ -27,7 +31,14 @@ from pathlib import Path
 from typing import Any
 
 from plaid.compat import stage_minutes
-from plaid.experiment.manifest import CONFIG, MANIFEST, GridView, load_grid, read_manifest
+from plaid.experiment.learning import steps_by_seed
+from plaid.experiment.manifest import (
+    CONFIG,
+    MANIFEST,
+    GridView,
+    load_grid,
+    read_manifest,
+)
 from plaid.experiment.measures import expert_stage
 from plaid.io import atomic_write_text
 
@@ -36,6 +47,8 @@ STAGE_FILES = ("result.json", "config.yaml", "progress.csv", "eval.csv")
 """What a published stage keeps: its result, its training config and its logs (the report's
 learning curves); never a checkpoint."""
 MEASURES = ("success", "distance", "fall_rate")
+STAGE_MEASURES = (*MEASURES, "score")
+"""What ``stages`` records of each stage's scoring on each task it was scored on."""
 
 
 def _one(values: list) -> Any:
@@ -64,6 +77,10 @@ def chain_record(grid: GridView, method: str, seed: int) -> dict[str, Any] | Non
     return {
         **{m: {task: final[task][m] for task in grid.eval_tasks} for m in MEASURES},
         "expert_success": experts,
+        "stages": {stage.name: {task: {m: scored.get(m) for m in STAGE_MEASURES}
+                                for task, scored in result.get("scores", {}).items()}
+                   for stage, result in zip(chain, results)},
+        "steps_to_learn": steps_by_seed(grid, method)[seed],
         "env_steps": int(sum(r["summary"]["steps"] for r in results)),
         "minutes": round(sum(stage_minutes(r) for r in results), 2),
         "cpu": _one([p.get("cpu") for p in provenance]),

@@ -67,8 +67,9 @@ from plaid.experiment.html_page import MIME, image_line, markdown_to_html
 from plaid.experiment.manifest import GridView, StageEntry, load_grid
 from plaid.experiment.measures import (AVERAGE, MISSING, final_scores, forgetting, matrix,
                                        method_label, summary)
+from plaid.experiment.learning import LEARNED
 from plaid.experiment.tables import (behaviour_table, matrix_table, seeds_table, status_table,
-                                     success_table, table1, table2)
+                                     steps_table, success_table, table1, table2)
 from plaid.outputs import check_outputs, write_output_text
 
 __all__ = ["AVERAGE", "FIGURE7", "MISSING", "GridView", "StageEntry", "final_scores", "forgetting",
@@ -198,6 +199,14 @@ def _markdown(grid: GridView, report_dir: Path, figures: dict[str, Path | None],
     lines += _image("Figure 5: the TL-Only policy after each stage, scored on every task",
                     figures["figure5"], report_dir,
                     "no finished stage of a `tl-only` method.")
+    lines += ["## Figure 8: samples to learn each new skill", "",
+              "Env steps of the stage that learns each skill (PLAiD's and TL-Only's transfer, "
+              "MultiTasker's RL over every skill so far, Parallel's RL from scratch) to its "
+              f"first training evaluation at {LEARNED:.0%} success on it: the mean over the "
+              "seeds that reached it, then how many of the finished seeds did. A PLAiD skill "
+              "also costs its distillation's fixed budget.", "", *steps_table(grid), ""]
+    lines += _image("Figure 8: env steps to learn each new skill, against the skills so far",
+                    figures["figure8"], report_dir, "no finished stage that learns a skill.")
     lines += ["## Figure 7: the final policy on mixed terrain", ""]
     if not renders:
         lines += [f"Not rendered yet (the runner writes {' and '.join(f'`{n}`' for n in FIGURE7)}"

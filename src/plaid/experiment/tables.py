@@ -220,3 +220,24 @@ def status_table(grid: GridView) -> list[str]:
              ""]
     return lines + _table(["stage", "seed", "used by", "state", "env steps", "training minutes",
                            "score", "dir"], rows)
+
+
+def steps_table(grid: GridView) -> list[str]:
+    """The paper's Figure 8 as a table: per method, each new skill's env steps to a training
+    evaluation at :data:`plaid.experiment.learning.LEARNED` success, the mean over the seeds
+    that reached it, and how many of the finished ones did."""
+    from plaid.experiment.learning import steps_by_seed
+
+    rows = []
+    for method in grid.methods:
+        if method == "tl-only-distill":  # its stages are TL-Only's
+            continue
+        by_seed = steps_by_seed(grid, method)
+        cells = []
+        for task in grid.tasks[1:]:
+            finished = [s[task] for s in by_seed.values() if task in s]
+            learned = [v for v in finished if v is not None]
+            mean = f"{np.mean(learned) / 1e6:.2f} M" if learned else MISSING
+            cells.append(f"{mean} ({len(learned)}/{len(finished)})" if finished else MISSING)
+        rows.append([method_label(method), *cells])
+    return _table(["method", *grid.tasks[1:]], rows)
