@@ -68,11 +68,15 @@ def check_meaning(data: dict, env: EnvConfig, path: str | Path) -> None:
     if isinstance(trained, dict):
         found += meaning_differences(trained, env)
     if found:
-        fields = "; ".join(f"{name} is {have!r} there and {want!r} in this run"
-                           for name, have, want in found)
         raise CheckpointError(f"{path} was trained on other observations or actions than this "
-                              f"run's: {fields}. A policy reads and acts by these; its terrain, "
-                              f"reward and training-only settings may differ")
+                              f"run's: {_listed(found)}. A policy reads and acts by these; its "
+                              f"terrain, reward and training-only settings may differ")
+
+
+def _listed(found: list[tuple[str, Any, Any]]) -> str:
+    """``(field, in the checkpoint, in the run)`` triples as one phrase for an error."""
+    return "; ".join(f"{name} is {have!r} there and {want!r} in this run"
+                     for name, have, want in found)
 
 
 def _at(config: dict, dotted: str) -> Any:
@@ -131,11 +135,10 @@ def load_networks(source: str | Path, kind: str | None = None, env: EnvConfig | 
     if net is not None and isinstance(data["policy_spec"], dict):
         found = architecture_differences(data["policy_spec"], net)
         if found:
-            fields = "; ".join(f"{name} is {have!r} there and {want!r} in this run"
-                               for name, have, want in found)
             raise CheckpointError(f"{path} has another architecture than this run's config "
-                                  f"says ({fields}); a run from an init keeps the init's "
-                                  f"networks: drop those settings or give the init's values")
+                                  f"says ({_listed(found)}); a run from an init keeps the "
+                                  f"init's networks: drop those settings or give the init's "
+                                  f"values")
     policy = module_of(data, "policy_spec", path, "policy")
     value = module_of(data, "value_spec", path, "value")
     have = data["policy_spec"]["kind"]
