@@ -48,6 +48,10 @@ def add_commands(commands) -> None:
                             help="train nothing and write nothing: print one JSON line per "
                                  "(method, seed, stage) with its key, state (done, resume or "
                                  "run), steps and the stages it depends on")
+    experiment.add_argument("--reuse", type=Path, default=None, metavar="EXPERIMENT_DIR",
+                            help="take the stages this grid shares with another experiment "
+                                 "(same name and key, finished there) from it instead of "
+                                 "training them: linked into --out, the other left as it was")
     _add_merge_flags(experiment)
     add_no_progress(experiment)
     experiment.set_defaults(handler=_experiment)
@@ -163,6 +167,7 @@ def _experiment(args: argparse.Namespace) -> int:
     from plaid.experiment.backends import local_backend
     from plaid.experiment.config import load_experiment, parse_seeds
     from plaid.experiment.grid import build_grid
+    from plaid.experiment.reuse import reusable, reuse_stages
     from plaid.experiment.scheduler import run_grid
 
     try:
@@ -175,12 +180,17 @@ def _experiment(args: argparse.Namespace) -> int:
         _check_directory(grid, args.merge)
         if args.address and args.backend != "ray":
             raise ValueError("--address needs --backend ray")
+        reused = reusable(grid, args.reuse) if args.reuse is not None else []
         if args.plan:
             from plaid.experiment.preview import plan_lines
 
-            for line in plan_lines(grid):
+            for line in plan_lines(grid, frozenset(p.name for p in reused)):
                 print(json.dumps(line), flush=True)
             return 0
+        if reused:
+            taken = reuse_stages(grid, args.reuse)
+            print(f"took {len(taken)} finished stage(s) from {args.reuse}: {', '.join(taken)}",
+                  flush=True)
         if args.backend == "ray":
             from plaid.experiment.ray_backend import RayBackend
 

@@ -1,6 +1,7 @@
 # The paper's experiment (its Tables 1 and 2, Figures 2, 3, 5 and 8): PLAiD against
 # MultiTasker, Parallel, TL-Only and TL-Only with Distill over the five terrains, seeds 0-4:
-#   plaid experiment compare --out out/compare
+#   plaid experiment compare --out out/compare --reuse out/plaid   # PLAiD's stages from a
+#                                                    # five-seed run of the plaid preset
 # Every kind of stage has the main job's recipe (preset `plaid`, below to the line), applied
 # alike to every method that has it: PLAiD's stages are the main job's, with the same keys,
 # and TL-Only's tl_<task> take tl_<task>'s settings. Where a method needs its own choice

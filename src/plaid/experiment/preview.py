@@ -18,10 +18,11 @@ from plaid.experiment.grid import Grid
 from plaid.experiment.plan import StageJob
 from plaid.experiment.stage import job_missing_scores, read_result
 
-STATES = ("done", "resume", "run")
+STATES = ("done", "resume", "run", "reuse")
 """``done``: finished, with every score it needs (skipped); ``resume``: stopped part-way, with a
 checkpoint to continue from; ``run``: anything else (trained from the start, or a finished
-stage whose scores are missing or were made with other settings, scored again)."""
+stage whose scores are missing or were made with other settings, scored again); ``reuse``:
+finished in the experiment of ``--reuse`` (:mod:`plaid.experiment.reuse`), taken from there."""
 
 
 def stage_state(job: StageJob, evaluation: StageEval) -> str:
@@ -32,8 +33,9 @@ def stage_state(job: StageJob, evaluation: StageEval) -> str:
     return "resume" if (job.dir / "checkpoints" / "latest.pt").is_file() else "run"
 
 
-def plan_lines(grid: Grid) -> list[dict]:
-    """Every chain's stages in training order, methods then seeds as the grid lists them."""
+def plan_lines(grid: Grid, reused: frozenset[str] = frozenset()) -> list[dict]:
+    """Every chain's stages in training order, methods then seeds as the grid lists them; the
+    stage directories named in ``reused`` are ``reuse``."""
     evaluation = grid.config.evaluation
     runs = {job.dir: job for job in grid.jobs}  # the one job a shared stage runs as
     lines = []
@@ -43,7 +45,9 @@ def plan_lines(grid: Grid) -> list[dict]:
             names = {job.dir: job.stage.name for job in chain}
             for job in chain:
                 lines.append({"method": method, "seed": seed, "stage": job.stage.name,
-                              "key": job.key, "state": stage_state(runs[job.dir], evaluation),
+                              "key": job.key,
+                              "state": "reuse" if job.dir.name in reused
+                              else stage_state(runs[job.dir], evaluation),
                               "steps": job.config.total_steps,
                               "depends": [names[d] for d in job.depends]})
     return lines
