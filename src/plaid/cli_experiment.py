@@ -187,10 +187,7 @@ def _experiment(args: argparse.Namespace) -> int:
             for line in plan_lines(grid, frozenset(p.name for p in reused)):
                 print(json.dumps(line), flush=True)
             return 0
-        if reused:
-            taken = reuse_stages(grid, args.reuse)
-            print(f"took {len(taken)} finished stage(s) from {args.reuse}: {', '.join(taken)}",
-                  flush=True)
+
         if args.backend == "ray":
             from plaid.experiment.ray_backend import RayBackend
 
@@ -204,6 +201,10 @@ def _experiment(args: argparse.Namespace) -> int:
         except ConfigError:
             backend.close()
             raise
+        if reused:  # after every check: nothing is linked in for a run that is refused
+            taken = reuse_stages(grid, args.reuse)
+            print(f"took {len(taken)} finished stage(s) from {args.reuse}: {', '.join(taken)}",
+                  flush=True)
     except (ConfigError, ValueError, OSError, RuntimeError) as err:
         return _fail("experiment", str(err))
     outcome = run_grid(grid, args.workers, progress=not args.no_progress, backend=backend,

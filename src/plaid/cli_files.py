@@ -91,11 +91,10 @@ def plot_command(args: argparse.Namespace) -> int:
 
 def demo_command(args: argparse.Namespace) -> int:
     from plaid.experiment.demo import demo
-    from plaid.outputs import OutputError
 
     try:
         summary = demo(args.out, args.seed, args.train_steps, force=args.force)
-    except OutputError as err:
+    except ValueError as err:  # OutputError included: both before any work
         return fail("demo", str(err))
     print(json.dumps(summary), flush=True)
     return 0

@@ -32,11 +32,13 @@ def train(args: argparse.Namespace) -> int:
                              f"moves the old run aside)")
     try:
         config = train_config(args)
-        # the policies it starts from, checked before anything is moved or written
-        sources = [] if args.resume or not config.init else [(config.init, config.net.kind)]
-        sources += [(path, None) for path in dict.fromkeys(config.experts.values())]
-        for source, kind in sources:
-            load_networks(source, kind, config.env)
+        # its budget and the policies it starts from, checked before anything is moved
+        if not args.resume:
+            config.check_budget()
+        if config.init and not args.resume:
+            load_networks(config.init, config.net.kind, config.env, config.net)
+        for source in dict.fromkeys(config.experts.values()):
+            load_networks(source, None, config.env)
     except (ConfigError, CheckpointError, ValueError) as err:
         return fail("train", str(err))
     if held and args.force:
@@ -106,6 +108,7 @@ def with_init_architecture(config, args: argparse.Namespace):
     import dataclasses
 
     from plaid.config import read_yaml
+    from plaid.networks import from_spec
     from plaid.train.checkpoint import load_checkpoint, resolve
     from plaid.train.loading import architecture_differences
 
@@ -114,8 +117,10 @@ def with_init_architecture(config, args: argparse.Namespace):
         section = read_yaml(args.config).get("net")
         named |= {f"net.{k}" for k in section} if isinstance(section, dict) else set()
     spec = load_checkpoint(resolve(config.init), require=("policy_spec",))["policy_spec"]
-    if not isinstance(spec, dict):
-        return config  # refused, with the reason, when the init is loaded
+    try:
+        from_spec(spec)  # a spec plaid builds, within its bounds: else refused, naming the
+    except ValueError:   # file, when the init is loaded
+        return config
     found = {name.split(".", 1)[1]: have for name, have, _ in
              architecture_differences(spec, config.net) if name not in named}
     if "hidden" in found:

@@ -38,7 +38,8 @@ MAX_HIDDEN_LAYERS = 16
 MAX_NET_PARAMETERS = 50_000_000
 """Weights of one net (the paper's blind policy has about 160 thousand)."""
 MAX_CONV_FILTERS = 1024
-"""Filters or dense units of a sighted net's terrain branch (the defaults are 8 and 32)."""
+"""Filters or dense units of a sighted net's terrain branch (the defaults are 8 and 32); its
+weights, the convolution as a matrix included, count in :data:`MAX_NET_PARAMETERS`."""
 
 
 def check_at_most(name: str, value, bound, what: str = "") -> None:
@@ -58,6 +59,27 @@ def check_net_size(name: str, hidden, inputs: int, outputs: int) -> None:
     widths = [int(inputs), *sizes, int(outputs)]
     weights = sum((a + 1) * b for a, b in zip(widths, widths[1:]))
     check_at_most(f"{name} (its weights)", weights, MAX_NET_PARAMETERS)
+
+
+def check_sighted_size(name: str, char_dim: int, terrain_dim: int, hidden, conv_filters: int,
+                       conv_width: int, terrain_dense: int, outputs: int) -> None:
+    """``ValueError`` naming ``name`` unless a sighted net (``plaid.networks.nets.SightedNet``)
+    of these sizes stays within :data:`MAX_CONV_FILTERS` and :data:`MAX_NET_PARAMETERS`,
+    counting its terrain branch (the convolution as a ``terrain_dim x conv_filters x
+    positions`` matrix, the dense layer after it) and the terrain features that every hidden
+    layer reads beside its input."""
+    check_at_most(f"{name} (conv_filters)", conv_filters, MAX_CONV_FILTERS)
+    check_at_most(f"{name} (terrain_dense)", terrain_dense, MAX_CONV_FILTERS)
+    if not 1 <= conv_width <= terrain_dim:
+        raise ValueError(f"{name}: conv_width must be in [1, terrain_dim={terrain_dim}], got "
+                         f"{conv_width}")
+    conv_out = conv_filters * (terrain_dim - conv_width + 1)
+    widths = [int(char_dim), *(int(h) for h in hidden)]
+    weights = (terrain_dim * conv_out + (conv_out + 1) * terrain_dense
+               + sum((a + terrain_dense + 1) * b for a, b in zip(widths, widths[1:]))
+               + (widths[-1] + 1) * outputs)
+    check_at_most(f"{name} (its weights, the terrain branch's included)", weights,
+                  MAX_NET_PARAMETERS)
 
 
 def check_animation(seconds: float, fps: float, width: int, height: int) -> None:

@@ -62,14 +62,21 @@ def is_output(path: str | os.PathLike) -> bool:
     return digest is not None and path.is_file() and _sha256(path) == digest
 
 
+def is_run_dir(folder: str | os.PathLike) -> bool:
+    """Whether ``folder`` holds a training run: its ``config.yaml`` beside ``checkpoints/`` or
+    ``progress.csv``."""
+    folder = Path(folder)
+    return (folder / "config.yaml").is_file() and (
+        (folder / "checkpoints").is_dir() or (folder / "progress.csv").is_file())
+
+
 def run_file(path: str | os.PathLike) -> Path | None:
     """The training run or experiment directory that ``path`` is one of the own files of (or
     lies inside one of), or None."""
     path = Path(os.path.abspath(path))
     for folder in path.parents:
         first = path.relative_to(folder).parts[0]
-        run = (folder / "config.yaml").is_file() and (
-            (folder / "checkpoints").is_dir() or (folder / "progress.csv").is_file())
+        run = is_run_dir(folder)
         experiment = (folder / "grid.json").is_file() and (folder / "experiment.yaml").is_file()
         if (run and first in RUN_FILES) or (experiment and first in EXPERIMENT_FILES):
             return folder

@@ -52,6 +52,12 @@ def test_a_bad_source_is_refused(grid_and_source, tmp_path):
     (grid.out / "stages").mkdir(parents=True)
     with pytest.raises(ConfigError, match="--out itself"):
         reusable(grid, grid.out)
+    published = tmp_path / "results"  # plaid publish's copy: results, no checkpoints
+    run = published / "stages" / grid.jobs[0].dir.name
+    run.mkdir(parents=True)
+    (run / "result.json").write_text("{}")
+    with pytest.raises(ConfigError, match="no checkpoints"):
+        reusable(grid, published)
 
 
 def test_the_plan_says_which_stages_it_would_take(grid_and_source, capsys):

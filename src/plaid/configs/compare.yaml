@@ -129,14 +129,10 @@ train:
   eval_every: 409600
   eval_episodes: 5
   distill: {anneal_updates: 15, update_dtype: float32}
-# each expert scored on its own task (20 episodes), the final policy on all six and mixed (30):
-# the cells of the forgetting table and the bars. Forgetting pairs the two on the expert's
-# terrains: on 10, one fall of the final policy's moved gaps' score by -5.5 % (run 13), on 20
-# by -2.8 %, under half a bar; 30 would cost evaluation and scoring 10.5 % of the job
-# (docs/DECISIONS.md, "Experts scored on 20 terrains"). The distillations between are not
-# scored (`intermediate: learned` scores them too, 0.8 minutes more): docs/DECISIONS.md, "The
-# main job in 30 minutes". All six policies are scored after the last stage, in one pass of 280
-# bipeds with every number the same: 1.10-1.21x faster than one pass per stage (docs/DECISIONS.md,
-# "Every stage scored in one pass at the end")
-evaluation: {episodes: 20, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: experts,
-             score_at: end}
+# every stage's policy scored on every task and mixed (20 episodes; the final policies 30): the
+# whole task x stage matrix and the paper's Figure 5 (TL-Only after each stage), on the main
+# job's terrains and episode counts, so PLAiD's experts and final policies score as in the plaid
+# preset (its reused stages are scored on the cells it did not score). Each stage is scored as
+# it ends, so a partial grid reports what has finished.
+evaluation: {episodes: 20, final_episodes: 30, seconds: 100.0, seed: 2000, intermediate: all,
+             score_at: stage}

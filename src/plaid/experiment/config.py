@@ -16,7 +16,7 @@ from importlib import resources
 from pathlib import Path
 
 from plaid.config import ConfigError, check_seed, from_dict, load_yaml, read_yaml
-from plaid.limits import MAX_SEEDS, check_at_most
+from plaid.limits import MAX_EPISODE_SECONDS, MAX_EPISODES, MAX_SEEDS, check_at_most
 from plaid.physics.terrain import terrain_spec
 from plaid.train.config import TrainConfig
 
@@ -93,6 +93,9 @@ class StageEval:
         check_seed(self.seed, "seed")
         if not self.seconds > 0:
             raise ValueError(f"seconds must be > 0, got {self.seconds!r}")
+        for name in ("episodes", "final_episodes"):
+            check_at_most(f"evaluation.{name}", getattr(self, name), MAX_EPISODES)
+        check_at_most("evaluation.seconds", self.seconds, MAX_EPISODE_SECONDS)
         if self.checkpoint not in ("best", "latest"):
             raise ValueError(f"checkpoint must be 'best' or 'latest', got {self.checkpoint!r}")
         if self.score_at not in SCORE_AT:
@@ -169,6 +172,7 @@ class ExperimentConfig:
         check_methods(self.methods, "methods")
         if not self.seeds:
             raise ValueError("seeds must name at least one seed")
+        check_at_most("seeds (their number)", len(self.seeds), MAX_SEEDS)
         for seed in self.seeds:
             check_seed(seed, "seeds")
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:

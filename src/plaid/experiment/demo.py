@@ -15,19 +15,29 @@ from pathlib import Path
 from plaid.io import set_aside
 
 
-def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str, Path]:
-    """Train the default PPO on flat for ``steps``, score it over 100 s episodes, render it."""
+def _training_config(seed: int, steps: int):
+    """The default PPO on flat for ``steps``, scored on 10 episodes at the end; ``ValueError``
+    for a budget below one update."""
     import dataclasses
 
-    from plaid.train.runner import TrainConfig, Trainer
+    from plaid.train.config import TrainConfig
+
+    config = dataclasses.replace(TrainConfig(), seed=seed, total_steps=steps, eval_every=0,
+                                 eval_episodes=10)
+    config.check_budget()
+    return config
+
+
+def _demo_training(out: Path, seed: int, steps: int, results: dict) -> dict[str, Path]:
+    """Train the default PPO on flat for ``steps``, score it over 100 s episodes, render it."""
+    from plaid.train.runner import Trainer
     from plaid.viz.policy import render_policy
 
     run_dir = out / "flat_run"
+    config = _training_config(seed, steps)
     aside = set_aside(run_dir)
     if aside is not None:
         print(f"    moved the earlier demo's run in {run_dir} to {aside}", flush=True)
-    config = dataclasses.replace(TrainConfig(), seed=seed, total_steps=steps, eval_every=0,
-                                 eval_episodes=10)
     summary = Trainer(config, run_dir).run(progress=True)
     results["flat"] = {"score": round(summary["score"], 4), "fall_rate": summary["fall_rate"],
                        "env_steps": summary["steps"], "training_minutes": summary["minutes"]}
@@ -47,6 +57,9 @@ def demo(out: Path, seed: int = 0, train_steps: int = 307_200, force: bool = Fal
     (``trained``)."""
     from plaid.outputs import check_outputs
     from plaid.viz.files import animation_files, render_reference, terrain_gallery
+
+    if train_steps > 0:
+        _training_config(seed, train_steps)  # a budget below one update: refused before work
 
     walks = [f"reference_{task}" for task in ("flat", "mixed")] + ["policy_flat"] * (
         train_steps > 0)

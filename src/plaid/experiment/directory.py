@@ -11,7 +11,13 @@ from __future__ import annotations
 
 from plaid.config import ConfigError, differences, to_dict
 from plaid.experiment.grid import Grid
-from plaid.experiment.manifest import CONFIG, check_same_tasks, read_manifest, recorded_chain
+from plaid.experiment.manifest import (
+    CONFIG,
+    check_same_tasks,
+    read_manifest,
+    recorded_chain,
+)
+from plaid.outputs import is_run_dir
 from plaid.train.config import RUNTIME_FIELDS
 
 MERGE_MODES = ("new", "extend", "replace")
@@ -58,7 +64,7 @@ def check_directory(grid: Grid, mode: str = "new") -> list[str]:
     ``replace`` leaves unused (empty otherwise)."""
     if mode not in MERGE_MODES:
         raise ConfigError(f"mode {mode!r} is not one of {', '.join(MERGE_MODES)}")
-    if (grid.out / "config.yaml").is_file() and not (grid.out / CONFIG).is_file():
+    if is_run_dir(grid.out) and not (grid.out / CONFIG).is_file():
         raise ConfigError(f"{grid.out} holds a training run (its config.yaml), not an "
                           f"experiment; give an experiment another --out")
     changes = config_changes(grid)

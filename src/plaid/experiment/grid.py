@@ -81,4 +81,9 @@ def build_grid(config: ExperimentConfig, out: str | Path, methods=None, seeds=No
     config = resolved_experiment(config)  # the directory records the dtype its stages use
     out = Path(out)
     chains = {m: {s: chain_jobs(m, s, config, out) for s in seeds} for m in methods}
+    for job in {j.dir: j for c in chains.values() for jobs in c.values() for j in jobs}.values():
+        try:  # a stage that would learn nothing, refused before any stage runs
+            job.config.check_budget()
+        except ValueError as err:
+            raise ConfigError(f"stage {job.stage.name}: {err}") from None
     return Grid(config, out, methods, seeds, chains)

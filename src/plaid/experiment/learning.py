@@ -14,6 +14,8 @@ whose budget is fixed (the preset's ``distill``); the steps here are those to le
 
 from __future__ import annotations
 
+import math
+
 from plaid.experiment.manifest import GridView, StageEntry
 from plaid.experiment.measures import expert_stage
 
@@ -34,7 +36,7 @@ def steps_to_learn(grid: GridView, stage: StageEntry, task: str,
     rows = read_csv(path)
     column = "success" if len(stage.tasks) == 1 else f"success_{task}"
     for steps, success in zip(rows.get("steps", []), rows.get(column, [])):
-        if success >= bar:
+        if success >= bar and math.isfinite(steps):  # a blank cell reads as NaN
             return int(steps)
     return None
 

@@ -29,7 +29,13 @@ from typing import TYPE_CHECKING, Any
 from plaid.compat import upgrade_manifest_stage
 from plaid.config import ConfigError, dump_yaml, to_dict
 from plaid.experiment.config import METHODS
-from plaid.experiment.validate import check_result, known_tasks, read_json, stage_dir
+from plaid.experiment.validate import (
+    check_result,
+    config_tasks,
+    known_tasks,
+    read_json,
+    stage_dir,
+)
 from plaid.io import atomic_write_text
 
 if TYPE_CHECKING:
@@ -96,21 +102,22 @@ def _require(mapping: Any, key: str, types: type | tuple[type, ...], where: str)
     return mapping[key]
 
 
-def _parse_stage(entry: Any, where: str, out: Path) -> StageEntry:
+def _parse_stage(entry: Any, where: str, out: Path, own: frozenset[str]) -> StageEntry:
     entry = upgrade_manifest_stage(entry)
     new_task = _require(entry, "new_task", (str, type(None)), where)
     stage = StageEntry(name=_require(entry, "name", str, where),
                        role=_require(entry, "role", str, where),
-                       tasks=tuple(known_tasks(_require(entry, "tasks", list, where), where)),
-                       new_task=new_task and known_tasks([new_task], where)[0],
+                       tasks=tuple(known_tasks(_require(entry, "tasks", list, where), where,
+                                               own)),
+                       new_task=new_task and known_tasks([new_task], where, own)[0],
                        dir=stage_dir(out, _require(entry, "dir", str, where), where))
     if stage.role not in ROLES:
         raise ValueError(f"{where}: unknown stage role {stage.role!r} (one of {', '.join(ROLES)})")
     return stage
 
 
-def _parse_chains(raw: Any, methods: list[str], seeds: list[int], where: str, out: Path
-                  ) -> dict[str, dict[int, list[StageEntry]]]:
+def _parse_chains(raw: Any, methods: list[str], seeds: list[int], where: str, out: Path,
+                  own: frozenset[str]) -> dict[str, dict[int, list[StageEntry]]]:
     chains: dict[str, dict[int, list[StageEntry]]] = {}
     for method in methods:
         per_seed = _require(raw, method, dict, f"{where} chains")
@@ -120,7 +127,7 @@ def _parse_chains(raw: Any, methods: list[str], seeds: list[int], where: str, ou
             if not entries:
                 raise ValueError(f"{where}: the chain of {method!r}, seed {seed} is empty")
             chains[method][seed] = [
-                _parse_stage(e, f"{where} chains[{method!r}][{seed!r}][{i}]", out)
+                _parse_stage(e, f"{where} chains[{method!r}][{seed!r}][{i}]", out, own)
                 for i, e in enumerate(entries)]
     return chains
 
@@ -143,16 +150,19 @@ def load_grid(out: str | os.PathLike) -> GridView:
             raise ValueError(f"{where}: {key!r} is empty")
     if not all(isinstance(s, int) and not isinstance(s, bool) for s in lists["seeds"]):
         raise ValueError(f"{where}: seeds must be integers, got {lists['seeds']!r}")
+    own = config_tasks(out)
     for key in ("tasks", "eval_tasks"):
-        known_tasks(lists[key], f"{where} {key}")
+        known_tasks(lists[key], f"{where} {key}", own)
+    own = frozenset(lists["tasks"] + lists["eval_tasks"])  # what stages and results may name
     unknown = [m for m in lists["methods"] if m not in METHODS]
     if unknown:
         raise ValueError(f"{where}: unknown methods {unknown} (plaid's are "
                          f"{', '.join(METHODS)})")
     chains = _parse_chains(_require(raw, "chains", dict, where), lists["methods"],
-                           lists["seeds"], where, out)
+                           lists["seeds"], where, out, own)
     dirs = {s.dir for per_seed in chains.values() for chain in per_seed.values() for s in chain}
-    results = {d: check_result(_read_json(out / d / "result.json"), str(out / d / "result.json"))
+    results = {d: check_result(_read_json(out / d / "result.json"),
+                               str(out / d / "result.json"), own)
                for d in sorted(dirs) if (out / d / "result.json").is_file()}
     return GridView(out=out, tasks=lists["tasks"], eval_tasks=lists["eval_tasks"],
                 methods=lists["methods"], seeds=lists["seeds"], chains=chains, results=results)

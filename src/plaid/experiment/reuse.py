@@ -25,9 +25,10 @@ from plaid.experiment.grid import Grid
 
 
 def reusable(grid: Grid, source: str | os.PathLike) -> list[Path]:
-    """The finished stage directories of ``source/stages`` (each with its ``result.json``) that
-    ``grid`` has a stage of, and does not hold yet; ``ConfigError`` where ``source`` is not an
-    experiment directory or is ``grid.out`` itself."""
+    """The finished stage directories of ``source/stages`` (each with its ``result.json`` and
+    its checkpoints, which the stages after it start from) that ``grid`` has a stage of, and
+    does not hold yet; ``ConfigError`` where ``source`` is not an experiment directory, is
+    ``grid.out`` itself, or holds no checkpoints (``plaid publish``'s results)."""
     source = Path(source)
     stages = source / "stages"
     if not stages.is_dir():
@@ -35,9 +36,12 @@ def reusable(grid: Grid, source: str | os.PathLike) -> list[Path]:
     if source.resolve() == grid.out.resolve():
         raise ConfigError(f"--reuse {source} is --out itself; name another experiment")
     names = dict.fromkeys(job.dir.name for job in grid.jobs)
-    return [stages / name for name in names
-            if (stages / name / "result.json").is_file() and not (grid.out / "stages" / name)
-            .exists()]
+    finished = [stages / name for name in names if (stages / name / "result.json").is_file()]
+    if finished and not any((d / "checkpoints" / "best.pt").is_file() for d in finished):
+        raise ConfigError(f"--reuse {source}: its stages have no checkpoints (published "
+                          f"results?); reuse an experiment directory that trained them")
+    return [d for d in finished if (d / "checkpoints" / "best.pt").is_file()
+            and not (grid.out / "stages" / d.name).exists()]
 
 
 def _link_or_copy(src: str, dst: str) -> None:

@@ -41,28 +41,46 @@ def read_json(path: Path) -> Any:
 
 def stage_dir(out: Path, name: str, where: str) -> str:
     """``name``, a stage directory of ``grid.json``, if it lies inside the experiment ``out``
-    (relative, no ``..``, no link out of it); else ``ValueError``."""
+    (a relative path without ``..``; ``stages/`` itself may be a link to another disk); else
+    ``ValueError``."""
     path = Path(name)
-    inside = (not path.is_absolute() and ".." not in path.parts and path.parts
-              and (out / path).resolve().is_relative_to(out.resolve()))
+    inside = not path.is_absolute() and ".." not in path.parts and bool(path.parts)
     if not inside:
         raise ValueError(f"{where}: stage directory {name!r} lies outside the experiment "
                          f"{out}; a report is built only from the experiment's own stages")
     return name
 
 
-def known_tasks(tasks: list, where: str) -> list:
-    """``tasks`` if each is a registered terrain's name; else ``ValueError`` naming it."""
-    from plaid.physics.terrain import terrain_spec
+def known_tasks(tasks: list, where: str, known: frozenset[str] = frozenset()) -> list:
+    """``tasks`` if each is in ``known`` (the experiment's own: ``experiment.yaml``'s tasks, or
+    the grid's) or a registered terrain's name; else ``ValueError`` naming it. A terrain of a
+    plugin that is not installed where the report is made is known through the experiment's
+    config."""
+    from plaid.physics.terrain import terrain_names
 
     for task in tasks:
         if not isinstance(task, str):
             raise ValueError(f"{where}: a task is a terrain's name, got {task!r}")
-        try:
-            terrain_spec(task)
-        except ValueError as err:
-            raise ValueError(f"{where}: {err}") from None
+        if task not in known and task not in terrain_names():
+            raise ValueError(f"{where}: unknown task {task!r}: not a terrain of this experiment "
+                             f"or a registered one ({', '.join(terrain_names())})")
     return tasks
+
+
+def config_tasks(out: Path) -> frozenset[str]:
+    """The tasks that ``out/experiment.yaml`` names (its curriculum and blind tasks), read as
+    plain data; none where it is missing or unreadable."""
+    from plaid.config import ConfigError, read_yaml
+
+    try:
+        data = read_yaml(out / "experiment.yaml") if (out / "experiment.yaml").is_file() else {}
+    except ConfigError:
+        return frozenset()
+    if not isinstance(data, dict):
+        return frozenset()
+    names = [t for key in ("tasks", "blind_tasks") for t in (data.get(key) or [])
+             if isinstance(data.get(key), list)]
+    return frozenset(t for t in names if isinstance(t, str))
 
 
 def _number(value: Any) -> bool:
@@ -76,7 +94,7 @@ def _check_fields(data: dict, where: str, fields, ok, allowed: str) -> None:
             raise ValueError(f"{where}: {field} must be {allowed}, got {data[field]!r}")
 
 
-def check_result(data: Any, where: str) -> dict:
+def check_result(data: Any, where: str, known: frozenset[str] = frozenset()) -> dict:
     """``data``, a stage's ``result.json``, if its scores and minutes are valid measurements:
     fractions in [0, 1], finite numbers, per-episode lists of numbers or booleans, tasks that
     are terrains, minutes in [0, :data:`MAX_MINUTES`]; else ``ValueError`` naming the field."""
@@ -85,7 +103,7 @@ def check_result(data: Any, where: str) -> dict:
     scores = data.get("scores", {})
     if not isinstance(scores, dict):
         raise ValueError(f"{where}: 'scores' must map tasks to their scores, got {scores!r}")
-    known_tasks(list(scores), f"{where} scores")
+    known_tasks(list(scores), f"{where} scores", known)
     for task, measured in scores.items():
         at = f"{where} scores.{task}"
         if not isinstance(measured, dict):
@@ -96,6 +114,10 @@ def check_result(data: Any, where: str) -> dict:
         _check_fields(measured, at, ("episodes",),
                       lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1,
                       "an integer >= 1")
+        _check_fields(measured, at, ("success_ci", "fall_rate_ci"),
+                      lambda v: isinstance(v, list) and len(v) == 2
+                      and all(_number(x) and 0 <= x <= 1 for x in v),
+                      "two numbers in [0, 1]")
         for name, kind in LISTS.items():
             ok = _number if kind == "number" else (lambda v: isinstance(v, bool))
             _check_fields(measured, at, (name,),

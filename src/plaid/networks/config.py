@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plaid.limits import MAX_CONV_FILTERS, check_at_most, check_net_size
-from plaid.task.observations import OBS_SIZE, TERRAIN_SAMPLES
+from plaid.limits import MAX_CONV_FILTERS, check_at_most, check_net_size, check_sighted_size
+from plaid.task.observations import CHARACTER_SIZE, OBS_SIZE, TERRAIN_SAMPLES
 
 NET_KINDS = ("blind", "sighted")
 ACTIVATION_NAMES = ("relu", "tanh", "elu")
@@ -74,6 +74,8 @@ class NetConfig:
         if self.conv_width > TERRAIN_SAMPLES:
             raise ValueError(f"NetConfig.conv_width must be <= {TERRAIN_SAMPLES} (the terrain "
                              f"samples); got {self.conv_width}")
+        check_sighted_size("NetConfig", CHARACTER_SIZE, TERRAIN_SAMPLES, self.hidden,
+                           self.conv_filters, self.conv_width, self.terrain_dense, 1)
         if (isinstance(self.init_log_std, bool) or not isinstance(self.init_log_std, (int, float))
                 or not math.isfinite(self.init_log_std)):
             raise ValueError(f"NetConfig.init_log_std must be a finite number; "

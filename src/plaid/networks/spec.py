@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from torch import nn
 
-from plaid.limits import MAX_HIDDEN_UNITS, check_at_most, check_net_size
+from plaid.limits import MAX_HIDDEN_UNITS, check_at_most, check_net_size, check_sighted_size
 from plaid.networks.config import NET_KINDS
 from plaid.networks.models import GaussianPolicy, ValueFunction
 from plaid.networks.nets import BlindNet, Net, SightedNet
@@ -56,8 +56,12 @@ def _check_sizes(spec: dict, kind: str) -> None:
             raise ValueError(f"spec {key!r} of a {kind} net must hold positive integers, "
                              f"got {value!r}")
         check_at_most(f"spec {key!r}", value, MAX_HIDDEN_UNITS)
-    inputs = spec.get("obs_dim") or spec["char_dim"] + spec["terrain_dense"]
-    check_net_size("spec 'hidden'", hidden, inputs, spec["out_dim"])
+    if kind == "blind":
+        check_net_size("spec 'hidden'", hidden, spec["obs_dim"], spec["out_dim"])
+        return
+    check_sighted_size("spec", spec["char_dim"], spec["terrain_dim"], hidden,
+                       spec["conv_filters"], spec["conv_width"], spec["terrain_dense"],
+                       spec["out_dim"])
 
 
 def _check_keys(spec: dict, allowed: set[str], what: str) -> None:
@@ -90,6 +94,9 @@ def from_spec(spec: dict) -> nn.Module:
     _check_keys(spec, _MODULE_KEYS[module] | net_keys, f"a {kind} {module}")
     _check_sizes({**{k: spec[k] for k in net_keys}, "out_dim": 1, "obs_dim": spec["obs_dim"]},
                  kind)
+    if kind == "sighted" and spec["obs_dim"] != spec["char_dim"] + spec["terrain_dim"]:
+        raise ValueError(f"spec 'obs_dim' {spec['obs_dim']!r} of a sighted {module} must be "
+                         f"char_dim + terrain_dim = {spec['char_dim'] + spec['terrain_dim']}")
     out_dim = spec["action_dim"] if module == "gaussian_policy" else 1
     net = _net_from_spec({**{k: spec[k] for k in net_keys}, "out_dim": out_dim})
     if module == "gaussian_policy":

@@ -132,15 +132,15 @@ def load_networks(source: str | Path, kind: str | None = None, env: EnvConfig | 
     data = load_checkpoint(path, require=("policy_spec", "value_spec", "algo"))
     if env is not None:
         check_meaning(data, env, path)
-    if net is not None and isinstance(data["policy_spec"], dict):
+    policy = module_of(data, "policy_spec", path, "policy")  # a spec plaid builds, first
+    value = module_of(data, "value_spec", path, "value")
+    if net is not None:
         found = architecture_differences(data["policy_spec"], net)
         if found:
             raise CheckpointError(f"{path} has another architecture than this run's config "
                                   f"says ({_listed(found)}); a run from an init keeps the "
                                   f"init's networks: drop those settings or give the init's "
                                   f"values")
-    policy = module_of(data, "policy_spec", path, "policy")
-    value = module_of(data, "value_spec", path, "value")
     have = data["policy_spec"]["kind"]
     if kind is not None and kind != have:
         if (have, kind) != ("blind", "sighted"):
