@@ -142,6 +142,10 @@ def test_the_mean_interval_and_the_seeds_table_by_hand(out: Path) -> None:
     low, high = mean_interval([1.0, 2.0, 3.0])
     assert (low, high) == pytest.approx((2 - 4.303 / 3 ** 0.5, 2 + 4.303 / 3 ** 0.5))
     assert mean_interval([0.5]) is None
+    # a success's interval stays within [0, 1]: 0.5 -+ 12.706 x 0.566 / 1.414 = 0.5 -+ 5.08
+    assert mean_interval([0.1, 0.9], 0.0, 1.0) == (0.0, 1.0)
+    half = 12.706 * (0.01 / 2 ** 0.5) / 2 ** 0.5  # within the range: unchanged
+    assert mean_interval([0.40, 0.41], 0.0, 1.0) == pytest.approx((0.405 - half, 0.405 + half))
     lines = seeds_table(load_grid(out), "plaid", "distance")
     assert lines[0] == "| plaid (PLAiD) | flat | incline | mixed |"
     assert lines[2] == "| seed 0 | 99.0 | 77.0 | 50.0 |"

@@ -123,15 +123,17 @@ T_975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 
 interval of a mean over n seeds is ``T_975[n - 2] * std / sqrt(n)``."""
 
 
-def mean_interval(values: Sequence[float]) -> tuple[float, float] | None:
-    """The 95 % interval of the mean of ``values`` (seeds), by Student's t; None for fewer
-    than two values."""
+def mean_interval(values: Sequence[float], low: float = -np.inf,
+                  high: float = np.inf) -> tuple[float, float] | None:
+    """The 95 % interval of the mean of ``values`` (seeds), by Student's t, within the range
+    ``[low, high]`` the measure can take (a success's is [0, 1]); None for fewer than two
+    values."""
     a = np.asarray(values, dtype=float)
     if a.size < 2:
         return None
     t = T_975[a.size - 2] if a.size - 1 <= len(T_975) else 1.96
     half = t * float(a.std(ddof=1)) / np.sqrt(a.size)
-    return float(a.mean()) - half, float(a.mean()) + half
+    return max(low, float(a.mean()) - half), min(high, float(a.mean()) + half)
 
 
 def final_scores(grid: GridView, method: str) -> dict[str, list[float]]:

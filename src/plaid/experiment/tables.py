@@ -137,14 +137,16 @@ def behaviour_table(grid: GridView) -> list[str]:
 
 def seeds_table(grid: GridView, method: str, measure: str) -> list[str]:
     """The final policy's ``measure`` (success, distance or fall_rate) seed by seed on every
-    evaluation task, then the mean and its 95 % interval over the seeds (Student's t)."""
+    evaluation task, then the mean and its 95 % interval over the seeds (Student's t, within
+    [0, 1] for a fraction and above 0 for a distance)."""
     by_seed = final_by_seed(grid, method, measure)
     fmt = "{:.1f}" if measure == "distance" else "{:.3f}"
     rows = [[f"seed {seed}", *(fmt.format(v[t]) if t in v else MISSING
                                for t in grid.eval_tasks)] for seed, v in by_seed.items()]
     columns = [[v[t] for v in by_seed.values() if t in v] for t in grid.eval_tasks]
     rows.append(["mean", *(fmt.format(float(np.mean(c))) if c else MISSING for c in columns)])
-    intervals = [mean_interval(c) for c in columns]
+    bounds = (0.0, np.inf) if measure == "distance" else (0.0, 1.0)
+    intervals = [mean_interval(c, *bounds) for c in columns]
     rows.append(["95 % interval", *(MISSING if i is None else
                                     f"{fmt.format(i[0])} to {fmt.format(i[1])}"
                                     for i in intervals)])
