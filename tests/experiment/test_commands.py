@@ -299,7 +299,7 @@ def test_an_experiment_run_where_auto_meant_bfloat16_is_refused_on_a_float32_cpu
     from .test_grid import tiny
 
     out = tmp_path / "out"
-    config = tiny(train={**TINY["train"], "ppo": {"update_dtype": "auto"}})
+    config = tiny(train={**TINY["train"], "ppo": {**TINY["train"]["ppo"], "update_dtype": "auto"}})
     monkeypatch.setattr(base, "native_bfloat16", lambda: True)
     old = build_grid(config, out, ["plaid"], [0])
     assert {j.config.ppo.update_dtype for j in old.jobs} == {"bfloat16"}

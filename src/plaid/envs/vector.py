@@ -212,8 +212,8 @@ class BipedVectorEnv(VectorEnv):
 
     def step(self, actions: np.ndarray):
         """One control step of every env (``actions``: ``(num_envs, 11)``, clipped to [-1, 1],
-        ``info["actions_clipped"]`` counting the clipped numbers per env): observations, rewards, terminated, truncated and info (module docstring; the
-        keys in docs/MODEL.md)."""
+        ``info["actions_clipped"]`` counting the clipped numbers per env): observations,
+        rewards, terminated, truncated and info (the keys in docs/MODEL.md)."""
         actions = self._checked(actions)
         physics = self.physics
         physics.ctrl[:] = self._targets(np.clip(actions, -1.0, 1.0))
