@@ -52,9 +52,11 @@ def test_write_report_writes_markdown_and_a_self_contained_html(out: Path, tmp_p
     text = re.sub(r'src="data:[^"]*"', "", page)
     assert "href=" not in text and "<script" not in text and "http" not in text
     tables = sum(line.startswith("|---") for line in md.splitlines())
-    # status, success, Tables 2 and 1, behaviour, per method the seed-by-seed success,
-    # distance and falls, a success and a score matrix, and the steps to learn (Figure 8)
-    assert page.count("<table>") == tables == 6 + 5 * len(CHAINS) and "<h2>Status</h2>" in page
+    # status, success, Tables 2 and 1, the paper's claims, behaviour, per method the
+    # seed-by-seed success, distance and falls, a success and a score matrix, and the steps to
+    # learn (Figure 8)
+    assert page.count("<table>") == tables == 7 + 5 * len(CHAINS) and "<h2>Status</h2>" in page
+    assert "<h2>The paper's claims</h2>" in page
     assert "| seed 1 | 1.000 | 0.200 | 0.200 |" in md  # PLAiD's success, seed 1
     assert "<code>score_&lt;task&gt;</code>" in page
 

@@ -12,7 +12,9 @@ checkpoint in it, and ``summary.json``, one record per finished (method, seed) c
         "expert_success": {TASK: x}, "stages": {STAGE: {TASK: {"success": x, "distance": m,
         "fall_rate": x, "score": x}}}, "steps_to_learn": {TASK: N or null}, "env_steps": N,
         "minutes": M, "cpu": "...", "update_dtype": "...", "commit": "...",
-        "resumed": false}}}}}
+        "resumed": false}}}},
+     "claims": [{"claim": "...", "measure": "...", "against": METHOD, "differences": {SEED: x},
+                 "mean": x, "interval": [low, high], "censored": N, "verdict": "..."}]}
 
 Every number comes from the stages' own ``result.json`` and ``eval.csv``: the final policy's
 scores on every evaluation task, each expert's on its own task, every stage's scores where it
@@ -20,7 +22,9 @@ was scored, each new skill's env steps to learn it (:mod:`plaid.experiment.learn
 steps and minutes summed over the chain's stages, and the provenance they recorded
 (``plaid.provenance``). A chain counts once
 all its stages are finished and scored; ``resumed`` is true where any of its stages was
-trained over more than one session. ``DIR`` must be new, or one that ``publish`` wrote before.
+trained over more than one session. ``claims``, where the grid has PLAiD and a method the
+paper compares it with, holds the paper's claims as :mod:`plaid.experiment.claims` measures
+them. ``DIR`` must be new, or one that ``publish`` wrote before.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from plaid.compat import stage_minutes
+from plaid.experiment.claims import paper_claims
 from plaid.experiment.learning import steps_by_seed
 from plaid.experiment.manifest import (
     CONFIG,
@@ -102,6 +107,9 @@ def results_summary(grid: GridView, methods: list[str] | None = None) -> dict[st
             if record is not None:
                 seeds[str(seed)] = record
         out["methods"][method] = {"seeds": seeds}
+    claims = paper_claims(grid)
+    if claims:
+        out["claims"] = [claim.record() for claim in claims]
     return out
 
 

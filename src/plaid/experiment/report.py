@@ -62,6 +62,7 @@ import math
 import os
 from pathlib import Path
 
+from plaid.experiment.claims import claims_table
 from plaid.experiment.figures import FILES, draw_figures
 from plaid.experiment.html_page import MIME, image_line, markdown_to_html
 from plaid.experiment.manifest import GridView, StageEntry, load_grid
@@ -165,6 +166,12 @@ def _markdown(grid: GridView, report_dir: Path, figures: dict[str, Path | None],
         "## Table 2: the final policy's score (the paper's measure)", "", *table2(grid), "",
         "## Table 1: relative change of each task's score, final vs expert (forgetting)", "",
         *table1(grid), "",
+        "## The paper's claims", "",
+        "Each a difference between PLAiD and another method, paired by seed, signed so that "
+        "a positive one supports the claim; the verdict reads the 95 % interval (Student's "
+        "t): `holds` above 0, `the opposite holds` below, `not shown` across it "
+        "(`plaid.experiment.claims`).", "",
+        *claims_table(grid), "",
         "## What the final policy does", "",
         f"Falls and distance walked per evaluation episode ({_episode_length(grid)}), mean "
         "over seeds.", "",
