@@ -111,3 +111,37 @@ def test_a_seeded_reset_repeats_the_terrains_with_the_curriculum_on():
     env.reset(seed=0)
     np.testing.assert_allclose(env.levels, 0.3)
     np.testing.assert_array_equal(env.bank.heights, heights)
+
+
+def test_a_terrain_of_more_pieces_than_boxes_gets_a_model_with_room_for_them():
+    import dataclasses as dc
+
+    from plaid.envs.terrain_bank import BOX_ROOM, ground_boxes
+    from plaid.physics import terrain as T
+    from plaid.physics.ground import HALF_WINDOW, pieces_needed, polyline
+
+    boxes = EnvConfig(ground="boxes")
+    # every built-in terrain fits the default 72: the same model as before
+    assert ground_boxes(boxes, ["flat", "incline", "steps", "slopes", "gaps", "mixed"]) == 72
+
+    @dc.dataclass(frozen=True)
+    class Ripples:
+        amplitude: float = 0.03
+
+    def ripples(rng, x, cfg):  # bends at every 2.5 cm sample: 240 pieces in 6 m
+        return cfg.amplitude * np.sin(2 * np.pi * (x - x[0]) / 0.5 + rng.uniform(0, 6.3))
+
+    T.register_terrain("ripples", ripples, Ripples)
+    try:
+        grid = boxes.grid
+        rng = np.random.default_rng(0)
+        need = max(pieces_needed(polyline(grid.x, T.generate("ripples", rng, grid).heights)[0],
+                                 HALF_WINDOW) for _ in range(8))
+        assert need > 200
+        assert ground_boxes(boxes, ["ripples", "flat"]) == int(np.ceil(BOX_ROOM * need))
+        env = BipedVectorEnv(2, dc.replace(boxes, terrain="ripples", substeps=4), seed=0)
+        env.reset(seed=0)
+        assert env.bank.boxes.layout.count == int(np.ceil(BOX_ROOM * need))
+        env.bank.boxes.lay(0, 40.0)  # anywhere along the terrain: no error
+    finally:
+        T.TERRAINS.pop("ripples", None)

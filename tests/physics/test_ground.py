@@ -137,6 +137,14 @@ def test_too_many_pieces_for_the_boxes_is_an_error_that_says_what_to_raise():
         G.lay_boxes(model, G.BoxLayout.of(model, PARK), px, pz, 30.0, 3.0)
 
 
+def test_pieces_needed_is_the_most_pieces_any_window_reaches():
+    px = np.arange(11.0)  # ten pieces of 1 m
+    # a window of 6 m whose edges are inside pieces reaches seven: [0.5, 6.5] those from 0 to 7
+    assert G.pieces_needed(px, 3.0) == 7
+    assert G.pieces_needed(px, 0.25) == 1 + 1  # a window across a corner reaches two
+    assert G.pieces_needed(np.array([0.0, 100.0]), 3.0) == 1
+
+
 def _compiled_with_boxes_of(model: mujoco.MjModel, layout: G.BoxLayout) -> mujoco.MjModel:
     """The boxes model as MuJoCo compiles it with every box where ``model`` has it."""
     spec = load_spec()

@@ -37,7 +37,8 @@ class EnvConfig:
     half the contacts, a cheaper step; plaid.physics.ground)."""
     ground_boxes: int = 72
     """Boxes of a ``boxes`` ground: enough for every straight piece within 3 m of the biped (a
-    slope changes every 10 cm: about 61 pieces)."""
+    slope changes every 10 cm: about 61 pieces). A vector env whose terrains need more (a
+    registered terrain of smooth bumps) gets more: ``plaid.envs.terrain_bank.ground_boxes``."""
     control_hz: float = 30.0
     """Actions per simulated second."""
     substeps: int = 16

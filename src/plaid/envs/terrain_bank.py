@@ -17,10 +17,33 @@ from plaid.envs.config import EnvConfig
 from plaid.physics import terrain as terrains
 from plaid.physics.batch import BatchPhysics
 from plaid.physics.biped import write_terrain
-from plaid.physics.ground import BoxGrounds
+from plaid.physics.ground import BoxGrounds, pieces_needed, polyline
 from plaid.physics.terrain import TerrainProfile
 from plaid.task import observations as obs_layout
 from plaid.task.levels import next_levels
+
+
+BOX_SAMPLES = 8
+"""Terrains drawn of each kind, at full difficulty, to size a model's ground boxes."""
+BOX_ROOM = 1.25
+"""Boxes a model gets per piece of the densest sampled window, where ``env.ground_boxes`` is
+too few."""
+
+
+def ground_boxes(config: EnvConfig, names: Sequence[str]) -> int:
+    """The ground boxes for a batch of the terrains ``names``: ``env.ground_boxes``, or, where
+    a terrain has more pieces within a window than that (a registered terrain of smooth bumps
+    bends at every sample), :data:`BOX_ROOM` times the most of :data:`BOX_SAMPLES` terrains of
+    each kind, drawn at full difficulty from a generator of their own (no env's draws change).
+    Terrains that fit keep ``env.ground_boxes``: the same model and the same numbers."""
+    grid, need = config.grid, 0
+    for name in sorted(set(names) - {"flat"}):
+        cfg = terrains.config_at_level(name, config.terrain_config(name), 1.0)
+        rng = np.random.default_rng(0)
+        for _ in range(BOX_SAMPLES):
+            px, _ = polyline(grid.x, terrains.generate(name, rng, grid, cfg).heights)
+            need = max(need, pieces_needed(px))
+    return config.ground_boxes if need <= config.ground_boxes else int(np.ceil(BOX_ROOM * need))
 
 
 class TerrainBank:

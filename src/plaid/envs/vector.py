@@ -31,7 +31,7 @@ from plaid.compat import upgrade_env_state
 from plaid.envs.config import EnvConfig
 from plaid.envs.reset import ReferenceStart, reset_ids, start_phases
 from plaid.limits import MAX_NUM_ENVS
-from plaid.envs.terrain_bank import TerrainBank
+from plaid.envs.terrain_bank import TerrainBank, ground_boxes
 from plaid.envs.termination import Ends, Termination
 from plaid.motion.reference import GaitTable, ReferenceGait
 from plaid.physics.batch import BatchPhysics
@@ -91,8 +91,10 @@ class BipedVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
+        boxes = ground_boxes(config, self.terrains) if config.ground == "boxes" \
+            else config.ground_boxes
         template = build_model(config.grid, config.substeps, config.control_hz, config.ground,
-                               config.ground_boxes)
+                               boxes)
         self.physics = BatchPhysics(template, self.num_envs, num_threads,
                                     config.max_joint_speed)
         self.bank = TerrainBank(config, self.terrains, self.physics,

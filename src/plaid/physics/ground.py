@@ -34,6 +34,8 @@ REACH = 2.0
 """How far from the root along x any of the biped's geoms can be (m): lying flat, the hands
 stretched past the head reach 1.2 m and the toes 1.1 m; the rest is room for the root's
 motion in a control step. A window is laid again before the root is closer to its end."""
+HALF_WINDOW = 3.0
+"""How far either side of the biped's root the boxes are laid (m)."""
 SLOPE_TOLERANCE = 1e-7
 """Neighbouring pieces whose gradients differ by less than this are one piece."""
 
@@ -113,6 +115,19 @@ def _window_rows(px: np.ndarray, centre: float, half_window: float) -> tuple[int
     first = max(int(np.searchsorted(px, centre - half_window, side="right")) - 1, 0)
     last = min(int(np.searchsorted(px, centre + half_window, side="left")), len(px) - 1)
     return first, max(last, first + 1)
+
+
+def pieces_needed(px: np.ndarray, half_window: float = HALF_WINDOW) -> int:
+    """The most pieces of the polyline with corners ``px`` that reach into one window of
+    ``half_window`` either side of a point: the boxes a model needs to lay it anywhere (each
+    window's pieces change only where its edges pass a corner, so the windows ending just past
+    each corner are every case)."""
+    eps = 1e-9
+    centres = np.concatenate([px - half_window - eps, px - half_window + eps,
+                              px + half_window - eps, px + half_window + eps])
+    first = np.maximum(np.searchsorted(px, centres - half_window, side="right") - 1, 0)
+    last = np.minimum(np.searchsorted(px, centres + half_window, side="left"), len(px) - 1)
+    return int((np.maximum(last, first + 1) - first).max())
 
 
 def window(px: np.ndarray, pz: np.ndarray, centre: float, half_window: float
@@ -245,7 +260,7 @@ class BoxGrounds:
     (``BatchPhysics.update_models``)."""
 
     def __init__(self, models: list[mujoco.MjModel], park_z: float,
-                 half_window: float = 3.0):
+                 half_window: float = HALF_WINDOW):
         if not half_window > REACH:
             raise ValueError(f"half_window must be > REACH ({REACH} m), got {half_window}")
         self.models = models
