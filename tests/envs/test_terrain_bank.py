@@ -123,6 +123,8 @@ def test_a_terrain_of_more_pieces_than_boxes_gets_a_model_with_room_for_them():
     boxes = EnvConfig(ground="boxes")
     # every built-in terrain fits the default 72: the same model as before
     assert ground_boxes(boxes, ["flat", "incline", "steps", "slopes", "gaps", "mixed"]) == 72
+    # a height field has no boxes to size, whatever its terrains
+    assert ground_boxes(EnvConfig(ground_boxes=5), ["ripples"]) == 5
 
     @dc.dataclass(frozen=True)
     class Ripples:

@@ -35,7 +35,10 @@ def ground_boxes(config: EnvConfig, names: Sequence[str]) -> int:
     a terrain has more pieces within a window than that (a registered terrain of smooth bumps
     bends at every sample), :data:`BOX_ROOM` times the most of :data:`BOX_SAMPLES` terrains of
     each kind, drawn at full difficulty from a generator of their own (no env's draws change).
-    Terrains that fit keep ``env.ground_boxes``: the same model and the same numbers."""
+    Terrains that fit keep ``env.ground_boxes``: the same model and the same numbers. Another
+    ``env.ground`` than ``boxes`` has no boxes to size: ``env.ground_boxes`` as it is."""
+    if config.ground != "boxes":
+        return config.ground_boxes
     grid, need = config.grid, 0
     for name in sorted(set(names) - {"flat"}):
         cfg = terrains.config_at_level(name, config.terrain_config(name), 1.0)

@@ -91,10 +91,8 @@ class BipedVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
-        boxes = ground_boxes(config, self.terrains) if config.ground == "boxes" \
-            else config.ground_boxes
         template = build_model(config.grid, config.substeps, config.control_hz, config.ground,
-                               boxes)
+                               ground_boxes(config, self.terrains))
         self.physics = BatchPhysics(template, self.num_envs, num_threads,
                                     config.max_joint_speed)
         self.bank = TerrainBank(config, self.terrains, self.physics,
