@@ -59,3 +59,13 @@ def test_the_one_distillation_of_parallel_and_tl_only_is_plaid_s_last(jobs):
         one = jobs[method]["distill_all"].config
         assert one.total_steps == last.total_steps and one.distill == last.distill
         assert one.task_weights == last.task_weights and one.env_tasks() == last.env_tasks()
+
+
+def test_one_method_of_it_runs_alone_with_the_same_stages(jobs, tmp_path):
+    # the preset's overrides of the other methods' stages are not typos under --methods
+    from plaid.experiment.grid import build_grid
+
+    grid = build_grid(load_experiment("compare"), tmp_path, methods=["tl-only"], seeds=[0])
+    assert grid.methods == ("tl-only",)
+    assert ({j.stage.name: j.key for j in grid.chains["tl-only"][0]}
+            == {name: j.key for name, j in jobs["tl-only"].items()})

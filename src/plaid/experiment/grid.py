@@ -77,7 +77,9 @@ def build_grid(config: ExperimentConfig, out: str | Path, methods=None, seeds=No
     seeds = tuple(int(s) for s in (seeds if seeds is not None else config.seeds))
     if not seeds:
         raise ConfigError("--seeds must name at least one seed")
-    check_stage_names(config, methods)
+    # a stage override names a stage of the config's methods or of those chosen: a preset's
+    # overrides of the methods not chosen (--methods tl-only of compare) are not typos
+    check_stage_names(config, tuple(dict.fromkeys(tuple(config.methods) + methods)))
     config = resolved_experiment(config)  # the directory records the dtype its stages use
     out = Path(out)
     chains = {m: {s: chain_jobs(m, s, config, out) for s in seeds} for m in methods}
