@@ -131,10 +131,13 @@ def upgrade_env_state(state: dict[str, Any]) -> dict[str, Any]:
     """A checkpoint's env state with the terrain of each env's current profile under
     ``profile_terrains`` (older plaids wrote ``kinds``), and what they did not save marked as
     missing: no ``ended`` flags (every env
-    mid-episode), no ``ground_centres`` (boxes are laid around each root) and no ``obs`` (the
-    env observes its restored state). The env fills in what the ``None`` values stand for."""
+    mid-episode), no ``ground_centres`` (boxes are laid around each root), no ``obs`` (the
+    env observes its restored state) and no ``profile_segments`` (no profile has pieces of
+    other terrains: plaid saved none before ``mixed`` was distilled on). The env fills in what
+    the ``None`` values stand for."""
     state = move_fields(state, {"kinds": "profile_terrains"})
-    return {"ended": None, "ground_centres": None, "obs": None, **state}
+    return {"ended": None, "ground_centres": None, "obs": None, "profile_segments": None,
+            **state}
 
 
 def upgrade_manifest_stage(entry: Any) -> Any:

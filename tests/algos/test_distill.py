@@ -196,6 +196,45 @@ def test_labels_come_from_each_envs_task_expert():
             assert (torch.from_numpy(data.expert_mean[row]) - wrong).abs().max() > 1e-2
 
 
+def test_a_routed_env_is_labelled_by_the_expert_of_the_ground_under_its_biped():
+    experts = {"flat": make_expert(1), "steps": make_expert(2)}
+    torch.manual_seed(100)
+    algo = Distill(build_policy(TINY), build_value(TINY), experts, ["flat", "mixed", "mixed"],
+                   DistillConfig(beta_start=1.0, anneal_updates=100), 3, seed=0,
+                   routed=["mixed"])
+    np.testing.assert_array_equal(algo.routed_envs, [False, True, True])
+    obs = np.random.default_rng(4).standard_normal((3, OBS_SIZE)).astype(np.float32)
+    with pytest.raises(RuntimeError, match="routed envs need a router"):
+        algo.act(obs)
+    under = [["flat", "steps", "flat"], ["flat", "flat", "steps"]]
+    algo.router = lambda: under[len(algo.dataset) // 3]
+    actions = []
+    for _ in range(2):
+        actions.append(algo.act(obs))
+        algo.process_env_step(obs, np.zeros(3, np.float32), np.zeros(3, bool), np.zeros(3, bool),
+                              {})
+    # each state's task is the expert of its ground (env 0 keeps its own, whatever the router)
+    np.testing.assert_array_equal(algo.dataset.task[:6], [0, 1, 0, 0, 0, 1])
+    algo.label_gathered()
+    with torch.no_grad():
+        for row, name in enumerate(["flat", "steps", "flat", "flat", "flat", "steps"]):
+            want = experts[name][0](torch.from_numpy(obs[row % 3:row % 3 + 1]))[0]
+            torch.testing.assert_close(torch.from_numpy(algo.dataset.expert_mean[row]), want)
+            # beta 1: each acted with the expert that labels it
+            torch.testing.assert_close(torch.from_numpy(actions[row // 3][row % 3]), want)
+    algo.router = lambda: ["flat", "gaps", "flat"]
+    with pytest.raises(ValueError, match="env 1 is on 'gaps', which no expert knows"):
+        algo.act(obs)
+
+
+def test_a_routed_task_has_no_expert_of_its_own():
+    experts = {"flat": make_expert(1), "steps": make_expert(2)}
+    with pytest.raises(ValueError, match="routed tasks \\['steps'\\] are labelled"):
+        Distill(*make_expert(3), experts, ["flat", "steps"], DistillConfig(), 2, routed=["steps"])
+    with pytest.raises(ValueError, match="no expert for the task\\(s\\) \\['mixed'\\]"):
+        Distill(*make_expert(3), experts, ["flat", "mixed"], DistillConfig(), 2)
+
+
 # --- learning ----------------------------------------------------------------------------------
 
 def test_student_distilled_from_two_experts_on_a_real_env_matches_each_on_its_task():

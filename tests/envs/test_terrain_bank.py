@@ -147,3 +147,30 @@ def test_a_terrain_of_more_pieces_than_boxes_gets_a_model_with_room_for_them():
         env.bank.boxes.lay(0, 40.0)  # anywhere along the terrain: no error
     finally:
         T.TERRAINS.pop("ripples", None)
+
+
+def test_the_terrain_under_each_biped_is_its_piece_on_mixed_and_survives_a_state_round_trip():
+    shaping = TrainingShaping(terrains={"mixed": {"terrains": ["incline", "gaps"]}})
+    config = EnvConfig(terrain="mixed", episode_seconds=1.0, training=shaping)
+    env = BipedVectorEnv(3, config, terrains_per_env=["mixed", "flat", "mixed"], seed=0)
+    env.reset(seed=0)
+    p = env.profiles[0]
+    assert len(p.segments) >= 10 and {k for _, k in p.segments} == {"incline", "gaps"}
+    starts = [s for s, _ in p.segments]
+    middles = np.array([0.5 * (starts[1] + starts[2]), 60.0, 60.0])
+    # a mixed env's piece under x, a terrain of one kind's own name
+    assert env.bank.terrains_under(middles) == [p.segments[1][1], "flat",
+                                                env.profiles[2].terrain_at(60.0)]
+    # the bipeds start on the flat start: the first piece's
+    assert env.terrains_under_roots() == [p.segments[0][1], "flat",
+                                          env.profiles[2].segments[0][1]]
+    state = env.get_state()
+    other = BipedVectorEnv(3, config, terrains_per_env=["mixed", "flat", "mixed"], seed=7)
+    other.reset(seed=7)
+    assert other.profiles[0].segments != p.segments
+    other.set_state(state)
+    assert [q.segments for q in other.profiles] == [q.segments for q in env.profiles]
+    # an older plaid's state has no pieces: its profiles are of one kind each
+    del state["profile_segments"]
+    other.set_state(state)
+    assert [q.segments for q in other.profiles] == [(), (), ()]

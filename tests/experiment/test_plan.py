@@ -193,29 +193,36 @@ def test_presets_load_and_an_unknown_one_lists_them():
         load_experiment("plaidd")
 
 
-def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs():
-    """The plaid preset's distill_gaps weights gaps 2 against 1 for each other task: 2/6 of
-    64 envs is 21.3, so 21 on gaps and 10-11 on each of the four others; the distillations
-    before it share their envs equally."""
+def test_the_main_jobs_last_distillation_gives_gaps_twice_the_envs_and_mixed_its_own():
+    """The plaid preset's distill_gaps weights gaps 2 against 1 for each other task and for
+    mixed (routed: incline and gaps pieces, each state labelled by the expert of its piece):
+    2/7 of 64 envs is 18.3, so 19 on gaps (the round-robin's last env) and 9 on each of the
+    five others; the distillations before it share their envs equally."""
     config = load_experiment("plaid")
     chain = {s.name: s for s in plan("plaid", config)}
 
     def envs(name):
         tasks = chain[name].tasks
-        return stage_config(chain[name], 0, config, experts={t: "x" for t in tasks}).env_tasks()
+        return stage_config(chain[name], 0, config, experts={t: "x" for t in tasks})
 
     last = envs("distill_gaps")
-    assert len(last) == 64 and last.count("gaps") == 21
-    assert all(last.count(t) in (10, 11) for t in ("flat", "incline", "steps", "slopes"))
-    before = envs("distill_slopes")
+    assert last.routed_tasks == ("mixed",)
+    assert last.env.terrain_config("mixed").terrains == ("incline", "gaps")
+    # the incline envs keep the training inclines that end
+    assert last.env.terrain_config("incline").ramp_length == (6, 10)
+    split = last.env_tasks()
+    assert len(split) == 64 and split.count("gaps") == 19
+    assert all(split.count(t) == 9 for t in ("flat", "incline", "steps", "slopes", "mixed"))
+    before = envs("distill_slopes").env_tasks()
     assert sorted(before.count(t) for t in ("flat", "incline", "steps", "slopes")) == [16] * 4
+    assert envs("distill_slopes").routed_tasks == ()
 
 
 MAIN_JOB_KEYS = {"rl_flat": "24573d10fb", "tl_incline": "3aefb9e1e8",
                  "distill_incline": "c07b421add", "tl_steps": "37482fe41d",
                  "distill_steps": "a4a2e6257f", "tl_slopes": "f234a631f8",
                  "distill_slopes": "d5d965de33", "tl_gaps": "8e721b9ee7",
-                 "distill_gaps": "cc017696c7"}
+                 "distill_gaps": "d60ae95461"}
 
 
 @pytest.mark.parametrize("native", [False, True])

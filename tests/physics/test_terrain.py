@@ -362,3 +362,28 @@ def test_mixed_custom_terrains():
         seen = _kinds_seen(z)
         assert seen <= {"gaps", "flat"} and "gaps" in seen
         assert set(np.round(np.unique(z[z > -0.5]), 12)) == {0.0}
+
+
+def test_mixed_names_its_pieces_and_each_piece_is_of_its_terrain():
+    cfg = make_config("mixed", {"terrains": ["incline", "flat"], "segment_length": [6.0, 10.0]})
+    for seed in range(4):
+        p = generate("mixed", np.random.default_rng(seed), GRID, cfg)
+        starts = [s for s, _ in p.segments]
+        assert starts[0] == pytest.approx(GRID.flat_start)
+        lengths = np.diff(starts + [GRID.length])
+        # 6-10 m each (a last piece too short to be a terrain joins the one before)
+        assert np.all(lengths[:-1] >= 6.0 - DX) and np.all(lengths[:-1] <= 10.0 + DX)
+        assert {k for _, k in p.segments} <= {"incline", "flat"}
+        d = np.diff(p.heights) / DX
+        for (a, kind), b in zip(p.segments, starts[1:] + [GRID.length]):
+            i, j = np.searchsorted(GRID.x, [a + 0.05, b - 0.05])
+            slope = np.degrees(np.arctan(d[i:j]))
+            if kind == "flat":
+                assert np.abs(slope).max() < 1e-6
+            else:  # one constant 20-25 degree incline per piece
+                assert 20 - 1e-6 <= slope.min() and slope.max() <= 25 + 1e-6
+                assert np.ptp(slope) < 1e-6
+    # a terrain of one kind has none; the same seed gives the same pieces
+    assert generate("gaps", np.random.default_rng(0), GRID).segments == ()
+    again = generate("mixed", np.random.default_rng(3), GRID, cfg)
+    assert again.segments == p.segments

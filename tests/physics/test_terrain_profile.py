@@ -94,3 +94,14 @@ def test_surface_equals_the_closing_of_each_window_computed_sample_by_sample():
     # the closing itself, by hand (dx 1, window 3): a hole 1 sample wide fills, one 3 wide stays
     h = np.array([0.0, -1.0, 0.0, 0.0, -2.0, -2.0, -2.0, 0.0, 0.0])
     np.testing.assert_array_equal(T.surface(h, 1.0, 3.0), [0, 0, 0, 0, -2, -2, -2, 0, 0])
+
+
+def test_terrain_at_names_the_piece_under_a_position():
+    p = TerrainProfile(GRID, np.zeros(GRID.num_points), "mixed",
+                       ((2.0, "incline"), (9.0, "gaps"), (15.5, "incline")))
+    # before the first piece (the flat start) is the first piece's; each piece from its start
+    assert [p.terrain_at(x) for x in (-3.0, 0.0, 2.0, 8.99, 9.0, 15.49, 15.5, 150.0)] == \
+        ["incline", "incline", "incline", "incline", "gaps", "gaps", "incline", "incline"]
+    # a terrain of one kind has no pieces: its own name everywhere
+    assert TerrainProfile.flat(GRID).terrain_at(40.0) == "flat"
+    assert TerrainProfile(GRID, np.zeros(GRID.num_points), "gaps").terrain_at(1.0) == "gaps"

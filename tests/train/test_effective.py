@@ -6,6 +6,7 @@ import pytest
 
 from plaid.algos import base
 from plaid.algos.config import DistillConfig, PPOConfig
+from plaid.task.shaping import TrainingShaping
 from plaid.train.config import TrainConfig
 from plaid.train.effective import effective_config, resolved
 
@@ -33,6 +34,7 @@ def test_runtime_fields_and_neutral_fields_are_left_out():
     assert "foothold" not in data["env"]["training"]
     assert "ground" not in data["env"] and "ground_boxes" not in data["env"]
     assert "clip_init_epochs" not in data  # no clip fit: its epochs mean nothing
+    assert "routed_tasks" not in data
     assert data["seed"] == 0 and data["ppo"]["epochs"] == 3  # what it computes stays
 
 
@@ -44,6 +46,11 @@ def test_a_field_off_its_neutral_value_is_kept():
                                         clip_init_steps=512))
     assert data["stop_rule"] == "pooled" and data["ppo"]["policy_average"] == 0.9
     assert data["clip_init_steps"] == 512 and data["clip_init_epochs"] == 10
+    env = dataclasses.replace(TrainConfig().env, training=TrainingShaping(
+        terrains={"mixed": {"terrains": ["flat", "steps"]}}))
+    routed = TrainConfig(algo="distill", tasks=("flat", "steps"), routed_tasks=("mixed",),
+                         experts={"flat": "a", "steps": "b"}, env=env)
+    assert effective_config(routed)["routed_tasks"] == ["mixed"]
 
 
 @pytest.mark.parametrize("native, want", [(True, "bfloat16"), (False, "float32")])

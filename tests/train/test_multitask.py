@@ -72,3 +72,56 @@ def test_distillation_runs_from_two_experts_and_keeps_them_frozen(tmp_path):
     # driven by the experts, and its checkpoint loads as a policy
     policy, _, _ = load_networks(tmp_path / "student")
     assert policy.kind == "blind"
+
+
+def test_a_routed_mixed_task_is_labelled_by_its_pieces_experts_and_resumes(tmp_path):
+    from plaid.task.shaping import TrainingShaping
+
+    experts = {}
+    for task in ("flat", "incline"):
+        run = tmp_path / task
+        Trainer(dataclasses.replace(TINY, task=task, seed=len(task)), run).run(progress=False)
+        experts[task] = str(run)
+    env = dataclasses.replace(TINY.env, training=TrainingShaping(
+        terrains={"mixed": {"terrains": ["flat", "incline"]}}))
+    cfg = dataclasses.replace(
+        TINY, algo="distill", tasks=("flat", "incline"), routed_tasks=("mixed",), env=env,
+        experts=experts, init=experts["incline"], total_steps=STEPS * 2, eval_episodes=0,
+        distill=DistillConfig(num_steps=16, epochs=1, minibatch_size=32, anneal_updates=2,
+                              dataset_size=1000))
+    assert cfg.all_tasks == ("flat", "incline", "mixed")
+    assert cfg.env_tasks() == ["flat", "incline", "mixed", "flat"]
+    trainer = Trainer(cfg, tmp_path / "student")
+    assert trainer.algo.tasks == ("flat", "incline")  # mixed has no expert of its own
+    assert trainer.algo.router == trainer.env.terrains_under_roots
+    routes = []
+
+    def router():  # what the env said was under each biped, as each state was acted in
+        routes.append(trainer.env.terrains_under_roots())
+        assert routes[-1][2] == trainer.env.profiles[2].terrain_at(trainer.env.qpos()[2, 0])
+        return routes[-1]
+
+    trainer.algo.router = router
+    trainer.run(progress=False)
+    tasks = trainer.algo.dataset.task[:len(trainer.algo.dataset)].reshape(-1, 4)
+    assert len(routes) == len(tasks) == 32
+    np.testing.assert_array_equal(tasks[:, 2], [trainer.algo.tasks.index(r[2]) for r in routes])
+    np.testing.assert_array_equal(tasks[:, :2], [[0, 1]] * 32)  # the others keep their own
+    # the checkpoint holds the pieces and resumes with them
+    again = Trainer(cfg, tmp_path / "student", resume=True)
+    assert [p.segments for p in again.env.profiles] == [p.segments for p in trainer.env.profiles]
+
+
+def test_routed_tasks_are_checked():
+    base = dataclasses.replace(TINY, algo="distill", tasks=("flat", "incline"),
+                               experts={"flat": "a", "incline": "b"})
+    with pytest.raises(ValueError, match="routed_tasks are labelled by experts: they need algo "
+                                         "distill, got 'ppo'"):
+        dataclasses.replace(TINY, routed_tasks=("mixed",))
+    with pytest.raises(ValueError, match="routed_tasks: 'gaps' must be a terrain of other "
+                                         "terrains' pieces"):
+        dataclasses.replace(base, routed_tasks=("gaps",))
+    # mixed's default pieces include steps, slopes and gaps: no expert here labels them
+    with pytest.raises(ValueError, match="mixed's pieces steps, slopes, gaps are not tasks of "
+                                         "this distillation"):
+        dataclasses.replace(base, routed_tasks=("mixed",))

@@ -3,7 +3,8 @@
 A *student* policy and critic learn to reproduce frozen *experts*, one per task (terrain). Every
 env belongs to one task (``env_tasks[i]``), and every state visited in env ``i`` is labelled with
 the mean action and the value of *that task's* expert: the caller decides which expert serves
-which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new one).
+which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new one), or, on a
+routed env, of the expert of the terrain under the biped.
 
 * **Collection** (:meth:`Distill.act`): each env, each step, with probability ``beta`` acts with
   its expert's mean action, otherwise with the student's mean plus ``N(0, noise^2)`` exploration
@@ -44,6 +45,10 @@ which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new o
   it also trains the student's ``log_std`` when that is learnable). One Adam optimiser, the
   gradient norm clipped per network; the forward and backward passes in ``update_dtype``; the
   learning rate constant or, with ``lr_decay_updates``, falling linearly to 0.
+* **Routed envs** (``routed``: tasks with no expert of their own, whose terrain is made of
+  other tasks' pieces, ``mixed``): each state is labelled by, and acted on with, the expert of
+  the piece under the biped when it was visited (:attr:`Distill.router`), so that the student
+  learns where two skills meet (the incline's top with a gap ahead) from the expert of each.
 * **Experts** are frozen on construction: ``requires_grad_(False)`` and ``eval()``; nothing here
   updates their normalisers. They are not part of :meth:`Distill.state_dict`: pass them again.
 * **Randomness** (who acts, the noise, the minibatches) comes from one numpy ``PCG64`` generator,
@@ -52,7 +57,7 @@ which task (in PLAiD, ``pi_i`` for tasks ``0..i`` and ``pi_(i+1)`` for the new o
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -88,7 +93,7 @@ class Distill(BufferedAlgorithm):
     def __init__(self, student_policy, student_value,
                  experts: Mapping[str, tuple[torch.nn.Module, torch.nn.Module]],
                  env_tasks: Sequence[str], config: DistillConfig, num_envs: int,
-                 seed: int | None = None):
+                 seed: int | None = None, routed: Sequence[str] = ()):
         self.policy, self.value, self.config = student_policy, student_value, config
         self.num_envs = int(num_envs)
         env_tasks = [str(t) for t in env_tasks]
@@ -96,12 +101,23 @@ class Distill(BufferedAlgorithm):
             raise ValueError(f"env_tasks has {len(env_tasks)} entries for {self.num_envs} envs")
         if not experts:
             raise ValueError("distillation needs at least one expert")
-        missing = sorted(set(env_tasks) - set(experts))
+        routed = tuple(str(t) for t in routed)
+        if set(routed) & set(experts):
+            raise ValueError(f"routed tasks {sorted(set(routed) & set(experts))} are labelled by "
+                             f"the experts of their pieces; they have no expert of their own")
+        missing = sorted(set(env_tasks) - set(experts) - set(routed))
         if missing:
             raise ValueError(f"no expert for the task(s) {missing}; experts: {sorted(experts)}")
         self.tasks: tuple[str, ...] = tuple(experts)
         self.env_tasks = tuple(env_tasks)
-        self.env_task_ids = np.array([self.tasks.index(t) for t in env_tasks], dtype=np.int64)
+        self.routed_envs = np.array([t in routed for t in env_tasks])
+        """Envs whose states are labelled by the expert of the terrain under the biped."""
+        self.env_task_ids = np.array([-1 if r else self.tasks.index(t)
+                                      for t, r in zip(env_tasks, self.routed_envs)],
+                                     dtype=np.int64)
+        self.router: Callable[[], Sequence[str]] | None = None
+        """Routed envs: a callable giving the terrain under each env's biped now (the env's
+        ``terrains_under_roots``); set by whoever steps the env."""
         student_params = {id(p) for m in (student_policy, student_value) for p in m.parameters()}
         self.experts: dict[str, tuple[torch.nn.Module, torch.nn.Module]] = {}
         for task, pair in experts.items():
@@ -175,6 +191,23 @@ class Distill(BufferedAlgorithm):
                     value[r] = critic(obs[r])
         return mean, value
 
+    def step_task_ids(self) -> np.ndarray:
+        """The expert of each env's state now: its task's, or on a routed env the expert of
+        the terrain under its biped (:attr:`router`)."""
+        if not self.routed_envs.any():
+            return self.env_task_ids
+        if self.router is None:
+            raise RuntimeError("routed envs need a router (the env's terrains_under_roots) "
+                               "before act")
+        under = self.router()
+        ids = self.env_task_ids.copy()
+        for i in np.flatnonzero(self.routed_envs):
+            if under[i] not in self.experts:
+                raise ValueError(f"env {i} is on {under[i]!r}, which no expert knows; the "
+                                 f"experts: {', '.join(self.tasks)}")
+            ids[i] = self.tasks.index(under[i])
+        return ids
+
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
@@ -182,15 +215,16 @@ class Distill(BufferedAlgorithm):
             raise ValueError(f"act got {obs.shape[0]} observations for {self.num_envs} envs")
         obs_t = torch.from_numpy(obs)
         student_mean = self.policy(obs_t)
+        task_ids = self.step_task_ids()
         use_expert = self.rng.random(self.num_envs) < self.beta
         noise = self.rng.standard_normal((self.num_envs, self.action_dim)).astype(np.float32)
         actions = student_mean.numpy() + self.noise * noise
         if use_expert.any():
             ids = np.flatnonzero(use_expert)
             actions[ids] = self.expert_labels(obs_t[torch.from_numpy(ids)],
-                                              self.env_task_ids[ids], values=False)[0].numpy()
+                                              task_ids[ids], values=False)[0].numpy()
         # labelled at the update (label_gathered): the experts are frozen
-        self.dataset.add(obs=obs, task=self.env_task_ids,
+        self.dataset.add(obs=obs, task=task_ids,
                          expert_mean=np.zeros((self.num_envs, self.action_dim), np.float32),
                          expert_value=np.zeros(self.num_envs, np.float32))
         self.expert_actions += int(use_expert.sum())

@@ -63,6 +63,11 @@ stages:                       # some skills get other budgets; a transfer stage 
     distill.value_coef: 0     # and it keeps its start's critic, which nothing learns from: the
                               # same policy to the last bit, in 0.6x the update's time
                               # (DECISIONS.md, "The last distillation keeps its start's critic")
+    routed_tasks: [mixed]     # and 9 envs on incline and gaps pieces, each state labelled by
+    env.training:             # the expert of the piece under the biped: where a gap comes
+      terrains:               # into view near an incline's top
+        incline: {ramp_length: [6, 10]}
+        mixed: {terrains: [incline, gaps]}
 train:
   num_envs: 64
   ppo: {update_dtype: float32}  # on every CPU, not bfloat16 where it is native: with it one

@@ -137,6 +137,11 @@ class TerrainBank:
         if self.boxes is not None and self.boxes.follow(x):
             self.physics.update_models()
 
+    def terrains_under(self, x: np.ndarray) -> list[str]:
+        """The terrain under ``x`` in each env: the piece's of a terrain of pieces (``mixed``,
+        :meth:`TerrainProfile.terrain_at`), else the env's own terrain."""
+        return [p.terrain_at(float(xi)) for p, xi in zip(self.profiles, x)]
+
     def ground(self, ids: np.ndarray, x: np.ndarray) -> np.ndarray:
         """The terrain's height under ``x`` in each env of ``ids``."""
         grid = self.config.grid
@@ -162,6 +167,21 @@ class TerrainBank:
             raise ValueError(f"env state has terrains of {heights.shape[1]} points, this env's "
                              f"grid has {self.heights.shape[1]}")
 
+    def get_state(self) -> dict[str, Any]:
+        """The terrains, levels and generators (plain tensors, strings and lists), for
+        ``BipedVectorEnv.get_state``."""
+        import torch
+
+        return {
+            "levels": torch.from_numpy(self.levels.copy()),
+            "heights": torch.from_numpy(self.heights.copy()),
+            "profile_terrains": [p.terrain for p in self.profiles],
+            "profile_segments": [[[x, name] for x, name in p.segments] for p in self.profiles],
+            "rngs": [r.bit_generator.state for r in self.rngs],
+            **({"ground_centres": torch.from_numpy(self.boxes.centres.copy())}
+               if self.boxes is not None else {}),
+        }
+
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore the terrains, levels and generators of an env state (tensors of
         ``BipedVectorEnv.get_state``, its physics already restored), and hand the batch its
@@ -174,8 +194,10 @@ class TerrainBank:
         self.heights[:] = heights
         if self.uses_surface:
             self.surface[:] = terrains.surface(heights, grid.dx)
+        segments = state.get("profile_segments") or [()] * len(self.profiles)
         for i, name in enumerate(state["profile_terrains"]):
-            self.profiles[i] = TerrainProfile(grid, self.heights[i].copy(), name)
+            self.profiles[i] = TerrainProfile(grid, self.heights[i].copy(), name,
+                                              tuple((float(x), str(k)) for x, k in segments[i]))
             self.write(i, self.profiles[i], float(centres[i]))
         self.physics.update_models()
         self.levels[:] = state["levels"].numpy()

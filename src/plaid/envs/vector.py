@@ -127,6 +127,10 @@ class BipedVectorEnv(VectorEnv):
         """Each env's terrain."""
         return self.bank.profiles
 
+    def terrains_under_roots(self) -> list[str]:
+        """The terrain under each biped's root: a piece's on ``mixed`` (distillation's labels)."""
+        return self.bank.terrains_under(self.physics.root_x())
+
     @property
     def batch(self) -> mujoco.batch.Batch:
         """The ``mujoco.batch.Batch`` that steps the bipeds (``physics.batch``)."""
@@ -327,15 +331,10 @@ class BipedVectorEnv(VectorEnv):
             "steps": torch.from_numpy(self._steps.copy()),
             "returns": torch.from_numpy(self._returns.copy()),
             "stall_x": torch.from_numpy(self._ends.stall_x.copy()),
-            "levels": torch.from_numpy(self.levels.copy()),
-            "heights": torch.from_numpy(self.bank.heights.copy()),
             "obs": torch.from_numpy(self._obs.copy()),
-            "profile_terrains": [p.terrain for p in self.profiles],
-            "rngs": [r.bit_generator.state for r in self.bank.rngs],
             "physics_errors": self.physics_errors,
             "ended": torch.from_numpy(self._ended.copy()),
-            **({"ground_centres": torch.from_numpy(self.bank.boxes.centres.copy())}
-               if self.bank.boxes is not None else {}),
+            **self.bank.get_state(),
         }
 
     def set_state(self, state: dict[str, Any]) -> np.ndarray:

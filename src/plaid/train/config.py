@@ -137,6 +137,12 @@ class TrainConfig:
     """Several tasks: task -> its share of the envs, relative to the others (default 1 each).
     Tasks that are not in ``tasks`` are ignored, so one setting can serve every stage of an
     experiment. Evaluation scores every task alike, whatever its weight."""
+    routed_tasks: tuple[str, ...] = ()
+    """algo distill: tasks beside ``tasks`` whose terrain is made of other tasks' pieces
+    (``mixed``, with its ``terrains`` set in ``env.training.terrains``), on envs of their own
+    (``task_weights`` applies), with no expert of their own: each state is labelled by the
+    expert of the piece under the biped (``incline``'s on an incline, ``gaps``' on gaps), so
+    that the student learns where two skills meet. Empty: every task has its expert."""
     experts: dict = field(default_factory=dict)
     """algo distill: task -> run directory or checkpoint of that task's expert."""
     distill: DistillConfig = DistillConfig()
@@ -186,8 +192,9 @@ class TrainConfig:
             raise ValueError("minutes and eval_every must be >= 0")
         for task in self.tasks:
             terrain_spec(task)
+        self._check_routed()
         if self.algo == "distill":
-            missing = sorted(set(self.all_tasks) - set(self.experts))
+            missing = sorted(set(self.all_tasks) - set(self.experts) - set(self.routed_tasks))
             if missing:
                 raise ValueError(f"algo distill needs an expert for every task; experts lacks "
                                  f"{', '.join(missing)}")
@@ -213,6 +220,28 @@ class TrainConfig:
         check_at_most("eval_seconds", self.eval_seconds, MAX_EPISODE_SECONDS)
         check_at_most("minutes", self.minutes, MAX_MINUTES)
         check_at_most("eval_episodes", self.eval_episodes, MAX_EPISODES)
+
+    def _check_routed(self) -> None:
+        """``routed_tasks``: a distillation's, each a terrain of pieces (not in ``tasks``) whose
+        every piece is one of ``tasks``."""
+        if not self.routed_tasks:
+            return
+        if self.algo != "distill":
+            raise ValueError(f"routed_tasks are labelled by experts: they need algo distill, "
+                             f"got {self.algo!r}")
+        for task in self.routed_tasks:
+            terrain_spec(task)
+            pieces = getattr(self.env.terrain_config(task), "terrains", None)
+            if task in (self.tasks or (self.task,)) or pieces is None:
+                raise ValueError(f"routed_tasks: {task!r} must be a terrain of other terrains' "
+                                 f"pieces (mixed) that is not also in tasks")
+            own = self.tasks or (self.task,)
+            lacking = [p for p in pieces if p not in own]
+            if lacking:
+                raise ValueError(f"routed_tasks: {task}'s pieces {', '.join(lacking)} are not "
+                                 f"tasks of this distillation, so no expert labels them; set "
+                                 f"env.training.terrains.{task}.terrains to some of "
+                                 f"{', '.join(own)}")
 
     def check_budget(self) -> None:
         """``ValueError`` unless ``total_steps`` reaches the learner's first update (a new run
@@ -254,8 +283,8 @@ class TrainConfig:
 
     @property
     def all_tasks(self) -> tuple[str, ...]:
-        """The tasks trained and evaluated: ``tasks``, or ``(task,)``."""
-        return tuple(self.tasks) or (self.task,)
+        """The tasks trained and evaluated: ``tasks``, or ``(task,)``, then ``routed_tasks``."""
+        return (tuple(self.tasks) or (self.task,)) + tuple(self.routed_tasks)
 
     def env_tasks(self) -> list[str]:
         """The terrain of each env: the tasks interleaved, each on a share of the envs in

@@ -30,6 +30,7 @@ NEUTRAL: dict[str, Any] = {
     "ppo.policy_average": 0.0,
     "env.training.foothold": 0.0,
     "env.ground": "heightfield",
+    "routed_tasks": [],
 }
 """Dotted field -> the value at which it computes what plaid computed before the field existed.
 A field declared here at that value is left out of the effective config. A new field whose

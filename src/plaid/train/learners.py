@@ -35,11 +35,14 @@ def _distill(config: TrainConfig, policy, value) -> Algorithm:
     run's env (:func:`plaid.train.loading.load_networks`)."""
     experts, loaded = {}, {}
     for task in config.all_tasks:  # one copy of an expert that serves several tasks
+        if task in config.routed_tasks:  # labelled by its pieces' experts
+            continue
         path = resolve(config.experts[task])
         if path not in loaded:
             loaded[path] = load_networks(path, env=config.env)[:2]
         experts[task] = loaded[path]
-    return Distill(policy, value, experts, config.env_tasks(), config.distill, config.num_envs)
+    return Distill(policy, value, experts, config.env_tasks(), config.distill, config.num_envs,
+                   routed=config.routed_tasks)
 
 
 LEARNERS: dict[str, Learner] = {"ppo": _ppo, "ptd": _ptd, "distill": _distill}

@@ -82,6 +82,8 @@ class Trainer:
                 clip_fit = fit_to_clip(policy, value, self.env, config.clip_init_steps,
                                        config.clip_init_epochs, config.seed)
         self.algo = make_algorithm(config, policy, value)
+        if config.routed_tasks:  # each state labelled by the expert of the ground under it
+            self.algo.router = self.env.terrains_under_roots
         # every task's evaluation episodes in one pass
         self.evaluator = Evaluator(env_cfg, config.all_tasks, config.eval_episodes,
                                    config.eval_seconds, config.eval_seed,

@@ -12,7 +12,8 @@ from typing import ClassVar
 import numpy as np
 
 from plaid.physics.terrain.profile import Range, _check, _check_range
-from plaid.physics.terrain.registry import FlatConfig, register_terrain, terrain_spec
+from plaid.physics.terrain.registry import (FlatConfig, Segments, register_terrain,
+                                            split_segments, terrain_spec)
 
 
 @dataclass(frozen=True)
@@ -192,9 +193,11 @@ def _gaps(rng: np.random.Generator, x: np.ndarray, cfg: GapsConfig) -> np.ndarra
     return np.where(inside, -depth[k], 0.0)
 
 
-def _mixed(rng: np.random.Generator, x: np.ndarray, cfg: MixedConfig) -> np.ndarray:
+def _mixed(rng: np.random.Generator, x: np.ndarray,
+           cfg: MixedConfig) -> tuple[np.ndarray, Segments]:
     dx = x[1] - x[0]
     z = np.empty_like(x)
+    segments = []
     start = 0
     while start < len(x):
         length = _snap(rng.uniform(*cfg.segment_length), dx)
@@ -202,11 +205,12 @@ def _mixed(rng: np.random.Generator, x: np.ndarray, cfg: MixedConfig) -> np.ndar
         if len(x) - stop < 2:  # a last piece too short to be a terrain joins this one
             stop = len(x)
         spec = terrain_spec(cfg.terrains[rng.integers(len(cfg.terrains))])
-        piece = spec.generate(rng, x[start:stop], _default_config(spec.config))
+        piece = split_segments(spec.generate(rng, x[start:stop], _default_config(spec.config)))[0]
         base = z[start - 1] if start > 0 else 0.0
         z[start:stop] = base + piece
+        segments.append((float(x[start]), spec.name))
         start = stop
-    return z
+    return z, tuple(segments)
 
 
 @functools.cache

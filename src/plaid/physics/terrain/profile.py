@@ -61,6 +61,9 @@ class TerrainProfile:
     heights: np.ndarray
     terrain: str = "flat"
     """The registered terrain that generated it (``plaid.physics.terrain``)."""
+    segments: tuple[tuple[float, str], ...] = ()
+    """A terrain made of other terrains' pieces (``mixed``): ``(start x, terrain)`` of each
+    piece, in order; empty for a terrain of one kind."""
 
     @classmethod
     def flat(cls, grid: TerrainGrid) -> "TerrainProfile":
@@ -69,6 +72,15 @@ class TerrainProfile:
     def height_at(self, x: np.ndarray | float) -> np.ndarray:
         """Heights at positions ``x``, linearly interpolated as MuJoCo's height field is."""
         return np.interp(x, self.grid.x, self.heights)
+
+    def terrain_at(self, x: float) -> str:
+        """The terrain of the piece under ``x``: the last segment that starts at or before it
+        (the first segment before the first starts, on the flat start), or :attr:`terrain`
+        itself when it has no segments."""
+        if not self.segments:
+            return self.terrain
+        k = int(np.searchsorted([s for s, _ in self.segments], x, side="right")) - 1
+        return self.segments[max(k, 0)][1]
 
 
 #: Holes narrower than this (m) are filled in :func:`surface`: more than the widest gap of the

@@ -22,8 +22,13 @@ class FlatConfig:
     """Flat ground: no parameters, never randomised."""
 
 
+Segments = tuple[tuple[float, str], ...]
+"""``(start x, terrain)`` of each piece of a terrain made of other terrains' pieces."""
+
+
 class Generator(Protocol):
-    def __call__(self, rng: np.random.Generator, x: np.ndarray, config: object) -> np.ndarray: ...
+    def __call__(self, rng: np.random.Generator, x: np.ndarray,
+                 config: object) -> np.ndarray | tuple[np.ndarray, Segments]: ...
 
 
 class LevelScale(Protocol):
@@ -51,7 +56,9 @@ TERRAINS: dict[str, TerrainSpec] = {}
 def register_terrain(name: str, generate: Generator, config: type,
                      at_level: LevelScale | None = None,
                      span: Callable[[object, float], Range] | None = None) -> None:
-    """Add a terrain to plaid: ``generate(rng, x, config) -> z`` with ``z[0] == 0``.
+    """Add a terrain to plaid: ``generate(rng, x, config) -> z`` with ``z[0] == 0`` (or
+    ``(z, segments)`` for a terrain made of other terrains' pieces, as ``mixed`` is: see
+    :attr:`TerrainProfile.segments`).
 
     ``x`` are the sample positions past the flat start; ``config`` is an instance of the frozen
     dataclass ``config`` (its defaults are the terrain's defaults). ``at_level(config, level)``,
@@ -156,7 +163,7 @@ def generate(
     x = grid.x
     start = int(np.searchsorted(x, grid.flat_start - 1e-9))
     heights = np.zeros(grid.num_points)
-    heights[start:] = spec.generate(rng, x[start:], config)
+    heights[start:], segments = split_segments(spec.generate(rng, x[start:], config))
     low, high = heights.min(), heights.max()
     if low < grid.z_min or high > grid.z_max:
         raise ValueError(
@@ -164,4 +171,13 @@ def generate(
             f"field's [z_min={grid.z_min}, z_max={grid.z_max}]; widen TerrainGrid.z_min/z_max "
             f"or shorten TerrainGrid.length"
         )
-    return TerrainProfile(grid, heights, name)
+    return TerrainProfile(grid, heights, name, segments)
+
+
+def split_segments(out: np.ndarray | tuple[np.ndarray, Segments]
+                   ) -> tuple[np.ndarray, Segments]:
+    """A generator's heights and segments (none for a terrain of one kind)."""
+    if isinstance(out, tuple):
+        z, segments = out
+        return z, tuple((float(x), str(name)) for x, name in segments)
+    return out, ()
