@@ -162,3 +162,20 @@ def test_the_report_says_how_its_scores_were_made(out: Path) -> None:
             f"target distance, each stage's `best` checkpoint ({n} of the scores).") in md
     assert "Scored: episodes of 100 s on terrains from seed 2000" in md
     assert "(3 of the scores)." in md
+
+
+def test_the_report_says_which_stages_train_on_pieces_of_the_zero_shot_terrain(out: Path
+                                                                             ) -> None:
+    md = write_report(out).read_text()
+    assert "every policy is also scored on mixed (never trained on)" in md
+    # distill_incline of seed 1 routes mixed's flat and incline pieces (its config.yaml); a
+    # stage that has not finished says nothing
+    (out / "stages/distill_incline-s1-0123456789/config.yaml").write_text(
+        "routed_tasks: [mixed]\nenv:\n  training:\n    terrains:\n"
+        "      mixed: {terrains: [flat, incline]}\n")
+    (out / "stages/multi_incline-s1-0123456789").mkdir(exist_ok=True)
+    (out / "stages/multi_incline-s1-0123456789/config.yaml").write_text(
+        "routed_tasks: [mixed]\n")
+    md = write_report(out).read_text()
+    assert ("every policy is also scored on mixed (mixed's flat and incline pieces trained on "
+            "by distill_incline); methods") in md

@@ -9,6 +9,7 @@ import torch
 from plaid.algos.distill import Distill, DistillConfig
 from plaid.algos.ppo import PPOConfig
 from plaid.networks import NetConfig
+from plaid.task.shaping import TrainingShaping
 from plaid.train.loading import load_networks
 from plaid.train.runner import TrainConfig, Trainer
 from plaid.viz.plots import read_csv
@@ -44,12 +45,18 @@ def test_an_unknown_task_or_a_missing_expert_is_a_clear_error():
                             experts={"flat": "runs/x"})
 
 
-def test_distillation_runs_from_two_experts_and_keeps_them_frozen(tmp_path):
+def train_experts(tmp_path) -> dict[str, str]:
+    """A tiny flat expert and a tiny incline expert: task -> run directory."""
     experts = {}
     for task in ("flat", "incline"):
         run = tmp_path / task
         Trainer(dataclasses.replace(TINY, task=task, seed=len(task)), run).run(progress=False)
         experts[task] = str(run)
+    return experts
+
+
+def test_distillation_runs_from_two_experts_and_keeps_them_frozen(tmp_path):
+    experts = train_experts(tmp_path)
     cfg = dataclasses.replace(
         TINY, algo="distill", tasks=("flat", "incline"), experts=experts, init=experts["incline"],
         total_steps=STEPS * 3,
@@ -75,13 +82,7 @@ def test_distillation_runs_from_two_experts_and_keeps_them_frozen(tmp_path):
 
 
 def test_a_routed_mixed_task_is_labelled_by_its_pieces_experts_and_resumes(tmp_path):
-    from plaid.task.shaping import TrainingShaping
-
-    experts = {}
-    for task in ("flat", "incline"):
-        run = tmp_path / task
-        Trainer(dataclasses.replace(TINY, task=task, seed=len(task)), run).run(progress=False)
-        experts[task] = str(run)
+    experts = train_experts(tmp_path)
     env = dataclasses.replace(TINY.env, training=TrainingShaping(
         terrains={"mixed": {"terrains": ["flat", "incline"]}}))
     cfg = dataclasses.replace(

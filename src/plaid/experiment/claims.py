@@ -195,7 +195,7 @@ def paper_claims(grid: GridView) -> list[Claim]:
             ("the final policy's success averaged over the curriculum",
              lambda m: _final(grid, m, None))]
         if "mixed" in grid.eval_tasks:
-            finals.append(("the final policy's success on mixed terrain (zero-shot)",
+            finals.append(("the final policy's success on mixed terrain",
                            lambda m: _final(grid, m, "mixed")))
         for what, read in finals:
             claims.append(Claim("PLAiD crosses more than TL-Only with Distill",

@@ -27,7 +27,8 @@ METHOD_LABELS = {"plaid": "PLAiD", "multitasker": "MultiTasker", "parallel": "Pa
                  "tl-only": "TL-Only", "tl-only-distill": "TL-Only (with Distill)"}
 
 ZERO_SHOT_TASK = "mixed"
-"""Scored after every stage and never trained on."""
+"""Scored after every stage, and never a curriculum task (a distillation's ``routed_tasks`` may
+train on its pieces: ``plaid.train.config.TrainConfig.routed_tasks``)."""
 
 
 @dataclass(frozen=True)

@@ -76,7 +76,7 @@ from plaid.outputs import check_outputs, write_output_text
 __all__ = ["AVERAGE", "FIGURE7", "MISSING", "GridView", "StageEntry", "final_scores", "forgetting",
            "load_grid", "matrix", "summary", "write_report"]
 
-FIGURE7 = {"final_mixed.gif": "Figure 7: the final policy on mixed terrain (never trained on)",
+FIGURE7 = {"final_mixed.gif": "Figure 7: the final policy on mixed terrain",
            "final_mixed_strip.png": "Figure 7: still frames of the final policy on mixed terrain"}
 """The renders of the final policy on mixed terrain (in the report directory) that the report
 embeds when present, and their captions."""
@@ -145,13 +145,40 @@ def _image(caption: str, path: Path | None, report_dir: Path, absent: str = "") 
     return [image_line(caption, os.path.relpath(path.resolve(), report_dir.resolve())), ""]
 
 
+def _trained_in_pieces(grid: GridView) -> dict[str, tuple[list[str], list[str]]]:
+    """Each evaluation task that a finished stage's distillation trains on in pieces
+    (``routed_tasks`` in its ``config.yaml``) -> (the pieces' terrains, those stages' names)."""
+    from plaid.config import read_yaml
+
+    out: dict[str, tuple[list[str], list[str]]] = {}
+    for chains in grid.chains.values():
+        for chain in chains.values():
+            for stage in chain:
+                path = grid.out / stage.dir / "config.yaml"
+                if grid.result(stage) is None or not path.is_file():
+                    continue
+                config = read_yaml(path) or {}
+                for task in config.get("routed_tasks") or ():
+                    terrains = (((config.get("env") or {}).get("training") or {})
+                                .get("terrains") or {}).get(task, {}).get("terrains", [])
+                    kinds, stages = out.setdefault(task, ([], []))
+                    kinds += [k for k in terrains if k not in kinds]
+                    if stage.name not in stages:
+                        stages.append(stage.name)
+    return out
+
+
 def _markdown(grid: GridView, report_dir: Path, figures: dict[str, Path | None],
               renders: dict[str, Path]) -> str:
     zero_shot = ", ".join(t for t in grid.eval_tasks if t not in grid.tasks) or "nothing else"
+    pieces = _trained_in_pieces(grid)
+    trained = "; ".join(f"{task}'s {' and '.join(kinds)} pieces trained on by "
+                        f"{', '.join(stages)}" for task, (kinds, stages) in pieces.items())
     lines = [
         "# PLAiD reproduction: experiment report", "",
         f"Experiment `{grid.out}`: curriculum {' → '.join(grid.tasks)}; every policy is also "
-        f"scored on {zero_shot} (never trained on); methods {', '.join(grid.methods)}; seeds "
+        f"scored on {zero_shot} ({trained or 'never trained on'}); methods "
+        f"{', '.join(grid.methods)}; seeds "
         f"{', '.join(map(str, grid.seeds))}.", "",
         "## Definitions", "", *_definitions(), "", *_scoring(grid),
         "Cells are mean ± std over seeds (no ± with one seed), `[n=k]` where a cell has fewer "

@@ -63,7 +63,7 @@ def _paper_row(grid: GridView, table: dict[str, dict[str, float]], method: str) 
 def table2(grid: GridView) -> list[str]:
     """Table 2, with a column per zero-shot eval task after the average."""
     zero_shot = [t for t in grid.eval_tasks if t not in grid.tasks]
-    header = ["method", "seeds", *grid.tasks, AVERAGE, *(f"{t} (zero-shot)" for t in zero_shot)]
+    header = ["method", "seeds", *grid.tasks, AVERAGE, *zero_shot]
     rows = []
     for method in grid.methods:
         finals = final_by_seed(grid, method)
@@ -104,7 +104,7 @@ def success_table(grid: GridView) -> list[str]:
         cells += [_cell(changes[t], None, len(finals), signed=True) for t in grid.tasks]
         rows.append([method_label(method), _seeds_cell(grid, len(finals)), *cells])
     zero_shot = [t for t in grid.eval_tasks if t not in grid.tasks]
-    header = ["method", "seeds", *grid.tasks, AVERAGE, *(f"{t} (zero-shot)" for t in zero_shot),
+    header = ["method", "seeds", *grid.tasks, AVERAGE, *zero_shot,
               *(f"change, {t}" for t in grid.tasks)]
     return _table(header, rows)
 
