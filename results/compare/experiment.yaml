@@ -171,6 +171,7 @@ train:
   clip_init_epochs: 10
   tasks: []
   task_weights: {}
+  routed_tasks: []
   experts: {}
   distill:
     num_steps: 128
@@ -235,6 +236,18 @@ stages:
       gaps: 2
     total_steps: 600000
     distill.value_coef: 0
+    routed_tasks:
+    - mixed
+    env.training:
+      terrains:
+        incline:
+          ramp_length:
+          - 6
+          - 10
+        mixed:
+          terrains:
+          - incline
+          - gaps
   multi_incline:
     total_steps: 2300000
     env.training:
@@ -294,6 +307,18 @@ stages:
       gaps: 2
     total_steps: 600000
     distill.value_coef: 0
+    routed_tasks:
+    - mixed
+    env.training:
+      terrains:
+        incline:
+          ramp_length:
+          - 6
+          - 10
+        mixed:
+          terrains:
+          - incline
+          - gaps
 evaluation:
   episodes: 20
   final_episodes: 30
