@@ -146,25 +146,23 @@ def _image(caption: str, path: Path | None, report_dir: Path, absent: str = "") 
 
 
 def _trained_in_pieces(grid: GridView) -> dict[str, tuple[list[str], list[str]]]:
-    """Each evaluation task that a finished stage's distillation trains on in pieces
-    (``routed_tasks`` in its ``config.yaml``) -> (the pieces' terrains, those stages' names)."""
+    """Each evaluation task that a finished distillation trains on in pieces (``routed_tasks``
+    in its ``config.yaml``) -> (the pieces' terrains, those stages' names). Each finished
+    stage is read once, however many chains share it."""
     from plaid.config import read_yaml
 
     out: dict[str, tuple[list[str], list[str]]] = {}
-    for chains in grid.chains.values():
-        for chain in chains.values():
-            for stage in chain:
-                path = grid.out / stage.dir / "config.yaml"
-                if grid.result(stage) is None or not path.is_file():
-                    continue
-                config = read_yaml(path) or {}
-                for task in config.get("routed_tasks") or ():
-                    terrains = (((config.get("env") or {}).get("training") or {})
-                                .get("terrains") or {}).get(task, {}).get("terrains", [])
-                    kinds, stages = out.setdefault(task, ([], []))
-                    kinds += [k for k in terrains if k not in kinds]
-                    if stage.name not in stages:
-                        stages.append(stage.name)
+    for stage_dir, result in grid.results.items():
+        path = grid.out / stage_dir / "config.yaml"
+        if result.get("role") != "distill" or not path.is_file():
+            continue
+        config = read_yaml(path) or {}
+        pieces = ((config.get("env") or {}).get("training") or {}).get("terrains") or {}
+        for task in config.get("routed_tasks") or ():
+            kinds, stages = out.setdefault(task, ([], []))
+            kinds += [k for k in pieces.get(task, {}).get("terrains", []) if k not in kinds]
+            if result["stage"] not in stages:
+                stages.append(result["stage"])
     return out
 
 
